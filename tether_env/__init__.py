@@ -1,0 +1,47 @@
+"""tether-rl: damping tethered-satellite librations by reeling the tether.
+
+``import tether_env`` registers ``TetherLibration-v0`` with gymnasium.
+"""
+
+from __future__ import annotations
+
+from gymnasium.envs.registration import register, registry
+
+from tether_env.dynamics import TetherState
+from tether_env.env import TetherLibrationEnv, observation_to_state
+from tether_env.params import (
+    DEFAULT_MAX_EPISODE_STEPS,
+    SCENARIOS,
+    RewardConfig,
+    Scenario,
+    TetherParams,
+    get_scenario,
+)
+from tether_env.vector_env import TetherLibrationVectorEnv
+
+__version__ = "0.1.0"
+
+ENV_ID = "TetherLibration-v0"
+
+if ENV_ID not in registry:
+    register(
+        id=ENV_ID,
+        entry_point="tether_env.env:TetherLibrationEnv",
+        vector_entry_point="tether_env.vector_env:TetherLibrationVectorEnv",
+        max_episode_steps=DEFAULT_MAX_EPISODE_STEPS,
+    )
+
+__all__ = [
+    "DEFAULT_MAX_EPISODE_STEPS",
+    "ENV_ID",
+    "SCENARIOS",
+    "RewardConfig",
+    "Scenario",
+    "TetherLibrationEnv",
+    "TetherLibrationVectorEnv",
+    "TetherParams",
+    "TetherState",
+    "__version__",
+    "get_scenario",
+    "observation_to_state",
+]

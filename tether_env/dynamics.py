@@ -1,0 +1,462 @@
+"""Pitch/roll/length dynamics of an end mass on a massless rigid tether.
+
+Pure functions of the physical state, with no reinforcement-learning import.
+The equations are the note's Eqs. (1)-(3), per unit end mass, SI units:
+
+    theta_ddot = -2 Ldot (omega + theta_dot) / L + 2 (omega + theta_dot) phi_dot tan(phi)
+                 - 3 omega^2 sin(theta) cos(theta)
+    phi_ddot   = -2 Ldot phi_dot / L - (omega + theta_dot)^2 sin(phi) cos(phi)
+                 - 3 omega^2 cos^2(theta) sin(phi) cos(phi)
+    T / m      = L [phi_dot^2 + (omega + theta_dot)^2 cos^2(phi)
+                    + omega^2 (3 cos^2(theta) cos^2(phi) - 1)] - Lddot
+
+theta is the in-plane (pitch) angle, phi the out-of-plane (roll) angle and L
+the tether length.  Each equation is written once, below, as a plain function
+of floats or numpy arrays; the batched integrator compiles those same
+functions with numba.
+
+A state array has the last axis ``(theta, theta_dot, phi, phi_dot, length,
+length_dot)`` (rad, rad/s, rad, rad/s, m, m/s).  The length acceleration over
+an integration interval is the affine law ``Lddot = gain * L + offset``
+(gain in 1/s^2, offset in m/s^2), which holds both a constant acceleration
+(gain = 0) and the note's deployment at a fixed fraction of c omega^2 L.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, NamedTuple
+
+import numpy as np
+import numpy.typing as npt
+
+try:  # numba is a hard dependency; the fallback keeps the equations usable without it.
+    import numba
+
+    _njit: Any = numba.njit(cache=True, fastmath=False, nogil=True)
+    HAVE_NUMBA = True
+except ImportError:  # pragma: no cover - exercised only without numba
+    HAVE_NUMBA = False
+
+    def _njit(func: Any) -> Any:
+        return func
+
+
+FloatArray = npt.NDArray[np.float64]
+ArrayLike = Any  # float or ndarray; the equations broadcast over both
+
+#: Index of each state component in a state array's last axis.
+THETA, THETA_DOT, PHI, PHI_DOT, LENGTH, LENGTH_DOT = range(6)
+STATE_FIELDS = ("theta", "theta_dot", "phi", "phi_dot", "length", "length_dot")
+
+#: Event codes returned by the integrator.
+EVENT_NONE, EVENT_TENSION, EVENT_LENGTH, EVENT_ANGLE = 0, 1, 2, 3
+EVENT_NAMES = {EVENT_NONE: "", EVENT_TENSION: "tension", EVENT_LENGTH: "length", EVENT_ANGLE: "angle"}
+
+
+class TetherState(NamedTuple):
+    """Physical state, SI units (floats for one system, arrays for a batch)."""
+
+    theta: Any
+    """Pitch (in-plane) angle (rad)."""
+    theta_dot: Any
+    """Pitch rate relative to the orbiting frame (rad/s)."""
+    phi: Any
+    """Roll (out-of-plane) angle (rad)."""
+    phi_dot: Any
+    """Roll rate (rad/s)."""
+    length: Any
+    """Tether length (m)."""
+    length_dot: Any
+    """Tether length rate, positive when deploying (m/s)."""
+
+    def as_array(self) -> FloatArray:
+        """Stack into an array with the components on the last axis."""
+        return np.stack([np.asarray(v, dtype=np.float64) for v in self], axis=-1)
+
+    @classmethod
+    def from_array(cls, state: npt.ArrayLike) -> TetherState:
+        arr = np.asarray(state, dtype=np.float64)
+        return cls(*(arr[..., i] for i in range(6)))
+
+
+def orbit_rate(altitude: float, earth_mu: float = 3.986004418e14, earth_radius: float = 6_378_137.0) -> float:
+    """Angular rate of a circular orbit at ``altitude`` (m) above ``earth_radius`` (rad/s)."""
+    if altitude <= -earth_radius or earth_mu <= 0:
+        raise ValueError("orbit radius and earth_mu must be positive")
+    return math.sqrt(earth_mu / (earth_radius + altitude) ** 3)
+
+
+# ---------------------------------------------------------------------------
+# The equations, written once.  np.sin and friends work on floats and arrays
+# in Python and compile to scalar code under numba.
+# ---------------------------------------------------------------------------
+
+
+def libration_accelerations(
+    theta: ArrayLike,
+    theta_dot: ArrayLike,
+    phi: ArrayLike,
+    phi_dot: ArrayLike,
+    length: ArrayLike,
+    length_dot: ArrayLike,
+    orbit_rate: float,
+) -> tuple[Any, Any]:
+    """Pitch and roll accelerations of Eqs. (1)-(2) (rad/s^2)."""
+    inertial_pitch_rate = orbit_rate + theta_dot
+    sin_phi = np.sin(phi)
+    cos_phi = np.cos(phi)
+    cos_theta = np.cos(theta)
+    gravity = 3.0 * orbit_rate * orbit_rate
+    theta_ddot = (
+        -2.0 * length_dot * inertial_pitch_rate / length
+        + 2.0 * inertial_pitch_rate * phi_dot * sin_phi / cos_phi
+        - gravity * np.sin(theta) * cos_theta
+    )
+    phi_ddot = (
+        -2.0 * length_dot * phi_dot / length
+        - inertial_pitch_rate * inertial_pitch_rate * sin_phi * cos_phi
+        - gravity * cos_theta * cos_theta * sin_phi * cos_phi
+    )
+    return theta_ddot, phi_ddot
+
+
+def tension_per_mass(
+    theta: ArrayLike,
+    theta_dot: ArrayLike,
+    phi: ArrayLike,
+    phi_dot: ArrayLike,
+    length: ArrayLike,
+    length_accel: ArrayLike,
+    orbit_rate: float,
+) -> Any:
+    """Tether tension per unit end mass, Eq. (3) (N/kg = m/s^2)."""
+    inertial_pitch_rate = orbit_rate + theta_dot
+    cos_phi = np.cos(phi)
+    cos_theta = np.cos(theta)
+    return (
+        length
+        * (
+            phi_dot * phi_dot
+            + inertial_pitch_rate * inertial_pitch_rate * cos_phi * cos_phi
+            + orbit_rate * orbit_rate * (3.0 * cos_theta * cos_theta * cos_phi * cos_phi - 1.0)
+        )
+        - length_accel
+    )
+
+
+def linearized_accelerations(
+    theta: ArrayLike,
+    theta_dot: ArrayLike,
+    phi: ArrayLike,
+    phi_dot: ArrayLike,
+    length: ArrayLike,
+    length_dot: ArrayLike,
+    orbit_rate: float,
+) -> tuple[Any, Any]:
+    """Small-angle pitch and roll accelerations of Eqs. (4)-(5) (rad/s^2)."""
+    theta_ddot = -2.0 * length_dot * (orbit_rate + theta_dot) / length - 3.0 * orbit_rate**2 * theta
+    phi_ddot = -2.0 * length_dot * phi_dot / length - 4.0 * orbit_rate**2 * phi
+    return theta_ddot, phi_ddot
+
+
+def linear_pitch_frequency(orbit_rate: float) -> float:
+    """Small-amplitude pitch libration frequency sqrt(3) omega (rad/s)."""
+    return math.sqrt(3.0) * orbit_rate
+
+
+def linear_roll_frequency(orbit_rate: float) -> float:
+    """Small-amplitude roll libration frequency 2 omega (rad/s)."""
+    return 2.0 * orbit_rate
+
+
+def jacobi_integral(
+    theta: ArrayLike, theta_dot: ArrayLike, phi: ArrayLike, phi_dot: ArrayLike, length: ArrayLike, orbit_rate: float
+) -> Any:
+    """Jacobi-like integral J per unit mass (m^2/s^2), constant when Ldot = Lddot = 0.
+
+    J = 1/2 L^2 (phi_dot^2 + theta_dot^2 cos^2 phi)
+        - 1/2 omega^2 L^2 (3 cos^2 theta cos^2 phi - sin^2 phi)
+    """
+    cos_phi = np.cos(phi)
+    sin_phi = np.sin(phi)
+    cos_theta = np.cos(theta)
+    kinetic = 0.5 * length**2 * (phi_dot**2 + theta_dot**2 * cos_phi**2)
+    potential = 0.5 * orbit_rate**2 * length**2 * (3.0 * cos_theta**2 * cos_phi**2 - sin_phi**2)
+    return kinetic - potential
+
+
+def reeling_energy(
+    theta: ArrayLike,
+    theta_dot: ArrayLike,
+    phi: ArrayLike,
+    phi_dot: ArrayLike,
+    length: ArrayLike,
+    length_dot: ArrayLike,
+    orbit_rate: float,
+) -> Any:
+    """J' = J + 1/2 Ldot^2 (m^2/s^2); it obeys dJ'/dt = -(T/m) Ldot."""
+    return jacobi_integral(theta, theta_dot, phi, phi_dot, length, orbit_rate) + 0.5 * length_dot**2
+
+
+def roll_energy(phi: ArrayLike, phi_dot: ArrayLike, orbit_rate: float) -> Any:
+    """The note's energy-like roll metric, Eq. (12a): phi_dot^2 + 4 omega^2 phi^2 (1/s^2)."""
+    return phi_dot * phi_dot + 4.0 * orbit_rate * orbit_rate * phi * phi
+
+
+def pitch_energy(theta: ArrayLike, theta_dot: ArrayLike, orbit_rate: float) -> Any:
+    """The pitch analogue of Eq. (12a): theta_dot^2 + 3 omega^2 theta^2 (1/s^2)."""
+    return theta_dot * theta_dot + 3.0 * orbit_rate * orbit_rate * theta * theta
+
+
+def roll_amplitude(phi: ArrayLike, phi_dot: ArrayLike, orbit_rate: float) -> Any:
+    """Equivalent linear roll amplitude sqrt(E_phi) / (2 omega) (rad)."""
+    return np.sqrt(roll_energy(phi, phi_dot, orbit_rate)) / (2.0 * orbit_rate)
+
+
+def pitch_amplitude(theta: ArrayLike, theta_dot: ArrayLike, orbit_rate: float) -> Any:
+    """Equivalent linear pitch amplitude sqrt(E_theta) / (sqrt(3) omega) (rad)."""
+    return np.sqrt(pitch_energy(theta, theta_dot, orbit_rate)) / (math.sqrt(3.0) * orbit_rate)
+
+
+def linear_mode_state(
+    roll_amplitude: ArrayLike,
+    roll_phase: ArrayLike,
+    pitch_amplitude: ArrayLike,
+    pitch_phase: ArrayLike,
+    length: ArrayLike,
+    orbit_rate: float,
+) -> FloatArray:
+    """State on the linear roll and pitch modes: phi = A cos(psi), phi_dot = -2 omega A sin(psi)."""
+    pitch_freq = math.sqrt(3.0) * orbit_rate
+    roll_freq = 2.0 * orbit_rate
+    return TetherState(
+        theta=np.asarray(pitch_amplitude) * np.cos(pitch_phase),
+        theta_dot=-pitch_freq * np.asarray(pitch_amplitude) * np.sin(pitch_phase),
+        phi=np.asarray(roll_amplitude) * np.cos(roll_phase),
+        phi_dot=-roll_freq * np.asarray(roll_amplitude) * np.sin(roll_phase),
+        length=np.asarray(length, dtype=np.float64),
+        length_dot=np.zeros_like(np.asarray(length, dtype=np.float64)),
+    ).as_array()
+
+
+# ---------------------------------------------------------------------------
+# Batched fixed-step RK4 with a zero-order-held length-acceleration law.
+# ---------------------------------------------------------------------------
+
+_accel_jit = _njit(libration_accelerations)
+_tension_jit = _njit(tension_per_mass)
+
+
+@_njit
+def _rk4_substep(
+    theta: float,
+    theta_dot: float,
+    phi: float,
+    phi_dot: float,
+    length: float,
+    length_dot: float,
+    gain: float,
+    offset: float,
+    omega: float,
+    dt: float,
+) -> tuple[float, float, float, float, float, float]:
+    # Stage 1
+    a1, b1 = _accel_jit(theta, theta_dot, phi, phi_dot, length, length_dot, omega)
+    c1 = gain * length + offset
+    h = 0.5 * dt
+    # Stage 2
+    t2, td2, p2, pd2, l2, ld2 = (
+        theta + h * theta_dot,
+        theta_dot + h * a1,
+        phi + h * phi_dot,
+        phi_dot + h * b1,
+        length + h * length_dot,
+        length_dot + h * c1,
+    )
+    a2, b2 = _accel_jit(t2, td2, p2, pd2, l2, ld2, omega)
+    c2 = gain * l2 + offset
+    # Stage 3
+    t3, td3, p3, pd3, l3, ld3 = (
+        theta + h * td2,
+        theta_dot + h * a2,
+        phi + h * pd2,
+        phi_dot + h * b2,
+        length + h * ld2,
+        length_dot + h * c2,
+    )
+    a3, b3 = _accel_jit(t3, td3, p3, pd3, l3, ld3, omega)
+    c3 = gain * l3 + offset
+    # Stage 4
+    t4, td4, p4, pd4, l4, ld4 = (
+        theta + dt * td3,
+        theta_dot + dt * a3,
+        phi + dt * pd3,
+        phi_dot + dt * b3,
+        length + dt * ld3,
+        length_dot + dt * c3,
+    )
+    a4, b4 = _accel_jit(t4, td4, p4, pd4, l4, ld4, omega)
+    c4 = gain * l4 + offset
+    s = dt / 6.0
+    return (
+        theta + s * (theta_dot + 2.0 * td2 + 2.0 * td3 + td4),
+        theta_dot + s * (a1 + 2.0 * a2 + 2.0 * a3 + a4),
+        phi + s * (phi_dot + 2.0 * pd2 + 2.0 * pd3 + pd4),
+        phi_dot + s * (b1 + 2.0 * b2 + 2.0 * b3 + b4),
+        length + s * (length_dot + 2.0 * ld2 + 2.0 * ld3 + ld4),
+        length_dot + s * (c1 + 2.0 * c2 + 2.0 * c3 + c4),
+    )
+
+
+@_njit
+def _integrate_batch(
+    state: FloatArray,
+    gain: FloatArray,
+    offset: FloatArray,
+    omega: float,
+    n_substeps: int,
+    dt: float,
+    min_length: float,
+    max_length: float,
+    angle_limit: float,
+    tension_floor: float,
+    active: npt.NDArray[np.bool_],
+    min_tension: FloatArray,
+    event: npt.NDArray[np.int8],
+    elapsed: FloatArray,
+) -> None:
+    for i in range(state.shape[0]):
+        if not active[i]:
+            continue
+        theta = state[i, 0]
+        theta_dot = state[i, 1]
+        phi = state[i, 2]
+        phi_dot = state[i, 3]
+        length = state[i, 4]
+        length_dot = state[i, 5]
+        g = gain[i]
+        c = offset[i]
+        tension = _tension_jit(theta, theta_dot, phi, phi_dot, length, g * length + c, omega)
+        lowest = tension
+        code = 0
+        steps_done = 0
+        if tension < tension_floor:
+            code = 1
+        else:
+            for _ in range(n_substeps):
+                theta, theta_dot, phi, phi_dot, length, length_dot = _rk4_substep(
+                    theta, theta_dot, phi, phi_dot, length, length_dot, g, c, omega, dt
+                )
+                steps_done += 1
+                tension = _tension_jit(theta, theta_dot, phi, phi_dot, length, g * length + c, omega)
+                if tension < lowest:
+                    lowest = tension
+                if tension < tension_floor:
+                    code = 1
+                elif length < min_length or length > max_length:
+                    code = 2
+                elif abs(theta) > angle_limit or abs(phi) > angle_limit:
+                    code = 3
+                if code != 0:
+                    break
+        state[i, 0] = theta
+        state[i, 1] = theta_dot
+        state[i, 2] = phi
+        state[i, 3] = phi_dot
+        state[i, 4] = length
+        state[i, 5] = length_dot
+        min_tension[i] = lowest
+        event[i] = code
+        elapsed[i] = steps_done * dt
+
+
+class StepResult(NamedTuple):
+    """What :func:`integrate` reports for each system."""
+
+    min_tension: FloatArray
+    """Lowest tension per unit mass at the start and the end of each substep (N/kg)."""
+    event: npt.NDArray[np.int8]
+    """0 none, 1 tension < 0, 2 length outside its stops, 3 angle beyond its limit."""
+    elapsed: FloatArray
+    """Time integrated before the event, or the full interval (s)."""
+
+
+def integrate(
+    state: FloatArray,
+    length_accel_gain: npt.ArrayLike,
+    length_accel_offset: npt.ArrayLike,
+    orbit_rate: float,
+    duration: float,
+    max_substep: float = 1.0,
+    min_length: float = 0.0,
+    max_length: float = math.inf,
+    angle_limit: float = math.inf,
+    active: npt.NDArray[np.bool_] | None = None,
+    stop_on_slack: bool = True,
+) -> StepResult:
+    """Advance a batch of systems in place by ``duration`` seconds with RK4.
+
+    ``state`` is an ``(N, 6)`` float64 C-contiguous array, updated in place.
+    Over the interval each system's length acceleration is
+    ``gain * L + offset`` (zero-order hold of the command), integrated with
+    ``ceil(duration / max_substep)`` equal substeps.  A system stops at the
+    first substep end where tension is negative, the length leaves
+    ``[min_length, max_length]`` or an angle exceeds ``angle_limit``; its
+    state is left there and the event is reported (``stop_on_slack=False``
+    integrates through negative tension, for analysis).  Systems with
+    ``active[i] == False`` are not touched.
+    """
+    if state.ndim != 2 or state.shape[1] != 6:
+        raise ValueError(f"state must have shape (N, 6), got {state.shape}")
+    if state.dtype != np.float64 or not state.flags.c_contiguous:
+        raise ValueError("state must be a C-contiguous float64 array (it is updated in place)")
+    if not (duration > 0 and max_substep > 0):
+        raise ValueError("duration and max_substep must be > 0 s")
+    n = state.shape[0]
+    gain = np.broadcast_to(np.asarray(length_accel_gain, dtype=np.float64), (n,)).copy()
+    offset = np.broadcast_to(np.asarray(length_accel_offset, dtype=np.float64), (n,)).copy()
+    n_substeps = max(1, math.ceil(duration / max_substep - 1e-9))
+    if active is None:
+        active = np.ones(n, dtype=np.bool_)
+    result = StepResult(np.zeros(n), np.zeros(n, dtype=np.int8), np.zeros(n))
+    _integrate_batch(
+        state,
+        gain,
+        offset,
+        float(orbit_rate),
+        n_substeps,
+        duration / n_substeps,
+        float(min_length),
+        float(max_length),
+        float(angle_limit),
+        0.0 if stop_on_slack else -math.inf,
+        active,
+        result.min_tension,
+        result.event,
+        result.elapsed,
+    )
+    return result
+
+
+def simulate(
+    initial_state: npt.ArrayLike,
+    orbit_rate: float,
+    duration: float,
+    step: float = 1.0,
+    length_accel_gain: float = 0.0,
+    length_accel_offset: float = 0.0,
+) -> FloatArray:
+    """Trajectory of one system without limits, sampled every ``step`` seconds.
+
+    Returns an ``(n + 1, 6)`` array of states at ``t = 0, step, ..., n * step``
+    with ``n = round(duration / step)``, under ``Lddot = gain * L + offset``.
+    """
+    state = np.array(initial_state, dtype=np.float64).reshape(1, 6)
+    n = round(duration / step)
+    out = np.empty((n + 1, 6))
+    out[0] = state[0]
+    for k in range(n):
+        integrate(state, length_accel_gain, length_accel_offset, orbit_rate, step, step, stop_on_slack=False)
+        out[k + 1] = state[0]
+    return out

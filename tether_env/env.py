@@ -1,0 +1,346 @@
+"""Gymnasium environment: damp a tethered satellite's librations by reeling."""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from typing import Any, SupportsFloat
+
+import gymnasium as gym
+import numpy as np
+import numpy.typing as npt
+from gymnasium import spaces
+
+from tether_env.dynamics import TetherState
+from tether_env.params import RewardConfig, Scenario, TetherParams, get_scenario
+from tether_env.task import (
+    KernelArgs,
+    TaskBuffers,
+    _observe_batch,
+    _step_batch,
+    parse_initial_state,
+    sample_initial_state,
+    termination_reason,
+)
+
+
+def check_action(action: Any, batch: int | None = None) -> npt.NDArray[np.float64]:
+    """Validate an action (or batch of actions) and return it as float64.
+
+    Accepts shape ``(1,)`` (or a scalar) for one env, ``(batch, 1)`` or
+    ``(batch,)`` for ``batch`` envs.  Raises ValueError for a wrong shape or
+    a non-finite value; out-of-range values are clipped later.
+    """
+    try:
+        arr = np.asarray(action, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"action must be numeric, got {action!r}") from exc
+    if batch is None:
+        if arr.shape not in ((1,), ()):
+            raise ValueError(f"action must have shape (1,), got shape {arr.shape}")
+        arr = arr.reshape(1)
+    else:
+        if arr.shape not in ((batch, 1), (batch,)):
+            raise ValueError(f"actions must have shape ({batch}, 1), got shape {arr.shape}")
+        arr = arr.reshape(batch)
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"action must be finite (no NaN or inf), got {action!r}")
+    return np.array(arr, dtype=np.float64)  # a private copy: the kernel clips in place
+
+
+def observation_space(params: TetherParams) -> spaces.Box:
+    """The (single-env) observation space.
+
+    Finite bounds that no state inside the hard limits reaches: angles to
+    pi/2, rates to 100 times a 0.2-rad libration's, the length one scale unit
+    past each stop, the length rate to 100 m/s (the reel brake cannot build
+    more than about 15 m/s between the stops).
+    """
+    from tether_env.task import OBS_ANGLE_SCALE, OBS_LENGTH_RATE_SCALE, OBS_LENGTH_SCALE
+
+    angle = (math.pi / 2) / OBS_ANGLE_SCALE
+    rate = 100.0
+    low_len = (params.min_length - params.nominal_length) / OBS_LENGTH_SCALE - 1.0
+    high_len = (params.max_length - params.nominal_length) / OBS_LENGTH_SCALE + 1.0
+    high_rate_len = 100.0 / OBS_LENGTH_RATE_SCALE
+    low = np.array([-angle, -rate, -angle, -rate, low_len, -high_rate_len], dtype=np.float32)
+    high = np.array([angle, rate, angle, rate, high_len, high_rate_len], dtype=np.float32)
+    return spaces.Box(low, high, dtype=np.float32)
+
+
+def action_space() -> spaces.Box:
+    """The (single-env) action space."""
+    return spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
+
+
+class TetherLibrationEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
+    r"""
+    ## Description
+
+    An end mass hangs below (or above) a satellite in a circular orbit on a
+    massless rigid tether.  Gravity gradient makes it librate in pitch (in the
+    orbit plane, period 3,724 s at small amplitude) and roll (out of the plane,
+    3,225 s).  The only control is the tether length: reeling out as the
+    tether passes the local vertical and in at the extreme angles pumps the
+    roll down like a swing, and a single well-timed stroke removes pitch.
+    Reeling out too hard slackens the tether, which ends the episode.
+
+    The dynamics are Eqs. (1)-(3) of "Libration Damping of a Tethered
+    Satellite by Yo-Yo Control with Angle Measurement" (see
+    :mod:`tether_env.dynamics`), integrated with RK4 at ``physics_substep``
+    (1 s) inside each ``control_interval`` (10 s) with the action held.
+    Defaults: 1-km tether, 600 nmi altitude (orbit period 6,450 s).
+
+    ## Action Space
+
+    `Box(-1, 1, (1,), float32)`: a normalized length-acceleration command
+    ``a``, clipped to [-1, 1].  The map is asymmetric because only reeling out
+    is tension-limited:
+
+    | a        | applied length acceleration Lddot (m/s^2)                            |
+    |----------|----------------------------------------------------------------------|
+    | 0 ... +1 | ``a * c * omega^2 * L``, c = 2.25: +1 is the tension-safe deployment limit, following L through the step |
+    | -1 ... 0 | ``a * brake_accel_limit`` = ``a * 0.1``: -1 is the reel's braking limit |
+
+    ## Observation Space
+
+    `Box(low, high, (6,), float32)`, each component O(1) in the nominal regime
+    (the bounds, far outside it, are in :func:`tether_env.env.observation_space`):
+
+    | Num | Observation        | Value                                   | Unit of the raw quantity |
+    |-----|--------------------|-----------------------------------------|--------------------------|
+    | 0   | pitch angle        | theta / 0.2                             | rad                      |
+    | 1   | pitch rate         | theta_dot / (sqrt(3) omega 0.2)         | rad/s                    |
+    | 2   | roll angle         | phi / 0.2                               | rad                      |
+    | 3   | roll rate          | phi_dot / (2 omega 0.2)                 | rad/s                    |
+    | 4   | length error       | (L - 1000 m) / 100 m                    | m                        |
+    | 5   | length rate        | Ldot / (1 m/s)                          | m/s                      |
+
+    On a linear libration of amplitude 0.2 rad, (obs0, obs1) and (obs2, obs3)
+    trace unit circles.  :func:`tether_env.observation_to_state` inverts it.
+
+    ## Rewards
+
+    Each step pays ``-cost`` with
+
+    ``cost = min(1, 0.5 A_roll / 0.2 + 0.3 A_pitch / 0.2 + 0.2 |L - L_nom| / 100 m + 0 * a^2)``
+
+    where ``A_roll = sqrt(phi_dot^2 + 4 omega^2 phi^2) / (2 omega)`` and
+    ``A_pitch = sqrt(theta_dot^2 + 3 omega^2 theta^2) / (sqrt(3) omega)`` are
+    the equivalent libration amplitudes (rad) from the note's energy metric
+    (Eq. 12a).  Weights and scales are in :class:`~tether_env.RewardConfig`.
+    A termination pays ``-(1 + steps left in the horizon)``: the largest step
+    cost for this and every remaining step, so ending an episode on purpose
+    never scores better than staying in it.
+
+    ## Starting State
+
+    Roll and pitch start on their linear modes with amplitude and phase drawn
+    uniformly, the tether at rest at a uniformly drawn length:
+
+    | scenario  | roll amplitude (rad) | pitch amplitude (rad) | length (m)    |
+    |-----------|----------------------|-----------------------|---------------|
+    | "paper"   | 0 ... 0.2            | 0 ... 0.1             | 900 ... 1,100 |
+    | "hard"    | 0 ... 0.35           | 0 ... 0.35            | 900 ... 1,100 |
+
+    ``reset(options={"initial_state": {"theta": ..., "theta_dot": ..., "phi": ...,
+    "phi_dot": ..., "length": ..., "length_dot": ...}})`` starts from an exact
+    state (SI units; missing fields are the equilibrium at 1,000 m).
+
+    ## Episode End
+
+    | terminated / truncated | ``info["termination_reason"]`` | condition                                                  |
+    |------------------------|--------------------------------|------------------------------------------------------------|
+    | terminated             | "tension"                      | tension < 0 at the start or end of any substep              |
+    | terminated             | "length"                       | L outside the stops [500, 1,500] m                          |
+    | terminated             | "angle"                        | abs(theta) or abs(phi) > 60 deg (pi/3 rad)                  |
+    | truncated              | ""                             | the horizon, 12 orbits (7,741 steps of 10 s), is reached    |
+
+    ## Info
+
+    Every step: ``tension`` (lowest tension per unit mass over the step's
+    substeps, N/kg), ``length_accel`` (the Lddot applied at the start of the
+    step, m/s^2), ``time`` (s), ``roll_energy`` and ``pitch_energy`` (Eq. 12a
+    metrics, 1/s^2), ``roll_amplitude`` and ``pitch_amplitude`` (rad),
+    ``length_error`` (m), ``captured`` (all three capture bounds, 0.01 rad,
+    0.01 rad and 2 m, hold now) and ``termination_reason``.
+
+    ## Arguments
+
+    ``gym.make("TetherLibration-v0", params=TetherParams(...), scenario="paper",
+    reward=RewardConfig(...), render_mode=None)``.  If ``params`` changes the
+    horizon or the control interval, pass ``max_episode_steps=params.max_episode_steps``
+    to ``gym.make`` too (the env checks it).
+
+    ## Version History
+
+    * v0: Initial version.
+    """
+
+    metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 30}
+
+    def __init__(
+        self,
+        params: TetherParams | None = None,
+        scenario: str | Scenario = "paper",
+        reward: RewardConfig | None = None,
+        render_mode: str | None = None,
+    ) -> None:
+        self.params = params if params is not None else TetherParams()
+        if not isinstance(self.params, TetherParams):
+            raise ValueError(f"params must be a TetherParams, got {type(self.params).__name__}")
+        self.scenario = get_scenario(scenario)
+        self.scenario.check_fits(self.params)
+        self.reward_config = reward if reward is not None else RewardConfig()
+        if not isinstance(self.reward_config, RewardConfig):
+            raise ValueError(f"reward must be a RewardConfig, got {type(self.reward_config).__name__}")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
+        self.render_mode = render_mode
+        self.max_episode_steps = self.params.max_episode_steps
+        self.action_space = action_space()  # type: ignore[assignment]
+        self.observation_space = observation_space(self.params)  # type: ignore[assignment]
+
+        self._kernel = KernelArgs.build(self.params, self.reward_config)
+        self._step_args = self._kernel.step_args()
+        self._observe_args = self._kernel.observe_args()
+        self._buf = TaskBuffers(1)
+        self._active = np.ones(1, dtype=np.bool_)
+        self._state = np.zeros((1, 6))
+        self._state[0, 4] = self.params.nominal_length
+        self._steps = 0
+        self._time = 0.0
+        self._needs_reset = True
+        self._history: deque[tuple[float, float, float, float]] = deque(maxlen=2000)
+        self._spec_checked = False
+
+    # -- gymnasium API -------------------------------------------------------------------------
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[npt.NDArray[np.float32], dict[str, Any]]:
+        super().reset(seed=seed)
+        self._check_spec()
+        if options is not None and not isinstance(options, dict):
+            raise ValueError(f"options must be a dict or None, got {type(options).__name__}")
+        if options and "initial_state" in options and options["initial_state"] is not None:
+            initial = parse_initial_state(options["initial_state"], self.params)
+        else:
+            initial = sample_initial_state(self.np_random, self.scenario, self.params)
+        self._state[0] = initial
+        self._steps = 0
+        self._time = 0.0
+        self._needs_reset = False
+        b = self._buf
+        _observe_batch(
+            self._state, self._active, *self._observe_args,
+            b.obs, b.roll_energy, b.pitch_energy, b.roll_amplitude, b.pitch_amplitude, b.length_error, b.captured,
+        )  # fmt: skip
+        b.min_tension[0] = self._tension_at_rest()
+        b.length_accel[0] = 0.0
+        b.event[0] = 0
+        self._history.clear()
+        self._record()
+        return b.obs[0].copy(), self._info()
+
+    def step(self, action: npt.ArrayLike) -> tuple[npt.NDArray[np.float32], SupportsFloat, bool, bool, dict[str, Any]]:
+        if self._needs_reset:
+            raise RuntimeError("call reset() before step() (and after an episode ends)")
+        act = check_action(action)
+        b = self._buf
+        _step_batch(
+            self._state, act, self._active, *self._step_args,
+            b.gain, b.offset, b.obs, b.cost, b.min_tension, b.length_accel, b.event, b.elapsed,
+            b.roll_energy, b.pitch_energy, b.roll_amplitude, b.pitch_amplitude, b.length_error, b.captured,
+        )  # fmt: skip
+        self._steps += 1
+        event = int(b.event[0])
+        self._time += float(b.elapsed[0]) if event else self.params.control_interval
+        terminated = event != 0
+        truncated = not terminated and self._steps >= self.max_episode_steps
+        if terminated:
+            reward = -(1.0 + (self.max_episode_steps - self._steps))
+        else:
+            reward = -float(b.cost[0])
+        self._needs_reset = terminated or truncated
+        if self.render_mode is not None:
+            self._record()
+        return b.obs[0].copy(), reward, terminated, truncated, self._info()
+
+    def render(self) -> npt.NDArray[np.uint8] | None:
+        if self.render_mode is None:
+            gym.logger.warn(
+                'render() called without a render_mode; use gym.make("TetherLibration-v0", render_mode="rgb_array")'
+            )
+            return None
+        from tether_env.rendering import render_frame
+
+        return render_frame(self.state, self.params, list(self._history))
+
+    # -- helpers -------------------------------------------------------------------------------
+
+    @property
+    def state(self) -> TetherState:
+        """The physical state, SI units."""
+        s = self._state[0]
+        return TetherState(float(s[0]), float(s[1]), float(s[2]), float(s[3]), float(s[4]), float(s[5]))
+
+    @property
+    def elapsed_steps(self) -> int:
+        """Control steps taken in this episode."""
+        return self._steps
+
+    def _tension_at_rest(self) -> float:
+        from tether_env.dynamics import tension_per_mass
+
+        s = self._state[0]
+        return float(tension_per_mass(s[0], s[1], s[2], s[3], s[4], 0.0, self.params.orbit_rate))
+
+    def _info(self) -> dict[str, Any]:
+        b = self._buf
+        return {
+            "tension": float(b.min_tension[0]),
+            "length_accel": float(b.length_accel[0]),
+            "time": self._time,
+            "roll_energy": float(b.roll_energy[0]),
+            "pitch_energy": float(b.pitch_energy[0]),
+            "roll_amplitude": float(b.roll_amplitude[0]),
+            "pitch_amplitude": float(b.pitch_amplitude[0]),
+            "length_error": float(b.length_error[0]),
+            "captured": bool(b.captured[0]),
+            "termination_reason": termination_reason(b.event[0]),
+        }
+
+    def _record(self) -> None:
+        s = self._state[0]
+        self._history.append((self._time, float(s[2]), float(s[0]), float(s[4])))
+
+    def _check_spec(self) -> None:
+        if self._spec_checked:
+            return
+        self._spec_checked = True
+        spec = self.spec
+        if spec is not None and spec.max_episode_steps is not None and spec.max_episode_steps != self.max_episode_steps:
+            raise ValueError(
+                f"gym.make's max_episode_steps={spec.max_episode_steps} disagrees with the env's horizon of "
+                f"{self.max_episode_steps} steps ({self.params.horizon_orbits} orbits of "
+                f"{self.params.control_interval} s steps); pass max_episode_steps=params.max_episode_steps"
+            )
+
+
+def observation_to_state(obs: npt.ArrayLike, params: TetherParams) -> TetherState:
+    """Invert the observation scaling: SI state from an observation (or a batch)."""
+    arr = np.asarray(obs, dtype=np.float64)
+    if arr.shape[-1] != 6:
+        raise ValueError(f"observation must have 6 components on its last axis, got shape {arr.shape}")
+    from tether_env.task import OBS_ANGLE_SCALE, OBS_LENGTH_RATE_SCALE, OBS_LENGTH_SCALE
+
+    omega = params.orbit_rate
+    return TetherState(
+        theta=arr[..., 0] * OBS_ANGLE_SCALE,
+        theta_dot=arr[..., 1] * math.sqrt(3.0) * omega * OBS_ANGLE_SCALE,
+        phi=arr[..., 2] * OBS_ANGLE_SCALE,
+        phi_dot=arr[..., 3] * 2.0 * omega * OBS_ANGLE_SCALE,
+        length=params.nominal_length + arr[..., 4] * OBS_LENGTH_SCALE,
+        length_dot=arr[..., 5] * OBS_LENGTH_RATE_SCALE,
+    )

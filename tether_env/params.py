@@ -1,0 +1,251 @@
+"""Physical, hardware and episode parameters, as frozen dataclasses with units.
+
+Nothing here imports gymnasium: the dynamics, the baselines and analysis code
+use these parameters directly.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+#: Standard gravitational parameter of the Earth (m^3/s^2), WGS-84.
+EARTH_MU = 3.986004418e14
+#: Equatorial radius of the Earth (m), WGS-84.
+EARTH_RADIUS = 6_378_137.0
+#: 600 nautical miles (m); the altitude of the note's simulations.
+NOTE_ALTITUDE = 600 * 1852.0
+
+
+def _require(condition: bool, message: str) -> None:
+    if not condition:
+        raise ValueError(message)
+
+
+def _require_finite(obj: object) -> None:
+    for f in fields(obj):  # type: ignore[arg-type]
+        value = getattr(obj, f.name)
+        if isinstance(value, bool):
+            continue
+        if isinstance(value, (int, float)) and not math.isfinite(value):
+            raise ValueError(f"{type(obj).__name__}.{f.name} must be finite, got {value!r}")
+
+
+@dataclass(frozen=True)
+class TetherParams:
+    """Parameters of the tethered end mass, the reel hardware and the episode.
+
+    The defaults describe the note's case: a 1-km tether from a satellite in a
+    circular orbit 600 nmi up.  The hardware limits are those an engineer would
+    put on such a station; they are the same for every policy.
+    """
+
+    altitude: float = NOTE_ALTITUDE
+    """Altitude of the circular orbit of the attachment point (m)."""
+    earth_mu: float = EARTH_MU
+    """Gravitational parameter of the Earth (m^3/s^2)."""
+    earth_radius: float = EARTH_RADIUS
+    """Radius of the Earth used with ``altitude`` (m)."""
+    nominal_length: float = 1000.0
+    """Desired station-keeping tether length (m)."""
+    deploy_accel_coeff: float = 2.25
+    """c in the deployment limit Lddot <= c * omega^2 * L (-).  The tether goes
+    slack at zero libration when Lddot reaches 3 omega^2 L; the note's 2.25
+    keeps tension positive for librations up to 20 deg in pitch and roll."""
+    brake_accel_limit: float = 0.1
+    """Largest length deceleration the reel brake/motor can apply, |Lddot| for
+    Lddot < 0 (m/s^2).  0.1 m/s^2 nulls the fastest rates the yo-yo profiles use
+    (about 0.7 m/s for a 100-m stroke) in 7 s, short against the 3,200-s roll
+    period, and is about 50 times the deployment limit at 1 km."""
+    min_length: float = 500.0
+    """Hard lower length stop (m).  Reeling below it ends the episode."""
+    max_length: float = 1500.0
+    """Hard upper length stop: the tether stored on the reel (m)."""
+    angle_limit: float = math.pi / 3
+    """|pitch| or |roll| beyond this ends the episode (rad).  60 deg is far
+    outside the gravity-gradient libration regime the model describes."""
+    control_interval: float = 10.0
+    """Time between actions; the action is held over it (s)."""
+    physics_substep: float = 1.0
+    """Largest RK4 substep inside one control interval (s)."""
+    horizon_orbits: float = 12.0
+    """Episode length in orbit periods; reaching it truncates the episode."""
+    capture_roll_amplitude: float = 0.01
+    """Capture bound on the roll equivalent amplitude (rad); the note's
+    desired residual angle phi_m."""
+    capture_pitch_amplitude: float = 0.01
+    """Capture bound on the pitch equivalent amplitude (rad)."""
+    capture_length_error: float = 2.0
+    """Capture bound on |L - nominal_length| (m)."""
+
+    def __post_init__(self) -> None:
+        _require_finite(self)
+        _require(self.altitude > 0, f"altitude must be > 0 m, got {self.altitude}")
+        _require(self.earth_mu > 0, f"earth_mu must be > 0, got {self.earth_mu}")
+        _require(self.earth_radius > 0, f"earth_radius must be > 0, got {self.earth_radius}")
+        _require(
+            0 < self.min_length < self.nominal_length < self.max_length,
+            "lengths must satisfy 0 < min_length < nominal_length < max_length, got "
+            f"{self.min_length}, {self.nominal_length}, {self.max_length}",
+        )
+        _require(
+            0 < self.deploy_accel_coeff < 3,
+            "deploy_accel_coeff must be in (0, 3): at 3 the tether is slack even with no "
+            f"libration, got {self.deploy_accel_coeff}",
+        )
+        _require(
+            self.brake_accel_limit > 0,
+            f"brake_accel_limit must be > 0 m/s^2, got {self.brake_accel_limit}",
+        )
+        _require(
+            0 < self.angle_limit < math.pi / 2,
+            f"angle_limit must be in (0, pi/2) rad, got {self.angle_limit}",
+        )
+        _require(self.control_interval > 0, "control_interval must be > 0 s")
+        _require(self.physics_substep > 0, "physics_substep must be > 0 s")
+        _require(self.horizon_orbits > 0, "horizon_orbits must be > 0")
+        _require(self.capture_roll_amplitude > 0, "capture_roll_amplitude must be > 0 rad")
+        _require(self.capture_pitch_amplitude > 0, "capture_pitch_amplitude must be > 0 rad")
+        _require(self.capture_length_error > 0, "capture_length_error must be > 0 m")
+        _require(
+            self.min_length < self.nominal_length - self.capture_length_error
+            and self.nominal_length + self.capture_length_error < self.max_length,
+            "the capture length band must lie inside the length stops",
+        )
+        _require(
+            self.max_episode_steps >= 1,
+            "horizon_orbits is shorter than one control interval",
+        )
+
+    @property
+    def orbit_radius(self) -> float:
+        """Radius of the circular orbit (m)."""
+        return self.earth_radius + self.altitude
+
+    @property
+    def orbit_rate(self) -> float:
+        """Orbital angular rate omega (rad/s)."""
+        return math.sqrt(self.earth_mu / self.orbit_radius**3)
+
+    @property
+    def orbit_period(self) -> float:
+        """Orbit period 2 pi / omega (s)."""
+        return 2 * math.pi / self.orbit_rate
+
+    @property
+    def substeps_per_step(self) -> int:
+        """Number of equal RK4 substeps per control interval."""
+        return max(1, math.ceil(self.control_interval / self.physics_substep - 1e-9))
+
+    @property
+    def max_episode_steps(self) -> int:
+        """Number of control steps in the horizon."""
+        return math.ceil(self.horizon_orbits * self.orbit_period / self.control_interval - 1e-9)
+
+    @property
+    def deploy_accel_gain(self) -> float:
+        """c * omega^2: the deployment limit per metre of tether (1/s^2)."""
+        return self.deploy_accel_coeff * self.orbit_rate**2
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """Distribution of initial librations.
+
+    Roll and pitch start on their linear modes, phi = A cos(psi),
+    phi_dot = -2 omega A sin(psi) (pitch with sqrt(3) omega), with amplitude A
+    and phase psi drawn uniformly; the tether starts at rest at a uniformly
+    drawn length.
+    """
+
+    name: str = "paper"
+    """Label used in logs and results."""
+    roll_amplitude_min: float = 0.0
+    """Smallest initial roll amplitude (rad)."""
+    roll_amplitude_max: float = 0.2
+    """Largest initial roll amplitude (rad)."""
+    pitch_amplitude_min: float = 0.0
+    """Smallest initial pitch amplitude (rad)."""
+    pitch_amplitude_max: float = 0.1
+    """Largest initial pitch amplitude (rad)."""
+    length_min: float = 900.0
+    """Shortest initial length (m)."""
+    length_max: float = 1100.0
+    """Longest initial length (m)."""
+
+    def __post_init__(self) -> None:
+        _require_finite(self)
+        _require(
+            0 <= self.roll_amplitude_min <= self.roll_amplitude_max < math.pi / 2,
+            "roll amplitudes must satisfy 0 <= min <= max < pi/2",
+        )
+        _require(
+            0 <= self.pitch_amplitude_min <= self.pitch_amplitude_max < math.pi / 2,
+            "pitch amplitudes must satisfy 0 <= min <= max < pi/2",
+        )
+        _require(0 < self.length_min <= self.length_max, "lengths must satisfy 0 < min <= max")
+
+    def check_fits(self, params: TetherParams) -> None:
+        """Raise ValueError if this scenario can start outside the hard limits."""
+        _require(
+            params.min_length < self.length_min and self.length_max < params.max_length,
+            f"scenario {self.name!r} initial lengths [{self.length_min}, {self.length_max}] m "
+            f"are not inside the length stops ({params.min_length}, {params.max_length}) m",
+        )
+        _require(
+            max(self.roll_amplitude_max, self.pitch_amplitude_max) < params.angle_limit,
+            f"scenario {self.name!r} amplitudes reach the angle limit {params.angle_limit} rad",
+        )
+
+
+#: The named scenarios of initial librations.
+SCENARIOS: dict[str, Scenario] = {
+    "paper": Scenario(name="paper", roll_amplitude_max=0.2, pitch_amplitude_max=0.1),
+    "hard": Scenario(name="hard", roll_amplitude_max=0.35, pitch_amplitude_max=0.35),
+}
+
+
+def get_scenario(scenario: str | Scenario) -> Scenario:
+    """Look a scenario up by name, or pass a :class:`Scenario` through."""
+    if isinstance(scenario, Scenario):
+        return scenario
+    if isinstance(scenario, str) and scenario in SCENARIOS:
+        return SCENARIOS[scenario]
+    raise ValueError(f"unknown scenario {scenario!r}; choose one of {sorted(SCENARIOS)}")
+
+
+@dataclass(frozen=True)
+class RewardConfig:
+    """Weights of the dense reward.
+
+    Each step pays ``-cost * control_interval / 60 s`` where
+    ``cost = min(1, roll_weight * A_roll / amplitude_scale
+    + pitch_weight * A_pitch / amplitude_scale
+    + length_weight * |L - L_nom| / length_scale + effort_weight * action^2)``.
+    A termination charges the largest per-step cost for every step left in the
+    horizon, so ending an episode never pays better than staying in it.
+    """
+
+    roll_weight: float = 0.5
+    """Weight of the roll equivalent amplitude (-)."""
+    pitch_weight: float = 0.3
+    """Weight of the pitch equivalent amplitude (-)."""
+    length_weight: float = 0.2
+    """Weight of the length error (-)."""
+    effort_weight: float = 0.0
+    """Weight of the squared normalized action (-)."""
+    amplitude_scale: float = 0.2
+    """Amplitude that costs one weight unit (rad)."""
+    length_scale: float = 100.0
+    """Length error that costs one weight unit (m)."""
+
+    def __post_init__(self) -> None:
+        _require_finite(self)
+        for name in ("roll_weight", "pitch_weight", "length_weight", "effort_weight"):
+            _require(getattr(self, name) >= 0, f"RewardConfig.{name} must be >= 0")
+        _require(self.amplitude_scale > 0, "RewardConfig.amplitude_scale must be > 0 rad")
+        _require(self.length_scale > 0, "RewardConfig.length_scale must be > 0 m")
+
+
+#: Control steps in the default horizon (used for the registration).
+DEFAULT_MAX_EPISODE_STEPS: int = TetherParams().max_episode_steps

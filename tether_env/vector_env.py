@@ -1,0 +1,203 @@
+"""Native batched version of :class:`~tether_env.env.TetherLibrationEnv`."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+from gymnasium.utils import seeding
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from tether_env.dynamics import EVENT_NAMES, TetherState, tension_per_mass
+from tether_env.env import action_space, check_action, observation_space
+from tether_env.params import RewardConfig, Scenario, TetherParams, get_scenario
+from tether_env.task import (
+    KernelArgs,
+    TaskBuffers,
+    _observe_batch,
+    _step_batch,
+    parse_initial_state,
+    sample_initial_state,
+)
+
+_REASONS = np.array([EVENT_NAMES[k] for k in sorted(EVENT_NAMES)], dtype=object)
+
+
+class TetherLibrationVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np.float32], npt.NDArray[Any]]):
+    """``num_envs`` copies of ``TetherLibration-v0`` stepped in one compiled call.
+
+    Same spaces, dynamics, reward and termination as the single env (the same
+    kernels run both).  Autoreset follows Gymnasium's ``NEXT_STEP`` mode: the
+    step after a sub-env terminates or truncates resets it, ignores its
+    action and returns its first observation with reward 0 and both flags
+    False.  Sub-env ``i`` is seeded with ``seed + i`` on ``reset(seed=seed)``
+    and draws its later initial states from its own generator, so it matches
+    a single env reset with ``seed + i`` step for step.
+
+    ``info`` holds one array per single-env key, each with the usual
+    ``"_key"`` mask (all True).  ``reset(options={"initial_state": {...}})``
+    takes scalars or sequences of ``num_envs`` values per field.
+    """
+
+    metadata: dict[str, Any] = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
+
+    def __init__(
+        self,
+        num_envs: int = 1,
+        params: TetherParams | None = None,
+        scenario: str | Scenario = "paper",
+        reward: RewardConfig | None = None,
+        render_mode: str | None = None,
+        max_episode_steps: int | None = None,
+    ) -> None:
+        if not isinstance(num_envs, (int, np.integer)) or isinstance(num_envs, bool) or num_envs < 1:
+            raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
+        if render_mode is not None:
+            raise ValueError("the vector env does not render; render a single TetherLibration-v0 env instead")
+        self.num_envs = int(num_envs)
+        self.params = params if params is not None else TetherParams()
+        if not isinstance(self.params, TetherParams):
+            raise ValueError(f"params must be a TetherParams, got {type(self.params).__name__}")
+        self.scenario = get_scenario(scenario)
+        self.scenario.check_fits(self.params)
+        self.reward_config = reward if reward is not None else RewardConfig()
+        if not isinstance(self.reward_config, RewardConfig):
+            raise ValueError(f"reward must be a RewardConfig, got {type(self.reward_config).__name__}")
+        self.max_episode_steps = self.params.max_episode_steps
+        if max_episode_steps is not None and max_episode_steps != self.max_episode_steps:
+            raise ValueError(
+                f"max_episode_steps={max_episode_steps} disagrees with the horizon of {self.max_episode_steps} "
+                "steps set by params (horizon_orbits, control_interval)"
+            )
+        self.render_mode = None
+
+        self.single_action_space = action_space()
+        self.single_observation_space = observation_space(self.params)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+
+        n = self.num_envs
+        kernel = KernelArgs.build(self.params, self.reward_config)
+        self._step_args = kernel.step_args()
+        self._observe_args = kernel.observe_args()
+        self._buf = TaskBuffers(n)
+        self._state = np.zeros((n, 6))
+        self._state[:, 4] = self.params.nominal_length
+        self._steps = np.zeros(n, dtype=np.int64)
+        self._time = np.zeros(n)
+        self._prev_done = np.zeros(n, dtype=np.bool_)
+        self._all = np.ones(n, dtype=np.bool_)
+        self._rngs: list[np.random.Generator] = [seeding.np_random(None)[0] for _ in range(n)]
+        self._has_reset = False
+
+    # -- gymnasium API -------------------------------------------------------------------------
+
+    def reset(
+        self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[npt.NDArray[np.float32], dict[str, Any]]:
+        n = self.num_envs
+        if seed is None:
+            seeds: list[int | None] = [None] * n
+        elif isinstance(seed, (int, np.integer)):
+            seeds = [int(seed) + i for i in range(n)]
+        else:
+            seeds = list(seed)
+            if len(seeds) != n:
+                raise ValueError(f"seed list must have {n} entries, got {len(seeds)}")
+        if seed is not None:
+            self._rngs = [seeding.np_random(s)[0] for s in seeds]
+            self._np_random, self._np_random_seed = seeding.np_random(seeds[0])
+        if options is not None and not isinstance(options, dict):
+            raise ValueError(f"options must be a dict or None, got {type(options).__name__}")
+        if options and options.get("initial_state") is not None:
+            self._state[:] = parse_initial_state(options["initial_state"], self.params, n)
+        else:
+            for i in range(n):
+                self._state[i] = sample_initial_state(self._rngs[i], self.scenario, self.params)
+        self._steps[:] = 0
+        self._time[:] = 0.0
+        self._prev_done[:] = False
+        self._has_reset = True
+        b = self._buf
+        b.length_accel[:] = 0.0
+        b.event[:] = 0
+        self._observe(self._all)
+        return b.obs.copy(), self._info()
+
+    def step(
+        self, actions: npt.ArrayLike
+    ) -> tuple[
+        npt.NDArray[np.float32], npt.NDArray[np.float64], npt.NDArray[np.bool_], npt.NDArray[np.bool_], dict[str, Any]
+    ]:
+        if not self._has_reset:
+            raise RuntimeError("call reset() before step()")
+        act = check_action(actions, self.num_envs)
+        b = self._buf
+        resetting = self._prev_done.copy()
+        stepping = ~resetting
+        _step_batch(
+            self._state, act, stepping, *self._step_args,
+            b.gain, b.offset, b.obs, b.cost, b.min_tension, b.length_accel, b.event, b.elapsed,
+            b.roll_energy, b.pitch_energy, b.roll_amplitude, b.pitch_amplitude, b.length_error, b.captured,
+        )  # fmt: skip
+        self._steps[stepping] += 1
+        terminated = (b.event != 0) & stepping
+        self._time[stepping] += np.where(terminated[stepping], b.elapsed[stepping], self.params.control_interval)
+        truncated = stepping & ~terminated & (self._steps >= self.max_episode_steps)
+        reward = np.where(terminated, -(1.0 + (self.max_episode_steps - self._steps)), -b.cost)
+
+        if resetting.any():
+            for i in np.flatnonzero(resetting):
+                self._state[i] = sample_initial_state(self._rngs[i], self.scenario, self.params)
+            self._steps[resetting] = 0
+            self._time[resetting] = 0.0
+            b.length_accel[resetting] = 0.0
+            b.event[resetting] = 0
+            reward[resetting] = 0.0
+            self._observe(resetting)
+
+        self._prev_done = terminated | truncated
+        return b.obs.copy(), reward.astype(np.float64), terminated, truncated, self._info()
+
+    # -- helpers -------------------------------------------------------------------------------
+
+    @property
+    def state(self) -> TetherState:
+        """The physical state of every sub-env, arrays of shape (num_envs,), SI units."""
+        s = self._state.copy()
+        return TetherState(*(s[:, i] for i in range(6)))
+
+    @property
+    def elapsed_steps(self) -> npt.NDArray[np.int64]:
+        """Control steps taken in each sub-env's current episode."""
+        return self._steps.copy()
+
+    def _observe(self, mask: npt.NDArray[np.bool_]) -> None:
+        b = self._buf
+        _observe_batch(
+            self._state, mask, *self._observe_args,
+            b.obs, b.roll_energy, b.pitch_energy, b.roll_amplitude, b.pitch_amplitude, b.length_error, b.captured,
+        )  # fmt: skip
+        s = self._state[mask]
+        b.min_tension[mask] = tension_per_mass(s[:, 0], s[:, 1], s[:, 2], s[:, 3], s[:, 4], 0.0, self.params.orbit_rate)
+
+    def _info(self) -> dict[str, Any]:
+        b = self._buf
+        info: dict[str, Any] = {
+            "tension": b.min_tension.copy(),
+            "length_accel": b.length_accel.copy(),
+            "time": self._time.copy(),
+            "roll_energy": b.roll_energy.copy(),
+            "pitch_energy": b.pitch_energy.copy(),
+            "roll_amplitude": b.roll_amplitude.copy(),
+            "pitch_amplitude": b.pitch_amplitude.copy(),
+            "length_error": b.length_error.copy(),
+            "captured": b.captured.copy(),
+            "termination_reason": _REASONS[b.event],
+        }
+        mask = np.ones(self.num_envs, dtype=np.bool_)
+        for key in list(info):
+            info["_" + key] = mask
+        return info
