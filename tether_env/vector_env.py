@@ -29,10 +29,15 @@ class TetherLibrationVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np
     """``num_envs`` copies of ``TetherLibration-v0`` stepped in one compiled call.
 
     Same spaces, dynamics, reward and termination as the single env (the same
-    kernels run both).  Autoreset follows Gymnasium's ``NEXT_STEP`` mode: the
-    step after a sub-env terminates or truncates resets it, ignores its
-    action and returns its first observation with reward 0 and both flags
-    False.  Sub-env ``i`` is seeded with ``seed + i`` on ``reset(seed=seed)``
+    kernels run both).  Autoreset follows Gymnasium's ``NEXT_STEP`` mode by
+    default: the step after a sub-env terminates or truncates resets it,
+    ignores its action and returns its first observation with reward 0 and
+    both flags False.  With ``autoreset_mode=AutoresetMode.SAME_STEP`` a
+    finished sub-env is reset within the same step: the returned observation
+    is the new episode's first, the last one is in ``info["final_obs"]``
+    (object array, ``None`` where not finished) and the last step's info in
+    ``info["final_info"]``, each with its ``"_"`` mask (this is what the
+    Stable-Baselines3 adapter uses).  Sub-env ``i`` is seeded with ``seed + i`` on ``reset(seed=seed)``
     and draws its later initial states from its own generator, so it matches
     a single env reset with ``seed + i`` step for step.
 
@@ -51,7 +56,18 @@ class TetherLibrationVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np
         reward: RewardConfig | None = None,
         render_mode: str | None = None,
         max_episode_steps: int | None = None,
+        autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
     ) -> None:
+        try:
+            mode = AutoresetMode(autoreset_mode)
+        except ValueError:
+            raise ValueError(
+                f"autoreset_mode must be NEXT_STEP or SAME_STEP, got {autoreset_mode!r}"
+            ) from None
+        if mode not in (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP):
+            raise ValueError(f"autoreset_mode must be NEXT_STEP or SAME_STEP, got {mode}")
+        self.autoreset_mode = mode
+        self.metadata = {**type(self).metadata, "autoreset_mode": mode}
         if not isinstance(num_envs, (int, np.integer)) or isinstance(num_envs, bool) or num_envs < 1:
             raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
         if render_mode is not None:
@@ -158,7 +174,27 @@ class TetherLibrationVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np
             reward[resetting] = 0.0
             self._observe(resetting)
 
-        self._prev_done = terminated | truncated
+        done = terminated | truncated
+        if self.autoreset_mode is AutoresetMode.SAME_STEP:
+            if not done.any():
+                return b.obs.copy(), reward.astype(np.float64), terminated, truncated, self._info()
+            step_info = self._info()
+            final_obs = np.full(self.num_envs, None, dtype=object)
+            for i in np.flatnonzero(done):
+                final_obs[i] = b.obs[i].copy()
+                self._state[i] = sample_initial_state(self._rngs[i], self.scenario, self.params)
+            self._steps[done] = 0
+            self._time[done] = 0.0
+            b.length_accel[done] = 0.0
+            b.event[done] = 0
+            self._observe(done)
+            info = self._info()
+            info["final_obs"] = final_obs
+            info["_final_obs"] = done.copy()
+            info["final_info"] = step_info
+            info["_final_info"] = done.copy()
+            return b.obs.copy(), reward.astype(np.float64), terminated, truncated, info
+        self._prev_done = done
         return b.obs.copy(), reward.astype(np.float64), terminated, truncated, self._info()
 
     # -- helpers -------------------------------------------------------------------------------

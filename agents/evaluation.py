@@ -1,0 +1,303 @@
+"""Run any policy over a seeded batch of episodes and measure it.
+
+The metrics are defined once, here:
+
+* **capture time**: the earliest time from which the roll and pitch
+  equivalent amplitudes (``info["roll_amplitude"]``, ``info["pitch_amplitude"]``,
+  from the energy metric of Eq. 12a) and the length error all stay inside the
+  capture bounds (0.01 rad, 0.01 rad, 2 m by default) until the end of the
+  episode.  An episode that is not inside the bounds at its end has no
+  capture time.
+* **success**: captured before the horizon with no termination.
+* ``capture_time_orbits``: median and 90th percentile over *all* episodes,
+  counting a failure as never captured (infinite), so a policy cannot look
+  faster by failing the hard cases; the mean is over successful episodes.
+* ``tension_violations``: episodes ended by negative tension.
+* ``tether_travel_m``: total reeled distance, the sum of |delta L| over the
+  control steps (exact for a monotone stroke within a step), mean per episode.
+
+Episode ``i`` of a batch with seed ``s`` starts from the initial state a
+single env reset with ``seed=s + i`` draws, so every policy evaluated with the
+same seed sees the same initial librations.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import numpy as np
+import numpy.typing as npt
+
+from tether_env import RewardConfig, Scenario, TetherLibrationVectorEnv, TetherParams, get_scenario
+from tether_env.dynamics import pitch_amplitude, roll_amplitude
+
+
+class Policy(Protocol):
+    """Anything with Stable-Baselines3's prediction interface."""
+
+    def predict(
+        self,
+        observation: np.ndarray,
+        state: Any = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = True,
+    ) -> tuple[np.ndarray, Any]: ...
+
+
+TRACE_KEYS = ("time", "theta", "phi", "length", "tension", "action", "length_accel")
+
+
+@dataclass
+class EpisodeRecord:
+    """Outcome of one episode."""
+
+    index: int
+    """Position in the batch; the env was seeded with ``seed + index``."""
+    initial_state: dict[str, float]
+    """Initial physical state (SI units)."""
+    initial_roll_amplitude: float
+    """Equivalent roll amplitude at the start (rad)."""
+    initial_pitch_amplitude: float
+    """Equivalent pitch amplitude at the start (rad)."""
+    success: bool
+    capture_time_orbits: float | None
+    """None when not captured."""
+    termination_reason: str
+    """'' when the episode reached the horizon."""
+    steps: int
+    min_tension: float
+    """Lowest tension per unit mass over the episode (N/kg)."""
+    final_roll_amplitude: float
+    final_pitch_amplitude: float
+    final_length_error: float
+    tether_travel_m: float
+
+    def to_dict(self) -> dict[str, Any]:
+        return dict(self.__dict__)
+
+
+@dataclass
+class EvaluationResult:
+    """Per-episode records, the aggregate metrics and one recorded trajectory."""
+
+    policy: str
+    scenario: str
+    seed: int
+    episodes: list[EpisodeRecord]
+    orbit_period: float
+    trace: dict[str, npt.NDArray[np.float64]] = field(default_factory=dict)
+    trace_index: int = 0
+
+    def summary(self) -> dict[str, Any]:
+        return summarize(self.episodes)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "policy": self.policy,
+            "scenario": self.scenario,
+            "seed": self.seed,
+            **self.summary(),
+            "episodes": [e.to_dict() for e in self.episodes],
+        }
+
+
+def _stats(values: list[float]) -> dict[str, float | None]:
+    # "inverted_cdf" picks an observed value, so an infinite (failed) episode never
+    # enters an interpolation: the statistic is either a real capture time or None.
+    arr = np.asarray(values, dtype=np.float64)
+    return {
+        "median": _finite_or_none(float(np.quantile(arr, 0.5, method="inverted_cdf"))) if values else None,
+        "p90": _finite_or_none(float(np.quantile(arr, 0.9, method="inverted_cdf"))) if values else None,
+    }
+
+
+def _finite_or_none(x: float) -> float | None:
+    return x if math.isfinite(x) else None
+
+
+def summarize(episodes: list[EpisodeRecord]) -> dict[str, Any]:
+    """The aggregate metrics of ``results.json`` (see the module docstring)."""
+    n = len(episodes)
+    if n == 0:
+        raise ValueError("no episodes to summarize")
+    captures = [e.capture_time_orbits if e.success and e.capture_time_orbits is not None else math.inf for e in episodes]
+    successes = [c for c in captures if math.isfinite(c)]
+    stats = _stats(captures)
+    reasons: dict[str, int] = {}
+    for e in episodes:
+        if e.termination_reason:
+            reasons[e.termination_reason] = reasons.get(e.termination_reason, 0) + 1
+    return {
+        "n_episodes": n,
+        "success_rate": len(successes) / n,
+        "capture_time_orbits": {
+            "median": stats["median"],
+            "p90": stats["p90"],
+            "mean": float(np.mean(successes)) if successes else None,
+        },
+        "tension_violations": reasons.get("tension", 0),
+        "terminations": reasons,
+        "min_tension": float(min(e.min_tension for e in episodes)),
+        "final_roll_amplitude": float(np.median([e.final_roll_amplitude for e in episodes])),
+        "final_pitch_amplitude": float(np.median([e.final_pitch_amplitude for e in episodes])),
+        "final_length_error": float(np.median([abs(e.final_length_error) for e in episodes])),
+        "tether_travel_m": float(np.mean([e.tether_travel_m for e in episodes])),
+    }
+
+
+def evaluate_policy(
+    policy: Policy,
+    *,
+    n_episodes: int,
+    seed: int,
+    scenario: str | Scenario = "paper",
+    params: TetherParams | None = None,
+    reward: RewardConfig | None = None,
+    policy_name: str = "policy",
+    batch_size: int = 1000,
+    trace_index: int = 0,
+    progress: Callable[[int], None] | None = None,
+) -> EvaluationResult:
+    """Run ``n_episodes`` episodes of ``policy`` in batches of the vector env.
+
+    ``progress`` is called with the number of control steps done in each
+    batch step (for a progress bar).  Interrupting (Ctrl-C) raises
+    :class:`PartialEvaluation` carrying the episodes finished so far.
+    """
+    if n_episodes < 1:
+        raise ValueError(f"n_episodes must be >= 1, got {n_episodes}")
+    scen = get_scenario(scenario)
+    params = params or TetherParams()
+    episodes: list[EpisodeRecord] = []
+    trace: dict[str, npt.NDArray[np.float64]] = {}
+    try:
+        for start in range(0, n_episodes, batch_size):
+            count = min(batch_size, n_episodes - start)
+            want_trace = start <= trace_index < start + count
+            batch, batch_trace = _run_batch(
+                policy,
+                count=count,
+                seed=seed + start,
+                index_offset=start,
+                scenario=scen,
+                params=params,
+                reward=reward,
+                trace_at=trace_index - start if want_trace else None,
+                progress=progress,
+            )
+            episodes.extend(batch)
+            if want_trace:
+                trace = batch_trace
+    except KeyboardInterrupt:
+        raise PartialEvaluation(
+            EvaluationResult(policy_name, scen.name, seed, episodes, params.orbit_period, trace, trace_index)
+        ) from None
+    return EvaluationResult(policy_name, scen.name, seed, episodes, params.orbit_period, trace, trace_index)
+
+
+class PartialEvaluation(KeyboardInterrupt):
+    """Raised on Ctrl-C during an evaluation; ``.result`` holds the finished episodes."""
+
+    def __init__(self, result: EvaluationResult) -> None:
+        super().__init__("evaluation interrupted")
+        self.result = result
+
+
+def _run_batch(
+    policy: Policy,
+    *,
+    count: int,
+    seed: int,
+    index_offset: int,
+    scenario: Scenario,
+    params: TetherParams,
+    reward: RewardConfig | None,
+    trace_at: int | None,
+    progress: Callable[[int], None] | None,
+) -> tuple[list[EpisodeRecord], dict[str, npt.NDArray[np.float64]]]:
+    env = TetherLibrationVectorEnv(num_envs=count, params=params, scenario=scenario, reward=reward)
+    obs, info = env.reset(seed=seed)
+    omega = params.orbit_rate
+    initial = env.state
+    horizon = env.max_episode_steps
+    running = np.ones(count, dtype=np.bool_)
+    steps = np.zeros(count, dtype=np.int64)
+    # Index of the last step at which the capture bounds did NOT hold (-1: held from the start).
+    last_outside = np.where(info["captured"], -1, 0).astype(np.int64)
+    min_tension = info["tension"].copy()
+    travel = np.zeros(count)
+    reasons = np.full(count, "", dtype=object)
+    final_roll = info["roll_amplitude"].copy()
+    final_pitch = info["pitch_amplitude"].copy()
+    final_len = info["length_error"].copy()
+    length_prev = initial.length.copy()
+    trace_rows: list[list[float]] = []
+    if trace_at is not None:
+        s = env.state
+        trace_rows.append(
+            [0.0, s.theta[trace_at], s.phi[trace_at], s.length[trace_at], info["tension"][trace_at], 0.0, 0.0]
+        )
+    episode_start = np.ones(count, dtype=np.bool_)
+    state: Any = None
+    for k in range(1, horizon + 1):
+        actions, state = policy.predict(obs, state=state, episode_start=episode_start, deterministic=True)
+        episode_start = np.zeros(count, dtype=np.bool_)
+        actions = np.asarray(actions, dtype=np.float64).reshape(count, 1)
+        obs, _, terminated, truncated, info = env.step(actions)
+        live = running
+        s = env.state
+        steps[live] = k
+        min_tension[live] = np.minimum(min_tension[live], info["tension"][live])
+        travel[live] += np.abs(s.length[live] - length_prev[live])
+        length_prev = s.length.copy()
+        outside = live & ~info["captured"]
+        last_outside[outside] = k
+        final_roll[live] = info["roll_amplitude"][live]
+        final_pitch[live] = info["pitch_amplitude"][live]
+        final_len[live] = info["length_error"][live]
+        reasons[live & terminated] = info["termination_reason"][live & terminated]
+        if trace_at is not None and running[trace_at]:
+            i = trace_at
+            trace_rows.append(
+                [info["time"][i], s.theta[i], s.phi[i], s.length[i], info["tension"][i], float(actions[i, 0]),
+                 info["length_accel"][i]]
+            )  # fmt: skip
+        running = running & ~(terminated | truncated)
+        if progress is not None:
+            progress(int(live.sum()))
+        if not running.any():
+            break
+
+    dt_orbits = params.control_interval / params.orbit_period
+    records = []
+    for i in range(count):
+        terminated_i = bool(reasons[i])
+        captured_at_end = last_outside[i] < steps[i]
+        success = (not terminated_i) and captured_at_end
+        capture = float((last_outside[i] + 1) * dt_orbits) if success else None
+        state0 = {name: float(getattr(initial, name)[i]) for name in initial._fields}
+        records.append(
+            EpisodeRecord(
+                index=index_offset + i,
+                initial_state=state0,
+                initial_roll_amplitude=float(roll_amplitude(state0["phi"], state0["phi_dot"], omega)),
+                initial_pitch_amplitude=float(pitch_amplitude(state0["theta"], state0["theta_dot"], omega)),
+                success=bool(success),
+                capture_time_orbits=capture,
+                termination_reason=str(reasons[i]),
+                steps=int(steps[i]),
+                min_tension=float(min_tension[i]),
+                final_roll_amplitude=float(final_roll[i]),
+                final_pitch_amplitude=float(final_pitch[i]),
+                final_length_error=float(final_len[i]),
+                tether_travel_m=float(travel[i]),
+            )
+        )
+    trace: dict[str, npt.NDArray[np.float64]] = {}
+    if trace_rows:
+        arr = np.asarray(trace_rows, dtype=np.float64)
+        trace = {key: arr[:, j] for j, key in enumerate(TRACE_KEYS)}
+    return records, trace

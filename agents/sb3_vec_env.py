@@ -1,0 +1,148 @@
+"""Stable-Baselines3 ``VecEnv`` over the native batched environment.
+
+SB3 cannot take a Gymnasium ``VectorEnv``; this adapter drives
+:class:`~tether_env.TetherLibrationVectorEnv` (all sub-envs in one compiled
+call) in its ``SAME_STEP`` autoreset mode and speaks SB3's protocol: ``dones``
+merges terminated and truncated, ``info["TimeLimit.truncated"]`` marks horizon
+truncations (SB3 bootstraps those and not terminations), and
+``info["terminal_observation"]`` carries the last observation of a finished
+episode.  An optional agent-side action map turns the policy's output into
+the environment's normalized command; the environment clips and enforces its
+limits either way.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import numpy.typing as npt
+from gymnasium.vector import AutoresetMode
+from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvObs, VecEnvStepReturn
+
+from tether_env import RewardConfig, Scenario, TetherLibrationVectorEnv, TetherParams
+
+ACTION_MAPS = ("direct", "symmetric")
+
+
+def map_action(policy_action: npt.NDArray[Any], action_map: str, params: TetherParams) -> npt.NDArray[np.float64]:
+    """Map a policy output in [-1, 1] to the environment's normalized command.
+
+    ``"direct"``: unchanged.  ``"symmetric"``: the negative half is scaled so
+    that -1 commands the same magnitude as the deployment limit at the
+    nominal length, ``-c omega^2 L_nom``, instead of the reel's full braking
+    limit (about 47 times larger); a learning agent then explores both
+    directions at the same physical scale.  The environment's limits are the
+    same under both maps.
+    """
+    u = np.clip(np.asarray(policy_action, dtype=np.float64), -1.0, 1.0)
+    if action_map == "direct":
+        return u
+    if action_map == "symmetric":
+        scale = params.deploy_accel_gain * params.nominal_length / params.brake_accel_limit
+        return np.where(u < 0.0, u * scale, u)
+    raise ValueError(f"unknown action_map {action_map!r}; choose one of {ACTION_MAPS}")
+
+
+class TetherSB3VecEnv(VecEnv):
+    """SB3 vectorized environment of ``num_envs`` tether systems stepped together."""
+
+    def __init__(
+        self,
+        num_envs: int,
+        params: TetherParams | None = None,
+        scenario: str | Scenario = "paper",
+        reward: RewardConfig | None = None,
+        action_map: str = "direct",
+    ) -> None:
+        if action_map not in ACTION_MAPS:
+            raise ValueError(f"unknown action_map {action_map!r}; choose one of {ACTION_MAPS}")
+        self.venv = TetherLibrationVectorEnv(
+            num_envs=num_envs,
+            params=params,
+            scenario=scenario,
+            reward=reward,
+            autoreset_mode=AutoresetMode.SAME_STEP,
+        )
+        self.params = self.venv.params
+        self.action_map = action_map
+        self.render_mode = None
+        super().__init__(num_envs, self.venv.single_observation_space, self.venv.single_action_space)
+        self._actions: npt.NDArray[np.float64] = np.zeros((num_envs, 1))
+        self._returns = np.zeros(num_envs)
+        self._lengths = np.zeros(num_envs, dtype=np.int64)
+
+    # -- VecEnv protocol -----------------------------------------------------------------------
+
+    def reset(self) -> VecEnvObs:
+        seeds = self._seeds
+        seed_arg: list[int | None] | None = None if all(s is None for s in seeds) else list(seeds)
+        options = self._options[0] if self._options and self._options[0] else None
+        obs, info = self.venv.reset(seed=seed_arg, options=options)
+        self.reset_infos = self._split_info(info)
+        self._reset_seeds()
+        self._reset_options()
+        self._returns[:] = 0.0
+        self._lengths[:] = 0
+        return obs
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self._actions = map_action(np.asarray(actions).reshape(self.num_envs, 1), self.action_map, self.params)
+
+    def step_wait(self) -> VecEnvStepReturn:
+        obs, reward, terminated, truncated, info = self.venv.step(self._actions)
+        dones = terminated | truncated
+        self._returns += reward
+        self._lengths += 1
+        step_info = info.get("final_info", info) if dones.any() else info
+        infos = self._split_info(step_info)
+        for i in np.flatnonzero(dones):
+            infos[i]["terminal_observation"] = info["final_obs"][i]
+            infos[i]["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
+            infos[i]["episode"] = {"r": float(self._returns[i]), "l": int(self._lengths[i]), "t": 0.0}
+            self._returns[i] = 0.0
+            self._lengths[i] = 0
+        for i in np.flatnonzero(~dones):
+            infos[i]["TimeLimit.truncated"] = False
+        return obs, reward.astype(np.float32), dones, infos
+
+    def close(self) -> None:
+        self.venv.close()
+
+    def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
+        if attr_name == "render_mode":
+            return [None for _ in self._indices(indices)]
+        value = getattr(self.venv, attr_name)
+        return [value for _ in self._indices(indices)]
+
+    def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
+        raise AttributeError("the batched tether env shares one set of attributes; set them at construction")
+
+    def env_method(self, method_name: str, *method_args: Any, indices: VecEnvIndices = None, **method_kwargs: Any) -> list[Any]:
+        raise AttributeError(f"env_method({method_name!r}) is not supported by the batched tether env")
+
+    def env_is_wrapped(self, wrapper_class: type[gym.Wrapper], indices: VecEnvIndices = None) -> list[bool]:
+        return [False for _ in self._indices(indices)]
+
+    def get_images(self) -> Sequence[np.ndarray | None]:
+        return [None for _ in range(self.num_envs)]
+
+    # -- helpers -------------------------------------------------------------------------------
+
+    def _indices(self, indices: VecEnvIndices) -> Iterable[int]:
+        if indices is None:
+            return range(self.num_envs)
+        if isinstance(indices, int):
+            return [indices]
+        return list(indices)
+
+    def _split_info(self, info: dict[str, Any]) -> list[dict[str, Any]]:
+        keys = [k for k in info if not k.startswith("_") and k not in ("final_obs", "final_info")]
+        columns = {k: info[k] for k in keys}
+        return [{k: _item(columns[k][i]) for k in keys} for i in range(self.num_envs)]
+
+
+def _item(value: Any) -> Any:
+    return value.item() if isinstance(value, np.generic) else value
