@@ -123,7 +123,9 @@ def summarize(episodes: list[EpisodeRecord]) -> dict[str, Any]:
     n = len(episodes)
     if n == 0:
         raise ValueError("no episodes to summarize")
-    captures = [e.capture_time_orbits if e.success and e.capture_time_orbits is not None else math.inf for e in episodes]
+    captures = [
+        e.capture_time_orbits if e.success and e.capture_time_orbits is not None else math.inf for e in episodes
+    ]
     successes = [c for c in captures if math.isfinite(c)]
     stats = _stats(captures)
     reasons: dict[str, int] = {}
