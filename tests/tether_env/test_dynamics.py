@@ -317,8 +317,11 @@ def test_roll_momentum_conserved_across_fast_deployment() -> None:
     # the restoring torque over the stroke centred on phi = 0 is ~2e-4 of the momentum
     assert np.max(np.abs(momentum - momentum[0])) <= 1e-3 * abs(momentum[0])
     assert s.phi_dot[-1] / phi_dot0 == pytest.approx(1 / 1.1**2, rel=1e-3)  # "10% longer, ~20% slower"
-    torque = -s.length**2 * ((OMEGA + s.theta_dot) ** 2 + 3 * OMEGA**2 * np.cos(s.theta) ** 2) * np.sin(s.phi) * np.cos(
-        s.phi
+    torque = (
+        -(s.length**2)
+        * ((OMEGA + s.theta_dot) ** 2 + 3 * OMEGA**2 * np.cos(s.theta) ** 2)
+        * np.sin(s.phi)
+        * np.cos(s.phi)
     )
     impulse = cumulative_simpson(torque, h)
     np.testing.assert_allclose(momentum[::2] - momentum[0], impulse, rtol=0, atol=1e-9 * abs(momentum[0]))
@@ -428,7 +431,7 @@ def test_tension_matches_newton_in_orbiting_frame(case: str) -> None:
 
 def test_tension_check_is_sensitive_to_the_pitch_convention() -> None:
     """Measuring theta against the orbital rate breaks Newton's law: the check sees frame conventions."""
-    state0, gain, offset = TENSION_CASES["free libration"]
+    state0 = TENSION_CASES["free libration"][0]
     traj = trajectory(state0, 300.0, sample=1.0)
     force, u = newton_specific_force(traj, 1.0, pitch_sign=-1.0)
     tension = -np.einsum("ij,ij->i", force, u)
@@ -441,7 +444,8 @@ def test_tension_at_rest_and_slack_threshold() -> None:
     length = np.array([600.0, 1000.0, 1400.0])
     at_rest = tension_per_mass(0.0, 0.0, 0.0, 0.0, length, 0.0, OMEGA)
     np.testing.assert_allclose(at_rest, 3 * OMEGA**2 * length, rtol=1e-14)
-    np.testing.assert_allclose(tension_per_mass(0.0, 0.0, 0.0, 0.0, length, 3 * OMEGA**2 * length, OMEGA), 0.0, atol=1e-18)
+    at_limit = tension_per_mass(0.0, 0.0, 0.0, 0.0, length, 3 * OMEGA**2 * length, OMEGA)
+    np.testing.assert_allclose(at_limit, 0.0, atol=1e-18)
     # The note's c = 2.25 keeps T > 0 at rest for pitch and roll of about 20 deg together: the exact
     # limit of cos^2(a) (1 + 3 cos^2(a)) - 1 > c is a = 19.6 deg (pitch alone 30 deg, roll alone 25.7 deg).
     c = TetherParams().deploy_accel_coeff
@@ -491,7 +495,7 @@ def test_linearized_accelerations_agree_to_second_order() -> None:
 def test_orbit_rate_at_600_nmi_matches_kepler() -> None:
     a = EARTH_RADIUS + NOTE_ALTITUDE
     kepler_period = 2 * math.pi * math.sqrt(a**3 / EARTH_MU)
-    assert NOTE_ALTITUDE == pytest.approx(1_111_200.0)
+    assert math.isclose(NOTE_ALTITUDE, 1_111_200.0)
     assert 2 * math.pi / orbit_rate(NOTE_ALTITUDE) == pytest.approx(kepler_period, rel=1e-12)
     assert TetherParams().orbit_period == pytest.approx(kepler_period, rel=1e-12)
     assert kepler_period == pytest.approx(6450.0, abs=5.0)  # the note says "about 6400 s"
