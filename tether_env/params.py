@@ -7,6 +7,7 @@ use these parameters directly.
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass, fields
 
 #: Standard gravitational parameter of the Earth (m^3/s^2), WGS-84.
@@ -23,11 +24,14 @@ def _require(condition: bool, message: str) -> None:
 
 
 def _require_finite(obj: object) -> None:
+    """Every field annotated ``float`` must hold a finite real number (not a bool, str or None)."""
     for f in fields(obj):  # type: ignore[arg-type]
-        value = getattr(obj, f.name)
-        if isinstance(value, bool):
+        if f.type not in ("float", float):
             continue
-        if isinstance(value, (int, float)) and not math.isfinite(value):
+        value = getattr(obj, f.name)
+        if isinstance(value, bool) or not isinstance(value, numbers.Real):
+            raise ValueError(f"{type(obj).__name__}.{f.name} must be a real number, got {value!r}")
+        if not math.isfinite(value):
             raise ValueError(f"{type(obj).__name__}.{f.name} must be finite, got {value!r}")
 
 
@@ -51,7 +55,8 @@ class TetherParams:
     deploy_accel_coeff: float = 2.25
     """c in the deployment limit Lddot <= c * omega^2 * L (-).  The tether goes
     slack at zero libration when Lddot reaches 3 omega^2 L; the note's 2.25
-    keeps tension positive for librations up to 20 deg in pitch and roll."""
+    keeps tension positive for librations up to about 20 deg in pitch and roll
+    together (at rest at equal angles the exact limit is 19.6 deg)."""
     brake_accel_limit: float = 0.1
     """Largest length deceleration the reel brake/motor can apply, |Lddot| for
     Lddot < 0 (m/s^2).  0.1 m/s^2 nulls the fastest rates the yo-yo profiles use
