@@ -221,12 +221,15 @@ def get_scenario(scenario: str | Scenario) -> Scenario:
 
 @dataclass(frozen=True)
 class RewardConfig:
-    """Weights of the dense reward.
+    """Weights and shape of the dense reward.
 
-    Each step pays ``-cost * control_interval / 60 s`` where
-    ``cost = min(1, roll_weight * A_roll / amplitude_scale
-    + pitch_weight * A_pitch / amplitude_scale
-    + length_weight * |L - L_nom| / length_scale + effort_weight * action^2)``.
+    Each step pays ``-cost`` where ``cost = min(1, roll_weight * f(A_roll)
+    + pitch_weight * f(A_pitch) + length_weight * f(|L - L_nom|)
+    + effort_weight * action^2)``.  With ``shape="linear"``, f(x) = x / scale
+    (``amplitude_scale`` for the angles, ``length_scale`` for the length);
+    with ``shape="log"``, f(x) = log(1 + x / bound) / log(1 + scale / bound)
+    with the capture bound of that quantity (still 1 at the scale, but steep
+    near capture, so the last centimetres of amplitude still pay).
     A termination charges the largest per-step cost for every step left in the
     horizon, so ending an episode never pays better than staying in it.
     """
@@ -243,6 +246,8 @@ class RewardConfig:
     """Amplitude that costs one weight unit (rad)."""
     length_scale: float = 100.0
     """Length error that costs one weight unit (m)."""
+    shape: str = "linear"
+    """"linear" or "log" (see above)."""
 
     def __post_init__(self) -> None:
         _require_finite(self)
@@ -250,6 +255,7 @@ class RewardConfig:
             _require(getattr(self, name) >= 0, f"RewardConfig.{name} must be >= 0")
         _require(self.amplitude_scale > 0, "RewardConfig.amplitude_scale must be > 0 rad")
         _require(self.length_scale > 0, "RewardConfig.length_scale must be > 0 m")
+        _require(self.shape in ("linear", "log"), f"RewardConfig.shape must be 'linear' or 'log', got {self.shape!r}")
 
 
 #: Control steps in the default horizon (used for the registration).

@@ -58,6 +58,7 @@ class KernelArgs:
     w_effort: float
     amplitude_scale: float
     length_scale: float
+    log_shape: bool
 
     @classmethod
     def build(cls, params: TetherParams, reward: RewardConfig) -> KernelArgs:
@@ -81,6 +82,7 @@ class KernelArgs:
             w_effort=reward.effort_weight,
             amplitude_scale=reward.amplitude_scale,
             length_scale=reward.length_scale,
+            log_shape=reward.shape == "log",
         )
 
     def observe_args(self) -> tuple[float, ...]:
@@ -106,6 +108,7 @@ class KernelArgs:
             self.w_effort,
             self.amplitude_scale,
             self.length_scale,
+            self.log_shape,
         )
 
 
@@ -195,6 +198,7 @@ def _step_batch(
     w_effort: float,
     amplitude_scale: float,
     length_scale: float,
+    log_shape: bool,
     gain: FloatArray,
     offset: FloatArray,
     obs: npt.NDArray[np.float32],
@@ -261,12 +265,16 @@ def _step_batch(
     for i in range(n):
         if not active[i]:
             continue
-        c = (
-            w_roll * roll_amp[i] / amplitude_scale
-            + w_pitch * pitch_amp[i] / amplitude_scale
-            + w_length * abs(length_error[i]) / length_scale
-            + w_effort * action[i] * action[i]
-        )
+        if log_shape:
+            # log(1 + x / bound) / log(1 + scale / bound): 1 at the scale, steep near the capture bound.
+            roll_term = math.log1p(roll_amp[i] / cap_roll) / math.log1p(amplitude_scale / cap_roll)
+            pitch_term = math.log1p(pitch_amp[i] / cap_pitch) / math.log1p(amplitude_scale / cap_pitch)
+            length_term = math.log1p(abs(length_error[i]) / cap_length) / math.log1p(length_scale / cap_length)
+        else:
+            roll_term = roll_amp[i] / amplitude_scale
+            pitch_term = pitch_amp[i] / amplitude_scale
+            length_term = abs(length_error[i]) / length_scale
+        c = w_roll * roll_term + w_pitch * pitch_term + w_length * length_term + w_effort * action[i] * action[i]
         cost[i] = min(1.0, c)
 
 
