@@ -170,7 +170,11 @@ class TetherLibrationEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32
     ``gym.make("TetherLibration-v0", params=TetherParams(...), scenario="paper",
     reward=RewardConfig(...), render_mode=None)``.  If ``params`` changes the
     horizon or the control interval, pass ``max_episode_steps=params.max_episode_steps``
-    to ``gym.make`` too (the env checks it).
+    to ``gym.make`` too: otherwise gym.make's ``TimeLimit`` stays at the registered
+    7,741 steps and cuts a longer horizon short.  The env cannot see that wrapper
+    (gymnasium 1.x gives the unwrapped env a spec with ``max_episode_steps=None``),
+    so it only truncates at its own horizon; ``gym.make_vec`` passes the value on
+    and the vector env raises ValueError on a mismatch.
 
     ## Version History
 

@@ -31,9 +31,11 @@ def render_frame(
     ax_angles = fig.add_axes((0.6, 0.55, 0.37, 0.38))
     ax_length = fig.add_axes((0.6, 0.1, 0.37, 0.38))
 
-    # Tether unit vector in (velocity, normal, -radial) after pitch then roll rotations.
+    # Tether unit vector in (velocity, normal, -radial) after pitch then roll rotations.  Pitch is
+    # positive in the sense of the orbital rate (radial towards velocity, see the Newton check in
+    # tests/tether_env/test_dynamics.py), so a positive pitch swings a hanging end mass backwards.
     theta, phi = state.theta, state.phi
-    along = math.sin(theta) * math.cos(phi)
+    along = -math.sin(theta) * math.cos(phi)
     cross = math.sin(phi)
     down = math.cos(theta) * math.cos(phi)
     for ax, horiz, title in ((ax_plane, along, "in-plane (pitch)"), (ax_roll, cross, "out-of-plane (roll)")):
