@@ -15,6 +15,11 @@ The metrics are defined once, here:
 * ``tension_violations``: episodes ended by negative tension.
 * ``tether_travel_m``: total reeled distance, the sum of |delta L| over the
   control steps (exact for a monotone stroke within a step), mean per episode.
+* ``final_roll_amplitude``, ``final_pitch_amplitude`` (rad) and
+  ``final_length_error`` (|L - L_nom|, m): at the episode's last step, median
+  over episodes; ``min_tension``: the lowest tension per unit mass (N/kg) over
+  all substeps of all episodes.
+* ``mean_return``: the environment's (unnormalized) return, mean per episode.
 
 Episode ``i`` of a batch with seed ``s`` starts from the initial state a
 single env reset with ``seed=s + i`` draws, so every policy evaluated with the
@@ -74,6 +79,8 @@ class EpisodeRecord:
     final_pitch_amplitude: float
     final_length_error: float
     tether_travel_m: float
+    episode_return: float = 0.0
+    """Sum of the environment's rewards over the episode."""
 
     def to_dict(self) -> dict[str, Any]:
         return dict(self.__dict__)
@@ -147,6 +154,7 @@ def summarize(episodes: list[EpisodeRecord]) -> dict[str, Any]:
         "final_pitch_amplitude": float(np.median([e.final_pitch_amplitude for e in episodes])),
         "final_length_error": float(np.median([abs(e.final_length_error) for e in episodes])),
         "tether_travel_m": float(np.mean([e.tether_travel_m for e in episodes])),
+        "mean_return": float(np.mean([e.episode_return for e in episodes])),
     }
 
 
@@ -231,6 +239,7 @@ def _run_batch(
     last_outside = np.where(info["captured"], -1, 0).astype(np.int64)
     min_tension = info["tension"].copy()
     travel = np.zeros(count)
+    returns = np.zeros(count)
     reasons = np.full(count, "", dtype=object)
     final_roll = info["roll_amplitude"].copy()
     final_pitch = info["pitch_amplitude"].copy()
@@ -248,8 +257,9 @@ def _run_batch(
         actions, state = policy.predict(obs, state=state, episode_start=episode_start, deterministic=True)
         episode_start = np.zeros(count, dtype=np.bool_)
         actions = np.asarray(actions, dtype=np.float64).reshape(count, 1)
-        obs, _, terminated, truncated, info = env.step(actions)
+        obs, reward_k, terminated, truncated, info = env.step(actions)
         live = running
+        returns[live] += reward_k[live]
         s = env.state
         steps[live] = k
         min_tension[live] = np.minimum(min_tension[live], info["tension"][live])
@@ -296,6 +306,7 @@ def _run_batch(
                 final_pitch_amplitude=float(final_pitch[i]),
                 final_length_error=float(final_len[i]),
                 tether_travel_m=float(travel[i]),
+                episode_return=float(returns[i]),
             )
         )
     trace: dict[str, npt.NDArray[np.float64]] = {}

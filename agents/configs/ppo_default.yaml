@@ -1,0 +1,42 @@
+# Shipped PPO configuration: `tether-rl train` with no options trains with this file,
+# and it is the one that produced agents/models/ppo_default/.
+# Every key is a field of agents.config.TrainConfig (see its docstrings).
+# A file given with `--config` is laid over this one: keys it leaves out keep these values.
+
+# -- run
+total_timesteps: 3_000_000
+seed: 0
+n_envs: 32
+scenario: paper
+action_map: symmetric      # "direct" or "symmetric"
+torch_threads: 1
+
+# -- PPO (Stable-Baselines3)
+n_steps: 512
+batch_size: 2048
+n_epochs: 5
+gamma: 0.999
+gae_lambda: 0.98
+learning_rate: 3.0e-4
+clip_range: 0.2
+ent_coef: 0.0
+vf_coef: 0.5
+max_grad_norm: 0.5
+net_arch: [64, 64]
+log_std_init: -1.0
+
+# -- normalization (VecNormalize, saved with the model)
+normalize_obs: false       # observations are already O(1)
+normalize_reward: true
+clip_reward: 10.0          # clip of the normalized reward (also caps the termination penalty)
+
+# -- evaluation on the fixed validation set, and checkpoints
+eval_every: 250_000
+eval_episodes: 100
+eval_seed: 900_000
+checkpoint_every: 500_000
+
+# -- overrides of tether_env.TetherParams fields (e.g. control_interval: 10.0)
+env: {}
+# -- overrides of tether_env.RewardConfig fields (e.g. effort_weight: 0.01)
+reward: {}
