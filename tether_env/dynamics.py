@@ -32,13 +32,19 @@ import numpy.typing as npt
 
 try:  # numba is a hard dependency; the fallback keeps the equations usable without it.
     import numba
+    from numba.extending import register_jitable
 
     _njit: Any = numba.njit(cache=True, fastmath=False, nogil=True)
+    #: Plain Python for Python callers, inlined when called from compiled code.
+    _jitable: Any = register_jitable
     HAVE_NUMBA = True
 except ImportError:  # pragma: no cover - exercised only without numba
     HAVE_NUMBA = False
 
     def _njit(func: Any) -> Any:
+        return func
+
+    def _jitable(func: Any) -> Any:
         return func
 
 
@@ -88,9 +94,62 @@ def orbit_rate(altitude: float, earth_mu: float = 3.986004418e14, earth_radius: 
 
 
 # ---------------------------------------------------------------------------
-# The equations, written once.  np.sin and friends work on floats and arrays
-# in Python and compile to scalar code under numba.
+# The equations, written once, in terms of the sines and cosines of the two
+# angles (the batched integrator reuses them between RK4 stages).  They are
+# plain arithmetic, so they work on floats and arrays in Python and compile
+# to scalar code under numba.
 # ---------------------------------------------------------------------------
+
+
+@_jitable
+def accelerations_from_trig(
+    sin_theta: ArrayLike,
+    cos_theta: ArrayLike,
+    sin_phi: ArrayLike,
+    cos_phi: ArrayLike,
+    theta_dot: ArrayLike,
+    phi_dot: ArrayLike,
+    length: ArrayLike,
+    length_dot: ArrayLike,
+    orbit_rate: float,
+) -> tuple[Any, Any]:
+    """Eqs. (1)-(2) given sin and cos of theta and phi (rad/s^2)."""
+    inertial_pitch_rate = orbit_rate + theta_dot
+    gravity = 3.0 * orbit_rate * orbit_rate
+    theta_ddot = (
+        -2.0 * length_dot * inertial_pitch_rate / length
+        + 2.0 * inertial_pitch_rate * phi_dot * sin_phi / cos_phi
+        - gravity * sin_theta * cos_theta
+    )
+    phi_ddot = (
+        -2.0 * length_dot * phi_dot / length
+        - inertial_pitch_rate * inertial_pitch_rate * sin_phi * cos_phi
+        - gravity * cos_theta * cos_theta * sin_phi * cos_phi
+    )
+    return theta_ddot, phi_ddot
+
+
+@_jitable
+def tension_from_trig(
+    cos_theta: ArrayLike,
+    cos_phi: ArrayLike,
+    theta_dot: ArrayLike,
+    phi_dot: ArrayLike,
+    length: ArrayLike,
+    length_accel: ArrayLike,
+    orbit_rate: float,
+) -> Any:
+    """Eq. (3) given cos theta and cos phi (N/kg = m/s^2)."""
+    inertial_pitch_rate = orbit_rate + theta_dot
+    return (
+        length
+        * (
+            phi_dot * phi_dot
+            + inertial_pitch_rate * inertial_pitch_rate * cos_phi * cos_phi
+            + orbit_rate * orbit_rate * (3.0 * cos_theta * cos_theta * cos_phi * cos_phi - 1.0)
+        )
+        - length_accel
+    )
 
 
 def libration_accelerations(
@@ -103,22 +162,9 @@ def libration_accelerations(
     orbit_rate: float,
 ) -> tuple[Any, Any]:
     """Pitch and roll accelerations of Eqs. (1)-(2) (rad/s^2)."""
-    inertial_pitch_rate = orbit_rate + theta_dot
-    sin_phi = np.sin(phi)
-    cos_phi = np.cos(phi)
-    cos_theta = np.cos(theta)
-    gravity = 3.0 * orbit_rate * orbit_rate
-    theta_ddot = (
-        -2.0 * length_dot * inertial_pitch_rate / length
-        + 2.0 * inertial_pitch_rate * phi_dot * sin_phi / cos_phi
-        - gravity * np.sin(theta) * cos_theta
+    return accelerations_from_trig(
+        np.sin(theta), np.cos(theta), np.sin(phi), np.cos(phi), theta_dot, phi_dot, length, length_dot, orbit_rate
     )
-    phi_ddot = (
-        -2.0 * length_dot * phi_dot / length
-        - inertial_pitch_rate * inertial_pitch_rate * sin_phi * cos_phi
-        - gravity * cos_theta * cos_theta * sin_phi * cos_phi
-    )
-    return theta_ddot, phi_ddot
 
 
 def tension_per_mass(
@@ -131,18 +177,7 @@ def tension_per_mass(
     orbit_rate: float,
 ) -> Any:
     """Tether tension per unit end mass, Eq. (3) (N/kg = m/s^2)."""
-    inertial_pitch_rate = orbit_rate + theta_dot
-    cos_phi = np.cos(phi)
-    cos_theta = np.cos(theta)
-    return (
-        length
-        * (
-            phi_dot * phi_dot
-            + inertial_pitch_rate * inertial_pitch_rate * cos_phi * cos_phi
-            + orbit_rate * orbit_rate * (3.0 * cos_theta * cos_theta * cos_phi * cos_phi - 1.0)
-        )
-        - length_accel
-    )
+    return tension_from_trig(np.cos(theta), np.cos(phi), theta_dot, phi_dot, length, length_accel, orbit_rate)
 
 
 def linearized_accelerations(
@@ -256,13 +291,20 @@ def _rk4_substep(
     phi_dot: float,
     length: float,
     length_dot: float,
+    sin_theta: float,
+    cos_theta: float,
+    sin_phi: float,
+    cos_phi: float,
     gain: float,
     offset: float,
     omega: float,
     dt: float,
 ) -> tuple[float, float, float, float, float, float]:
+    """One classical RK4 step; sin/cos of the starting angles come from the caller (who has them)."""
     # Stage 1
-    a1, b1 = _accel_jit(theta, theta_dot, phi, phi_dot, length, length_dot, omega)
+    a1, b1 = accelerations_from_trig(
+        sin_theta, cos_theta, sin_phi, cos_phi, theta_dot, phi_dot, length, length_dot, omega
+    )
     c1 = gain * length + offset
     h = 0.5 * dt
     # Stage 2
@@ -274,7 +316,7 @@ def _rk4_substep(
         length + h * length_dot,
         length_dot + h * c1,
     )
-    a2, b2 = _accel_jit(t2, td2, p2, pd2, l2, ld2, omega)
+    a2, b2 = accelerations_from_trig(math.sin(t2), math.cos(t2), math.sin(p2), math.cos(p2), td2, pd2, l2, ld2, omega)
     c2 = gain * l2 + offset
     # Stage 3
     t3, td3, p3, pd3, l3, ld3 = (
@@ -285,7 +327,7 @@ def _rk4_substep(
         length + h * ld2,
         length_dot + h * c2,
     )
-    a3, b3 = _accel_jit(t3, td3, p3, pd3, l3, ld3, omega)
+    a3, b3 = accelerations_from_trig(math.sin(t3), math.cos(t3), math.sin(p3), math.cos(p3), td3, pd3, l3, ld3, omega)
     c3 = gain * l3 + offset
     # Stage 4
     t4, td4, p4, pd4, l4, ld4 = (
@@ -296,7 +338,7 @@ def _rk4_substep(
         length + dt * ld3,
         length_dot + dt * c3,
     )
-    a4, b4 = _accel_jit(t4, td4, p4, pd4, l4, ld4, omega)
+    a4, b4 = accelerations_from_trig(math.sin(t4), math.cos(t4), math.sin(p4), math.cos(p4), td4, pd4, l4, ld4, omega)
     c4 = gain * l4 + offset
     s = dt / 6.0
     return (
@@ -337,7 +379,13 @@ def _integrate_batch(
         length_dot = state[i, 5]
         g = gain[i]
         c = offset[i]
-        tension = _tension_jit(theta, theta_dot, phi, phi_dot, length, g * length + c, omega)
+        # sin/cos of the angles at each substep boundary serve both the tension check there and
+        # the first RK4 stage of the next substep: 4 trig calls per substep saved, same results.
+        sin_theta = math.sin(theta)
+        cos_theta = math.cos(theta)
+        sin_phi = math.sin(phi)
+        cos_phi = math.cos(phi)
+        tension = tension_from_trig(cos_theta, cos_phi, theta_dot, phi_dot, length, g * length + c, omega)
         lowest = tension
         code = 0
         steps_done = 0
@@ -346,10 +394,15 @@ def _integrate_batch(
         else:
             for _ in range(n_substeps):
                 theta, theta_dot, phi, phi_dot, length, length_dot = _rk4_substep(
-                    theta, theta_dot, phi, phi_dot, length, length_dot, g, c, omega, dt
-                )
+                    theta, theta_dot, phi, phi_dot, length, length_dot,
+                    sin_theta, cos_theta, sin_phi, cos_phi, g, c, omega, dt,
+                )  # fmt: skip
                 steps_done += 1
-                tension = _tension_jit(theta, theta_dot, phi, phi_dot, length, g * length + c, omega)
+                sin_theta = math.sin(theta)
+                cos_theta = math.cos(theta)
+                sin_phi = math.sin(phi)
+                cos_phi = math.cos(phi)
+                tension = tension_from_trig(cos_theta, cos_phi, theta_dot, phi_dot, length, g * length + c, omega)
                 if tension < lowest:
                     lowest = tension
                 if tension < tension_floor:
