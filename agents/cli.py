@@ -34,6 +34,23 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_reproduce(args: argparse.Namespace) -> int:
+    """Reproduce the note's figures and claims with the yo-yo law (baselines.reproduce)."""
+    from baselines.reproduce import reproduce
+
+    if args.phases < 1:
+        raise UserError(f"--phases must be a positive integer, got {args.phases}")
+    try:
+        result = reproduce(args.out, n_phases=args.phases, horizon_orbits=args.orbits, fine=not args.no_fine)
+    except (ValueError, OSError) as exc:
+        raise UserError(str(exc)) from None
+    print((args.out / "results.md").read_text())
+    print(
+        f"wrote fig4.png, fig5.png, phase_sweep.png, results.md, results.json to {args.out} in {result['wall_s']:.1f} s"
+    )
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="tether-rl",
@@ -48,6 +65,13 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--orbits", type=_positive_float, default=2.0, help="duration (orbits)")
     sim.add_argument("--plot", type=Path, default=Path("libration.png"), help="PNG to write")
     sim.set_defaults(func=_cmd_simulate)
+
+    rep = sub.add_parser("reproduce", help="reproduce the note's figures and claims with the yo-yo law")
+    rep.add_argument("--out", type=Path, default=Path("reproduce"), help="directory for the PNGs and tables")
+    rep.add_argument("--phases", type=int, default=16, help="runs in the roll phase sweep (1/16 orbit apart)")
+    rep.add_argument("--orbits", type=_positive_float, default=None, help="horizon (orbits; default the env's 12)")
+    rep.add_argument("--no-fine", action="store_true", help="skip the runs at a 1-s control interval")
+    rep.set_defaults(func=_cmd_reproduce)
     return parser
 
 

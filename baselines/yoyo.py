@@ -192,7 +192,7 @@ _NI = 8
 EVENT_NONE, EVENT_VERTICAL, EVENT_EXTREME = 0, 1, 2
 
 _MAX_BRAKE_STEPS = 256
-_V_EPS = 1e-3  # m/s: a stroke in its final phase has ended below this length rate
+_V_EPS = 1e-6  # m/s: a stroke in its final phase has ended below this length rate
 
 
 # ---------------------------------------------------------------------------
@@ -295,18 +295,22 @@ def _retract_step(
     u = -length_dot  # speed toward the target
     k2 = k * k
     if phase == _PH_RAMP:
-        # Land on the curve u = k sqrt(L^2 - L_f^2) at the end of this interval, accelerating
-        # toward the target at x <= brake: f(x) = (u + x h)^2 - k^2 ((L - u h - x h^2/2)^2 - L_f^2).
-        p = length - u * h
-        qa = h * h * (1.0 - 0.25 * k2 * h * h)
-        qb = 2.0 * u * h + k2 * p * h * h
-        qc = u * u - k2 * (p * p - target * target)
-        if qc < 0.0 and target < length:
-            fx = qa * brake * brake + qb * brake + qc
-            if fx < 0.0:
+        if target < length and u * u < k2 * (length * length - target * target):
+            # Below the curve u = k sqrt(L^2 - L_f^2): land on it at the end of this interval with the
+            # constant acceleration x toward the target, f(x) = (u + x h)^2 - k^2 ((L - u h - x h^2/2)^2
+            # - L_f^2) = 0.  x > brake: ramp at the brake limit and try again next interval; x < 0 (the
+            # curve is reached by coasting): the needed slowing is a fraction of (f omega)^2 L.
+            p = length - u * h
+            qa = h * h * (1.0 - 0.25 * k2 * h * h)
+            qb = 2.0 * u * h + k2 * p * h * h
+            qc = u * u - k2 * (p * p - target * target)
+            if qa * brake * brake + qb * brake + qc < 0.0:
                 return -1.0, _PH_RAMP, False
-            x = (-qb + math.sqrt(qb * qb - 4.0 * qa * qc)) / (2.0 * qa)
-            return -x / brake, _PH_CURVE, False
+            x = (-qb + math.sqrt(max(qb * qb - 4.0 * qa * qc, 0.0))) / (2.0 * qa)
+            if x >= 0.0:
+                return -x / brake, _PH_CURVE, False
+            l_mid = length - 0.5 * u * h
+            return min(a_dep, -x / (gain * l_mid)), _PH_CURVE, False
         phase = _PH_CURVE
     # On the curve: slowed by the commanded acceleration, the last interval by the fraction of it
     # that brings the rate to zero.
@@ -488,6 +492,12 @@ def _yoyo_batch(
                     new_kind = STROKE_LENGTH
                     imem[i, _I_LSTAGE] = 1
 
+        if new_kind == STROKE_NONE and abs(length_dot) > _V_EPS:
+            # Between manoeuvres, null any residual length rate (brake, or the tension-safe pull).
+            if length_dot > 0.0:
+                action = -min(1.0, length_dot / (h * brake))
+            else:
+                action = min(a_dep, -length_dot / (h * gain * length))
         if new_kind != STROKE_NONE:
             imem[i, _I_STROKE] = new_kind
             fmem[i, _F_TARGET] = new_target
