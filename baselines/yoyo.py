@@ -192,6 +192,7 @@ _NI = 8
 EVENT_NONE, EVENT_VERTICAL, EVENT_EXTREME = 0, 1, 2
 
 _MAX_BRAKE_STEPS = 256
+_RESTROKE = 0.25  # m: a stroke found at rest this far short of its target starts over
 _V_EPS = 1e-6  # m/s: a stroke in its final phase has ended below this length rate
 
 
@@ -240,6 +241,8 @@ def _deploy_step(
     u = length_dot
     d = target - length
     k2 = k * k
+    if phase == _PH_TERMINAL and u <= _V_EPS and d > _RESTROKE:
+        phase = _PH_ACCEL  # at rest well short of the target (an action was not applied): start over
     if phase == _PH_ACCEL:
         # Would one more interval at the commanded acceleration still leave a landing?
         ch = math.cosh(k * h)
@@ -294,6 +297,8 @@ def _retract_step(
     """One interval of a retraction toward ``target`` < length: (action, phase, finished)."""
     u = -length_dot  # speed toward the target
     k2 = k * k
+    if phase == _PH_CURVE and u <= _V_EPS and length - target > _RESTROKE:
+        phase = _PH_RAMP  # at rest well short of the target (an action was not applied): start over
     if phase == _PH_RAMP:
         if target < length and u * u < k2 * (length * length - target * target):
             # Below the curve u = k sqrt(L^2 - L_f^2): land on it at the end of this interval with the
