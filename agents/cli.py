@@ -52,7 +52,9 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    from agents.commands import OneLineArgumentParser, add_commands
+
+    parser = OneLineArgumentParser(
         prog="tether-rl",
         description="Damp tethered-satellite librations by reeling: environment, yo-yo law and PPO.",
     )
@@ -72,12 +74,15 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--orbits", type=_positive_float, default=None, help="horizon (orbits; default the env's 12)")
     rep.add_argument("--no-fine", action="store_true", help="skip the runs at a 1-s control interval")
     rep.set_defaults(func=_cmd_reproduce)
+
+    add_commands(sub)  # train, evaluate, benchmark
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    args.argv = ["tether-rl", *(sys.argv[1:] if argv is None else argv)]
     try:
         return int(args.func(args))
     except UserError as exc:

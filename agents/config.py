@@ -251,6 +251,11 @@ def default_config() -> TrainConfig:
     return load_config(DEFAULT_CONFIG_PATH)
 
 
+def env_params(overrides: Mapping[str, Any]) -> TetherParams:
+    """:class:`~tether_env.TetherParams` with ``overrides`` (names checked, values validated)."""
+    return _build(TetherParams, overrides, "env")
+
+
 # -- validation helpers ------------------------------------------------------------------------
 
 _INT_FIELDS = {

@@ -33,7 +33,7 @@ from gymnasium import spaces
 
 from agents.errors import UserError
 from agents.sb3_vec_env import ACTION_MAPS, map_action
-from tether_env import RewardConfig, TetherLibrationEnv, TetherLibrationVectorEnv, TetherParams
+from tether_env import RewardConfig, TetherParams
 from tether_env.env import action_space, observation_space
 
 if TYPE_CHECKING:
@@ -329,30 +329,45 @@ class LearnedPolicy:
         batch = obs.reshape(1, -1) if single else obs
         if self.normalizer is not None:
             batch = np.asarray(self.normalizer.normalize_obs(batch), dtype=np.float32)
-        raw, _ = self.model.predict(batch, deterministic=deterministic)
+        raw = self._mean_action(batch) if deterministic else None
+        if raw is None:
+            raw, _ = self.model.predict(batch, deterministic=deterministic)
         actions = map_action(np.asarray(raw).reshape(-1, 1), self.action_map, self.params).astype(np.float32)
         return (actions[0] if single else actions), state
 
+    def _mean_action(self, batch: np.ndarray) -> np.ndarray | None:
+        """The Gaussian policy's mean, clipped to the action space: what SB3's
+        deterministic ``predict`` returns, without its per-call overhead."""
+        import torch
+        from stable_baselines3.common.policies import ActorCriticPolicy
+
+        policy = self.model.policy
+        if (
+            not isinstance(policy, ActorCriticPolicy)
+            or policy.squash_output
+            or not isinstance(self.model.action_space, spaces.Box)
+        ):
+            return None
+        with torch.no_grad():
+            features = policy.extract_features(torch.as_tensor(batch), policy.pi_features_extractor)
+            assert isinstance(features, torch.Tensor)
+            mean = policy.action_net(policy.mlp_extractor.forward_actor(features))
+        space = self.model.action_space
+        return np.clip(mean.numpy(), space.low, space.high)
+
 
 class BaselinePolicy:
-    """A scripted baseline built for the batch size it is asked to act on.
+    """A scripted baseline (``baselines.YoYoPolicy`` or ``ZeroPolicy``) under its policy name.
 
-    The baselines keep per-sub-env state sized by the env they are built
-    from; this wrapper builds one from an env of the right size (a single env
-    for one observation, a vector env for a batch) whenever that size changes.
+    Built from the evaluation env (or its parameters); the baselines size
+    their per-sub-env state by the batch they are asked to act on.
     """
 
     def __init__(self, name: str, factory: Callable[[Any], Any], params: TetherParams, env: Any = None) -> None:
         self.name = name
-        self.factory = factory
         self.params = params
-        self._inner: Any = None
-        self._key: tuple[int, int] | None = None
         self.notes: list[str] = []
-        if env is not None:
-            num = getattr(env, "num_envs", None)
-            self._inner = factory(env)
-            self._key = (2, int(num)) if num is not None else (1, 1)
+        self.inner = factory(env if env is not None else params)
 
     def predict(
         self,
@@ -361,19 +376,7 @@ class BaselinePolicy:
         episode_start: np.ndarray | None = None,
         deterministic: bool = True,
     ) -> tuple[np.ndarray, Any]:
-        obs = np.asarray(observation)
-        key = (1, 1) if obs.ndim == 1 else (2, int(obs.shape[0]))
-        if self._inner is None or key != self._key:
-            env: Any
-            if obs.ndim == 1:
-                env = TetherLibrationEnv(params=self.params)
-            else:
-                env = TetherLibrationVectorEnv(num_envs=key[1], params=self.params)
-            self._inner = self.factory(env)
-            self._key = key
-            if episode_start is None:
-                episode_start = np.ones(key[1], dtype=np.bool_) if obs.ndim > 1 else np.ones(1, dtype=np.bool_)
-        actions, new_state = self._inner.predict(
+        actions, new_state = self.inner.predict(
             observation, state=state, episode_start=episode_start, deterministic=deterministic
         )
         return np.asarray(actions, dtype=np.float32), new_state
@@ -412,6 +415,11 @@ def policy_label(spec: str | Path) -> str:
     path = Path(text)
     if path.suffix == ".zip":
         path = path.parent
+    if path.name in ("model", "best_model") or path.parent.name == "checkpoints":
+        # RUN/model, RUN/best_model, RUN/checkpoints/step_N: name the run too
+        run = path.parent.parent if path.parent.name == "checkpoints" else path.parent
+        if run.name:
+            return f"{run.name}/{path.name}"
     return path.name or text
 
 

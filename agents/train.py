@@ -375,6 +375,29 @@ def default_run_dir_for(checkpoint_dir: Path) -> Path | None:
     return None
 
 
+def check_run(config: TrainConfig, out_dir: Path, resume: str | Path | None) -> Path | None:
+    """Check a run can start (ValueError/UserError if not); returns the checkpoint directory to resume."""
+    if resume is None:
+        if (out_dir / RUN_FILE).exists():
+            raise ValueError(
+                f"{out_dir} already holds a run; choose another output directory, or resume one of its checkpoints"
+            )
+        if out_dir.exists() and not out_dir.is_dir():
+            raise ValueError(f"{out_dir} exists and is not a directory")
+        return None
+    stored, resume_dir, done = resume_config(resume)
+    diffs = sorted(k for k, v in config.to_dict().items() if k not in RESUMABLE_CHANGES and stored.to_dict()[k] != v)
+    if diffs:
+        raise ValueError(
+            f"cannot change {diffs} when resuming from {resume_dir}; only {sorted(RESUMABLE_CHANGES)} may change"
+        )
+    if config.total_timesteps <= done:
+        raise ValueError(
+            f"the checkpoint {resume_dir} already has {done} timesteps; ask for more total timesteps than that"
+        )
+    return resume_dir
+
+
 def train(
     config: TrainConfig,
     out_dir: str | Path,
@@ -394,20 +417,7 @@ def train(
     ``interrupted=True``.
     """
     out_dir = Path(out_dir)
-    resume_dir: Path | None = None
-    if resume is not None:
-        stored, resume_dir, done = resume_config(resume)
-        diffs = sorted(
-            k for k, v in config.to_dict().items() if k not in RESUMABLE_CHANGES and stored.to_dict()[k] != v
-        )
-        if diffs:
-            raise ValueError(f"cannot change {diffs} when resuming from {resume_dir}; only {sorted(RESUMABLE_CHANGES)}")
-        if config.total_timesteps <= done:
-            raise ValueError(
-                f"the checkpoint {resume_dir} already has {done} timesteps; ask for more total timesteps than that"
-            )
-    elif (out_dir / RUN_FILE).exists():
-        raise ValueError(f"{out_dir} already holds a run; choose another output directory, or resume a checkpoint")
+    resume_dir = check_run(config, out_dir, resume)
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / "config.yaml").write_text(config.to_yaml())
     cmd = command if isinstance(command, str) else command_line(command)
