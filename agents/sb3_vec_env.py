@@ -22,28 +22,55 @@ import numpy.typing as npt
 from gymnasium.vector import AutoresetMode
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvObs, VecEnvStepReturn
 
-from tether_env import RewardConfig, Scenario, TetherLibrationVectorEnv, TetherParams
+from tether_env import RewardConfig, Scenario, TetherLibrationVectorEnv, TetherParams, observation_to_state
+from tether_env.dynamics import tension_per_mass
 
-ACTION_MAPS = ("direct", "symmetric")
+ACTION_MAPS = ("direct", "symmetric", "safe_symmetric")
+
+#: Share of the static tension (the tension with Lddot = 0) that a
+#: "safe_symmetric" deployment command may use up; the rest is the margin that
+#: covers the tension changes within one held control interval.
+SAFE_TENSION_SHARE = 0.75
 
 
-def map_action(policy_action: npt.NDArray[Any], action_map: str, params: TetherParams) -> npt.NDArray[np.float64]:
+def map_action(
+    policy_action: npt.NDArray[Any],
+    action_map: str,
+    params: TetherParams,
+    observation: npt.NDArray[Any] | None = None,
+) -> npt.NDArray[np.float64]:
     """Map a policy output in [-1, 1] to the environment's normalized command.
 
     ``"direct"``: unchanged.  ``"symmetric"``: the negative half is scaled so
     that -1 commands the same magnitude as the deployment limit at the
     nominal length, ``-c omega^2 L_nom``, instead of the reel's full braking
     limit (about 47 times larger); a learning agent then explores both
-    directions at the same physical scale.  The environment's limits are the
-    same under both maps.
+    directions at the same physical scale.  ``"safe_symmetric"``: as
+    "symmetric", and a deployment command is capped at
+    ``SAFE_TENSION_SHARE`` of the static tension computed from the
+    observation, ``Lddot <= 0.75 * T0/m`` (at zero libration
+    ``T0/m = 3 omega^2 L``, so the cap equals the c = 2.25 limit there and is
+    lower where librations or a pitch rate against the orbit lower the
+    tension).  It needs ``observation``.  The environment's limits are the same
+    under every map; these only shape what the agent asks for.
     """
     u = np.clip(np.asarray(policy_action, dtype=np.float64), -1.0, 1.0)
     if action_map == "direct":
         return u
-    if action_map == "symmetric":
-        scale = params.deploy_accel_gain * params.nominal_length / params.brake_accel_limit
-        return np.where(u < 0.0, u * scale, u)
-    raise ValueError(f"unknown action_map {action_map!r}; choose one of {ACTION_MAPS}")
+    if action_map not in ("symmetric", "safe_symmetric"):
+        raise ValueError(f"unknown action_map {action_map!r}; choose one of {ACTION_MAPS}")
+    scale = params.deploy_accel_gain * params.nominal_length / params.brake_accel_limit
+    mapped = np.where(u < 0.0, u * scale, u)
+    if action_map == "safe_symmetric":
+        if observation is None:
+            raise ValueError("action_map 'safe_symmetric' needs the observation")
+        state = observation_to_state(np.asarray(observation, dtype=np.float64).reshape(mapped.shape[0], 6), params)
+        static = tension_per_mass(
+            state.theta, state.theta_dot, state.phi, state.phi_dot, state.length, 0.0, params.orbit_rate
+        )
+        cap = np.clip(SAFE_TENSION_SHARE * static / (params.deploy_accel_gain * state.length), 0.0, 1.0)
+        mapped = np.minimum(mapped, cap.reshape(mapped.shape))
+    return mapped
 
 
 class TetherSB3VecEnv(VecEnv):
@@ -71,6 +98,7 @@ class TetherSB3VecEnv(VecEnv):
         self.render_mode = None
         super().__init__(num_envs, self.venv.single_observation_space, self.venv.single_action_space)
         self._actions: npt.NDArray[np.float64] = np.zeros((num_envs, 1))
+        self._last_obs: npt.NDArray[np.float32] = np.zeros((num_envs, 6), dtype=np.float32)
         self._returns = np.zeros(num_envs)
         self._lengths = np.zeros(num_envs, dtype=np.int64)
 
@@ -84,15 +112,19 @@ class TetherSB3VecEnv(VecEnv):
         self.reset_infos = self._split_info(info)
         self._reset_seeds()
         self._reset_options()
+        self._last_obs = obs
         self._returns[:] = 0.0
         self._lengths[:] = 0
         return obs
 
     def step_async(self, actions: np.ndarray) -> None:
-        self._actions = map_action(np.asarray(actions).reshape(self.num_envs, 1), self.action_map, self.params)
+        self._actions = map_action(
+            np.asarray(actions).reshape(self.num_envs, 1), self.action_map, self.params, self._last_obs
+        )
 
     def step_wait(self) -> VecEnvStepReturn:
         obs, reward, terminated, truncated, info = self.venv.step(self._actions)
+        self._last_obs = obs
         dones = terminated | truncated
         self._returns += reward
         self._lengths += 1
