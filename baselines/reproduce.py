@@ -58,6 +58,8 @@ TEN_PERCENT_CASE = (0.1, 0.1, 1100.0)
 NOTE_ROLL_TIME_ORBITS = 7.0
 NOTE_ZETA = 0.0495
 NOTE_DEPLOY_100M_S = 250.0
+#: Roll amplitude above which event detections are also counted separately (rad).
+LARGE_ROLL = 0.05
 
 
 def sweep_states(
@@ -97,6 +99,9 @@ class BatchRun:
     """Termination reason per run ('' if it ran to the horizon)."""
     final: dict[str, FloatArray] = field(default_factory=dict)
     """Final roll and pitch amplitude (rad), length error (m)."""
+    event_sources: dict[str, dict[str, int]] = field(default_factory=dict)
+    """Roll events by how they were detected (all runs): "all" while the roll amplitude exceeds phi_m,
+    "large" while it exceeds LARGE_ROLL."""
     wall_s: float = 0.0
 
     @property
@@ -144,10 +149,17 @@ def run_batch(
     record(0, info, np.zeros(n), np.zeros(n), alive)
     t0 = time.perf_counter()
     kind = np.zeros(n)
+    sources = np.zeros(4, dtype=np.int64)
+    sources_large = np.zeros(4, dtype=np.int64)
     for step in range(1, steps + 1):
+        seen_roll = info["roll_amplitude"]
         action, _ = pol.predict(obs)
         if hasattr(pol, "stroke_kind"):
             kind = pol.stroke_kind.astype(np.float64)
+            rolling = alive & (seen_roll > bound)
+            src = pol.last_event_source
+            sources += np.bincount(src[rolling], minlength=4)[:4]
+            sources_large += np.bincount(src[alive & (seen_roll > LARGE_ROLL)], minlength=4)[:4]
         obs, _, terminated, _, info = env.step(action)
         tnow = step * h
         min_tension = np.where(alive, np.minimum(min_tension, info["tension"]), min_tension)
@@ -164,6 +176,7 @@ def run_batch(
     end = steps * h
     capture_time = np.where(last_uncaptured < end, last_uncaptured + h, np.nan)
     capture_time = np.where(last_uncaptured < 0, 0.0, capture_time)
+    capture_time = np.where(np.array([r == "" for r in reason]), capture_time, np.nan)
     final = {
         "roll_amplitude": np.asarray(info["roll_amplitude"], dtype=np.float64),
         "pitch_amplitude": np.asarray(info["pitch_amplitude"], dtype=np.float64),
@@ -171,7 +184,12 @@ def run_batch(
     }
     for key in final:
         final[key] = np.where(alive, final[key], np.nan)
-    return BatchRun(params, t_rec, series, roll_time, capture_time, min_tension, reason, final, wall)
+    names3 = ((1, "threshold"), (2, "predicted"), (3, "late"))
+    event_sources = {
+        "all": {name: int(sources[code]) for code, name in names3},
+        "large": {name: int(sources_large[code]) for code, name in names3},
+    }
+    return BatchRun(params, t_rec, series, roll_time, capture_time, min_tension, reason, final, event_sources, wall)
 
 
 # ---------------------------------------------------------------------------
@@ -454,6 +472,7 @@ def reproduce(
             run.min_tension[sl],
             run.reason[sl],
             {k: v[sl] for k, v in run.final.items()},
+            run.event_sources,
             run.wall_s,
         )
 
@@ -634,11 +653,13 @@ def reproduce(
             "fig5_capture_orbits": cap5,
             "min_tension": float(np.nanmin(main.min_tension[: 1 + n_phases])),
             "tension_violations": tension_viol["default_interval"],
+            "roll_event_sources": main.event_sources,
         },
         "note_thresholds_only_default_interval": {
             "fig4_roll_time_orbits": _orbits(literal.roll_time[0], base),
             "fig5_capture_orbits": _stats(literal.capture_time[1:] / orbit),
             "terminations": {r or "none": literal.reason.count(r) for r in sorted(set(literal.reason))},
+            "roll_event_sources": literal.event_sources,
             "min_tension": float(np.nanmin(literal.min_tension)),
         },
     }
@@ -651,6 +672,7 @@ def reproduce(
             "min_tension": float(np.nanmin(fine_run.min_tension)),
             "tension_violations": tension_viol["fine_interval"],
             "fig5_final_length_error_m": _stats(np.abs(fine_run.final["length_error"][1:])),
+            "roll_event_sources": fine_run.event_sources,
         }
     intervals["default"]["fig5_final_length_error_m"] = _stats(np.abs(sweep5.final["length_error"]))
 
@@ -725,6 +747,16 @@ def _json_default(obj: Any) -> Any:
     raise TypeError(f"not JSON serializable: {type(obj).__name__}")
 
 
+def _sources(counts: dict[str, dict[str, int]]) -> str:
+    parts = []
+    for key, label in (("all", "while roll > phi_m"), ("large", f"while roll > {LARGE_ROLL:g} rad")):
+        total = sum(counts[key].values())
+        if total:
+            shares = ", ".join(f"{100 * v / total:.0f} % {k}" for k, v in counts[key].items())
+            parts.append(f"{total} {label} ({shares})")
+    return "; ".join(parts) if parts else "none"
+
+
 def _markdown(result: dict[str, Any]) -> str:
     lines = [
         "# The note's results reproduced with the yo-yo law",
@@ -743,7 +775,8 @@ def _markdown(result: dict[str, Any]) -> str:
         f"- {d['control_interval_s']:g} s: Fig. 4 roll 0.2 -> 0.01 rad in {_fmt(d['fig4_roll_time_orbits'])} orbits; "
         f"Fig. 5 sweep captured in {_fmt(d['fig5_capture_orbits']['min'])}-{_fmt(d['fig5_capture_orbits']['max'])} "
         f"orbits, final |length error| <= {_fmt(d['fig5_final_length_error_m']['max'], 3)} m, "
-        f"min tension {d['min_tension']:.3g} N/kg, {d['tension_violations']} tension violations."
+        f"min tension {d['min_tension']:.3g} N/kg, {d['tension_violations']} tension violations. Roll events "
+        f"detected: {_sources(d['roll_event_sources'])}."
     )
     if "1s" in iv:
         f = iv["1s"]
@@ -751,13 +784,13 @@ def _markdown(result: dict[str, Any]) -> str:
             f"- 1 s: Fig. 4 roll in {_fmt(f['fig4_roll_time_orbits'])} orbits; Fig. 5 sweep captured in "
             f"{_fmt(f['fig5_capture_orbits']['min'])}-{_fmt(f['fig5_capture_orbits']['max'])} orbits, final |length "
             f"error| <= {_fmt(f['fig5_final_length_error_m']['max'], 3)} m, min tension {f['min_tension']:.3g} N/kg, "
-            f"{f['tension_violations']} tension violations."
+            f"{f['tension_violations']} tension violations. Roll events detected: {_sources(f['roll_event_sources'])}."
         )
     lit = iv["note_thresholds_only_default_interval"]
     lines.append(
         f"- {d['control_interval_s']:g} s with the note's thresholds alone (|phi| < 0.001 rad, |phi_dot| < 0.001 "
         f"omega, no event prediction): terminations {lit['terminations']}, min tension {lit['min_tension']:.3g} "
-        "N/kg."
+        f"N/kg. Roll events detected: {_sources(lit['roll_event_sources'])}."
     )
     lines += ["", f"Wall time {result['wall_s']:.1f} s.", ""]
     return "\n".join(lines)

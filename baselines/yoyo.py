@@ -35,11 +35,14 @@ described in ``NOTES.md``:
   arrives at ``L_f`` at rest (the exact form of Eqs. 10-11).
 
 Sampling.  The note's event thresholds (``|phi| < 0.001 rad``,
-``|phi_dot| < 0.001 omega``) assume near-continuous sampling.  With the
-environment's 10-s control interval ``phi`` moves about 0.004 rad per step
-near the vertical at 0.2 rad amplitude, and ``phi_dot`` moves about
-``0.008 omega`` per step near the extreme, so the thresholds are usually
-stepped over.  With ``robust_events=True`` (default) an event is also taken
+``|phi_dot| < 0.001 omega``) assume near-continuous sampling.  At roll
+amplitude A they hold for ``+-0.001 / (2 omega A)`` s around the vertical and
+``+-0.001 / (4 omega A)`` s around the extreme: +-2.6 s and +-1.3 s at 0.2 rad,
+so with the environment's 10-s control interval (``phi`` moves about 0.004 rad
+per step near the vertical) they are stepped over in most samples at large
+amplitude, and a missed event breaks the deploy/retract alternation (measured
+by ``tether-rl reproduce``: with the thresholds alone at 10 s, 12 of 17 runs
+of the note's cases end slack).  With ``robust_events=True`` (default) an event is also taken
 (a) at the sample nearest to it, when the linear prediction puts the zero of
 ``phi`` (or of ``phi_dot``, with ``phi_ddot`` from Eq. 5) less than half an
 interval ahead, and (b) late, when ``phi`` (or ``phi_dot``) has changed sign
@@ -58,6 +61,10 @@ deployment therefore ends at its target with ``Ldot = 0`` (to round-off) at
 any control interval.  The retraction's ramp lands on the cosh curve at an
 interval boundary in the same way, and its last interval uses the fraction
 of ``(1.5 omega)^2 L`` that brings ``Ldot`` to zero.
+
+Between manoeuvres any residual length rate is nulled (brake, or a fraction of
+the commanded acceleration); a stroke found at rest well short of its target
+(an action that was not applied) starts over.
 
 The policy sees only the observation (converted with
 :func:`tether_env.observation_to_state`) and the environment's
@@ -185,11 +192,14 @@ _EXPECT_ANY, _EXPECT_VERTICAL, _EXPECT_EXTREME = 0, 1, 2
 _F_PREV_PHI, _F_PREV_PHID, _F_TARGET = 0, 1, 2
 _NF = 3
 # Integer memory columns.
-_I_HAS_PREV, _I_STROKE, _I_DIR, _I_PHASE, _I_EXPECT, _I_LSTAGE, _I_PHOLD, _I_EVENT = range(8)
-_NI = 8
+_I_HAS_PREV, _I_STROKE, _I_DIR, _I_PHASE, _I_EXPECT, _I_LSTAGE, _I_PHOLD, _I_EVENT, _I_EVSRC = range(9)
+_NI = 9
 
 #: Roll event codes reported by :attr:`YoYoPolicy.last_roll_event` (0 none, 1 vertical, 2 extreme).
 EVENT_NONE, EVENT_VERTICAL, EVENT_EXTREME = 0, 1, 2
+#: How a roll event was detected (:attr:`YoYoPolicy.last_event_source`): the note's threshold, the
+#: prediction to the nearest sample, or late after a sign change.
+SOURCE_NONE, SOURCE_THRESHOLD, SOURCE_PREDICTED, SOURCE_LATE = 0, 1, 2, 3
 
 _MAX_BRAKE_STEPS = 256
 _RESTROKE = 0.25  # m: a stroke found at rest this far short of its target starts over
@@ -383,19 +393,23 @@ def _yoyo_batch(
         length_dot = length_dot_a[i]
 
         # --- roll events (always tracked, so they keep alternating) -------------------------
-        vertical = abs(phi) < phi_thr
-        extreme = abs(phi_dot) < phid_thr
+        # Source of each detection: 1 the note's threshold, 2 predicted within half an interval,
+        # 3 late (sign change since the previous sample).
+        src_v = 1 if abs(phi) < phi_thr else 0
+        src_e = 1 if abs(phi_dot) < phid_thr else 0
         if robust:
-            if phi * phi_dot < 0.0 and abs(phi) <= 0.5 * h * abs(phi_dot):
-                vertical = True
+            if src_v == 0 and phi * phi_dot < 0.0 and abs(phi) <= 0.5 * h * abs(phi_dot):
+                src_v = 2
             phi_ddot = -4.0 * w2 * phi - 2.0 * length_dot * phi_dot / length
-            if phi_dot * phi_ddot < 0.0 and abs(phi_dot) <= 0.5 * h * abs(phi_ddot):
-                extreme = True
+            if src_e == 0 and phi_dot * phi_ddot < 0.0 and abs(phi_dot) <= 0.5 * h * abs(phi_ddot):
+                src_e = 2
             if imem[i, _I_HAS_PREV] != 0:
-                if phi * fmem[i, _F_PREV_PHI] < 0.0:
-                    vertical = True
-                if phi_dot * fmem[i, _F_PREV_PHID] < 0.0:
-                    extreme = True
+                if src_v == 0 and phi * fmem[i, _F_PREV_PHI] < 0.0:
+                    src_v = 3
+                if src_e == 0 and phi_dot * fmem[i, _F_PREV_PHID] < 0.0:
+                    src_e = 3
+        vertical = src_v != 0
+        extreme = src_e != 0
         expect = imem[i, _I_EXPECT]
         fire_vertical = vertical and expect != _EXPECT_EXTREME
         fire_extreme = extreme and expect != _EXPECT_VERTICAL
@@ -405,13 +419,17 @@ def _yoyo_batch(
             else:
                 fire_vertical = False
         event = 0
+        source = 0
         if fire_vertical:
             imem[i, _I_EXPECT] = _EXPECT_EXTREME
             event = 1
+            source = src_v
         elif fire_extreme:
             imem[i, _I_EXPECT] = _EXPECT_VERTICAL
             event = 2
+            source = src_e
         imem[i, _I_EVENT] = event
+        imem[i, _I_EVSRC] = source
         fmem[i, _F_PREV_PHI] = phi
         fmem[i, _F_PREV_PHID] = phi_dot
         imem[i, _I_HAS_PREV] = 1
@@ -757,6 +775,11 @@ class YoYoPolicy(_BatchedPolicy):
         return self._imem[:, _I_EVENT].copy()
 
     @property
+    def last_event_source(self) -> npt.NDArray[np.int64]:
+        """Per env: how the last call's roll event was detected (SOURCE_THRESHOLD, _PREDICTED, _LATE)."""
+        return self._imem[:, _I_EVSRC].copy()
+
+    @property
     def length_stage(self) -> npt.NDArray[np.int64]:
         """Per env: 1 between the first length step and the pitch stroke that completes it."""
         return self._imem[:, _I_LSTAGE].copy()
@@ -825,6 +848,10 @@ __all__ = [
     "EVENT_EXTREME",
     "EVENT_NONE",
     "EVENT_VERTICAL",
+    "SOURCE_LATE",
+    "SOURCE_NONE",
+    "SOURCE_PREDICTED",
+    "SOURCE_THRESHOLD",
     "STROKE_LENGTH",
     "STROKE_NAMES",
     "STROKE_NONE",
