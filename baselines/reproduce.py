@@ -522,6 +522,7 @@ def reproduce(
     sym_mirror = symmetry(sweep5, 4, mirror=True)
     sym_same = symmetry(sweep5, 8, mirror=False)
     len_time = _orbits(main.capture_time[i_len], base)
+    over7 = int(np.sum(~(sweep10.capture_time <= 7.0 * orbit)))
     restarts5 = roll_restarts(sweep5)
     restarts10 = roll_restarts(sweep10)
     final_roll = _stats(np.concatenate([sweep5.final["roll_amplitude"], sweep10.final["roll_amplitude"]]))
@@ -601,16 +602,18 @@ def reproduce(
             f"over {n_phases} roll phases ({cap10['missing']} not captured); the Fig. 5 case (roll 0.2 rad): "
             f"median {_fmt(cap5['median'])}, max {_fmt(cap5['max'])}",
             "value": cap10["median"],
-            "reason": _agree(cap10["max"] <= 7.0 and cap10["missing"] == 0, "agrees", "slower than the note")
-            + "; the time is set by the initial roll (the Fig. 5 case, 0.2 rad, takes longer)",
+            "reason": _agree(cap10["max"] <= 7.0 and cap10["missing"] == 0, "agrees", "mostly agrees")
+            + f": {over7} of {n_phases} runs take longer than 7 orbits (the end game, see the pitch + length "
+            "row); the time is set by the initial roll (the Fig. 5 case, 0.2 rad, takes longer)",
         },
         {
             "id": "symmetry",
             "quantity": "runs 180 deg of roll phase apart (k, k + 4 in the 1/16-orbit sweep)",
             "note": "identical",
-            "measured": f"max |d theta| {sym_mirror['theta_rad']:.1e} rad, |d L| {sym_mirror['length_m']:.1e} m, "
-            f"|phi_k + phi_k+4| {sym_mirror['phi_rad']:.1e} rad over {sym_mirror['pairs']} pairs; runs 180 deg of "
-            f"orbit apart (k, k + 8, same initial state): |d L| {sym_same['length_m']:.1e} m",
+            "measured": f"largest difference in theta {sym_mirror['theta_rad']:.1e} rad, in L "
+            f"{sym_mirror['length_m']:.1e} m, largest phi_k + phi_k+4 {sym_mirror['phi_rad']:.1e} rad over "
+            f"{sym_mirror['pairs']} pairs; runs 180 deg of orbit apart (k, k + 8, same initial state): largest "
+            f"difference in L {sym_same['length_m']:.1e} m",
             "value": max(sym_mirror["theta_rad"], sym_mirror["phi_rad"]),
             "reason": _agree(
                 max(sym_mirror["theta_rad"], sym_mirror["phi_rad"]) < 1e-6 and sym_mirror["length_m"] < 1e-3,
@@ -632,8 +635,8 @@ def reproduce(
             f">= {100 * (1 - pitch_note['max_energy_ratio']):.1f} % in every run",
             "value": pitch_note["max_energy_ratio"],
             "reason": "Eq. 13's 0.222 (theta_dot/omega)^1.5 is what a first-order analysis gives for a retraction "
-            "that starts fast; a deployment from rest needs twice that (0.444); the worst cases start at "
-            "theta = 0, already past theta_start",
+            "that starts fast; a deployment from rest needs twice that (0.444); the maxima are the runs that "
+            "start at the pitch zero crossing, already past theta_start",
         },
         {
             "id": "length_1100",
@@ -767,7 +770,8 @@ def _markdown(result: dict[str, Any]) -> str:
         "|---|---|---|---|",
     ]
     for row in result["table"]:
-        lines.append(f"| {row['quantity']} | {row['note']} | {row['measured']} | {row['reason']} |")
+        cells = [str(row[key]).replace("|", "\\|") for key in ("quantity", "note", "measured", "reason")]
+        lines.append("| " + " | ".join(cells) + " |")
     lines += ["", "## Control interval", ""]
     iv = result["intervals"]
     d = iv["default"]
