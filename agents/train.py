@@ -178,7 +178,12 @@ class _Run:
         return data if isinstance(data, dict) else None
 
     def elapsed(self) -> float:
+        """Wall time of this segment (s)."""
         return time.perf_counter() - self.start
+
+    def total_elapsed(self) -> float:
+        """Wall time of the run over all its segments (s)."""
+        return sum(float(s.get("wall_time_s", 0.0)) for s in self.segments) + self.elapsed()
 
     def record(self, timesteps: int, status: str | None = None) -> dict[str, Any]:
         self.segment["timesteps_end"] = int(timesteps)
@@ -304,7 +309,7 @@ class _Callback(BaseCallback):
         capture = summary["capture_time_orbits"]
         row = {
             "timesteps": int(self.num_timesteps),
-            "wall_time_s": round(self.run.elapsed(), 3),
+            "wall_time_s": round(self.run.total_elapsed(), 3),
             "success_rate": summary["success_rate"],
             "capture_time_median_orbits": capture["median"],
             "capture_time_p90_orbits": capture["p90"],
@@ -432,8 +437,11 @@ def train(
         if resume_dir is not None:
             if vecnorm is not None:
                 saved = load_vecnormalize(resume_dir / VECNORMALIZE_FILE)
-                vecnorm.obs_rms = saved.obs_rms
-                vecnorm.ret_rms = saved.ret_rms
+                # An unpickled VecNormalize has no venv: read its statistics from __dict__
+                # (obs_rms exists only when it normalized observations).
+                for attr in ("obs_rms", "ret_rms"):
+                    if attr in saved.__dict__:
+                        setattr(vecnorm, attr, saved.__dict__[attr])
             model = PPO.load(resume_dir / MODEL_FILE, env=env, device="cpu")
             model.tensorboard_log = tb_dir
             # New initial conditions for the continued run, still a function of the seed.
