@@ -332,7 +332,9 @@ class LearnedPolicy:
         raw = self._mean_action(batch) if deterministic else None
         if raw is None:
             raw, _ = self.model.predict(batch, deterministic=deterministic)
-        actions = map_action(np.asarray(raw).reshape(-1, 1), self.action_map, self.params).astype(np.float32)
+        actions = map_action(np.asarray(raw).reshape(-1, 1), self.action_map, self.params, obs.reshape(-1, 6)).astype(
+            np.float32
+        )
         return (actions[0] if single else actions), state
 
     def _mean_action(self, batch: np.ndarray) -> np.ndarray | None:
