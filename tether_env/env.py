@@ -128,7 +128,10 @@ class TetherLibrationEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32
     where ``A_roll = sqrt(phi_dot^2 + 4 omega^2 phi^2) / (2 omega)`` and
     ``A_pitch = sqrt(theta_dot^2 + 3 omega^2 theta^2) / (sqrt(3) omega)`` are
     the equivalent libration amplitudes (rad) from the note's energy metric
-    (Eq. 12a).  Weights and scales are in :class:`~tether_env.RewardConfig`.
+    (Eq. 12a).  That is the default; :class:`~tether_env.RewardConfig` sets the
+    weights and scales, a logarithmic shape (``shape="log"``, steep near the
+    capture bounds) and a charge for every step outside the capture bounds
+    (``uncaptured_weight``, default 0).  The cost is clipped to [0, 1].
     A termination pays ``-(1 + steps left in the horizon)``: the largest step
     cost for this and every remaining step, so ending an episode on purpose
     never scores better than staying in it.

@@ -225,7 +225,7 @@ class RewardConfig:
 
     Each step pays ``-cost`` where ``cost = min(1, roll_weight * f(A_roll)
     + pitch_weight * f(A_pitch) + length_weight * f(|L - L_nom|)
-    + effort_weight * action^2)``.  With ``shape="linear"``, f(x) = x / scale
+    + effort_weight * action^2 + uncaptured_weight * [not captured])``.  With ``shape="linear"``, f(x) = x / scale
     (``amplitude_scale`` for the angles, ``length_scale`` for the length);
     with ``shape="log"``, f(x) = log(1 + x / bound) / log(1 + scale / bound)
     with the capture bound of that quantity (still 1 at the scale, but steep
@@ -246,12 +246,15 @@ class RewardConfig:
     """Amplitude that costs one weight unit (rad)."""
     length_scale: float = 100.0
     """Length error that costs one weight unit (m)."""
+    uncaptured_weight: float = 0.0
+    """Cost of every step outside the capture bounds (-): a direct charge on
+    the time to capture."""
     shape: str = "linear"
     """"linear" or "log" (see above)."""
 
     def __post_init__(self) -> None:
         _require_finite(self)
-        for name in ("roll_weight", "pitch_weight", "length_weight", "effort_weight"):
+        for name in ("roll_weight", "pitch_weight", "length_weight", "effort_weight", "uncaptured_weight"):
             _require(getattr(self, name) >= 0, f"RewardConfig.{name} must be >= 0")
         _require(self.amplitude_scale > 0, "RewardConfig.amplitude_scale must be > 0 rad")
         _require(self.length_scale > 0, "RewardConfig.length_scale must be > 0 m")

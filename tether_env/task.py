@@ -59,6 +59,7 @@ class KernelArgs:
     amplitude_scale: float
     length_scale: float
     log_shape: bool
+    w_uncaptured: float
 
     @classmethod
     def build(cls, params: TetherParams, reward: RewardConfig) -> KernelArgs:
@@ -83,6 +84,7 @@ class KernelArgs:
             amplitude_scale=reward.amplitude_scale,
             length_scale=reward.length_scale,
             log_shape=reward.shape == "log",
+            w_uncaptured=reward.uncaptured_weight,
         )
 
     def observe_args(self) -> tuple[float, ...]:
@@ -109,6 +111,7 @@ class KernelArgs:
             self.amplitude_scale,
             self.length_scale,
             self.log_shape,
+            self.w_uncaptured,
         )
 
 
@@ -199,6 +202,7 @@ def _step_batch(
     amplitude_scale: float,
     length_scale: float,
     log_shape: bool,
+    w_uncaptured: float,
     gain: FloatArray,
     offset: FloatArray,
     obs: npt.NDArray[np.float32],
@@ -275,6 +279,8 @@ def _step_batch(
             pitch_term = pitch_amp[i] / amplitude_scale
             length_term = abs(length_error[i]) / length_scale
         c = w_roll * roll_term + w_pitch * pitch_term + w_length * length_term + w_effort * action[i] * action[i]
+        if not captured[i]:
+            c += w_uncaptured
         cost[i] = min(1.0, c)
 
 
