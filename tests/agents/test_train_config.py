@@ -1,0 +1,111 @@
+"""TrainConfig: the shipped YAML, overlays, and clear errors for bad keys and values."""
+
+from __future__ import annotations
+
+import ast
+import inspect
+import itertools
+import math
+from dataclasses import fields
+from pathlib import Path
+
+import pytest
+
+from agents import config as config_module
+from agents.config import DEFAULT_CONFIG_PATH, TrainConfig, default_config, load_config
+from tether_env import RewardConfig, TetherParams
+
+
+def test_shipped_yaml_sets_every_field_and_validates() -> None:
+    import yaml
+
+    data = yaml.safe_load(DEFAULT_CONFIG_PATH.read_text())
+    assert set(data) == {f.name for f in fields(TrainConfig)}, "ppo_default.yaml must list every field"
+    config = default_config()
+    assert config.params() == TetherParams(**config.env)
+    assert isinstance(config.reward_config(), RewardConfig)
+
+
+def test_every_field_has_a_docstring() -> None:
+    tree = ast.parse(inspect.getsource(config_module.TrainConfig))
+    body = tree.body[0].body  # type: ignore[attr-defined]
+    documented = set()
+    for node, nxt in itertools.pairwise(body):
+        if isinstance(node, ast.AnnAssign) and isinstance(nxt, ast.Expr) and isinstance(nxt.value, ast.Constant):
+            documented.add(node.target.id)  # type: ignore[union-attr]
+    assert documented == {f.name for f in fields(TrainConfig)}
+
+
+def test_yaml_round_trip(tmp_path: Path) -> None:
+    config = TrainConfig(seed=7, net_arch=(32, 16), env={"control_interval": 5.0}, reward={"effort_weight": 0.1})
+    path = tmp_path / "c.yaml"
+    path.write_text(config.to_yaml())
+    assert load_config(path) == config
+
+
+def test_overlay_keeps_base_values_and_merges_env(tmp_path: Path) -> None:
+    base = TrainConfig(env={"control_interval": 5.0}, learning_rate=1e-3)
+    path = tmp_path / "c.yaml"
+    path.write_text("total_timesteps: 1e5\nenv: {horizon_orbits: 2}\n")
+    config = load_config(path, base=base)
+    assert config.total_timesteps == 100_000  # "1e5" (a string to YAML 1.1) is accepted for an int
+    assert config.learning_rate == 1e-3
+    assert dict(config.env) == {"control_interval": 5.0, "horizon_orbits": 2}
+    assert config.params().control_interval == 5.0 and config.params().horizon_orbits == 2
+
+
+def test_replace_validates_again() -> None:
+    with pytest.raises(ValueError, match="n_envs must be >= 1"):
+        TrainConfig().replace(n_envs=0)
+
+
+@pytest.mark.parametrize(
+    ("yaml_text", "message"),
+    [
+        ("gamma_typo: 0.9\n", "unknown config key(s) ['gamma_typo']"),
+        ("gamma: 1.5\n", "gamma must be in (0, 1]"),
+        ("learning_rate: .nan\n", "learning_rate must be finite"),
+        ("learning_rate: fast\n", "learning_rate must be a number"),
+        ("n_envs: 0\n", "n_envs must be >= 1"),
+        ("n_steps: 2.5\n", "n_steps must be an integer"),
+        ("total_timesteps: -3\n", "total_timesteps must be >= 1"),
+        ("batch_size: 100000\n", "batch_size (100000) exceeds the rollout size"),
+        ("net_arch: 64\n", "net_arch must be a list"),
+        ("net_arch: [64, 0]\n", "net_arch sizes must be >= 1"),
+        ("normalize_obs: maybe\n", "normalize_obs must be true or false"),
+        ("scenario: moon\n", "unknown scenario 'moon'"),
+        ("action_map: reverse\n", "unknown action_map 'reverse'"),
+        ("eval_seed: 0\n", "overlap the training seeds"),
+        ("env: {bogus: 1}\n", "unknown env key(s) ['bogus']"),
+        ("env: {control_interval: -1}\n", "env: control_interval must be > 0"),
+        ("env: {control_interval: abc}\n", "env.control_interval must be a number"),
+        ("reward: {roll_weight: -1}\n", "reward: RewardConfig.roll_weight must be >= 0"),
+        ("env: [1, 2]\n", "env must be a mapping"),
+        ("[1, 2]\n", "must hold a mapping"),
+        ("gamma: [\n", "is not valid YAML"),
+    ],
+)
+def test_bad_config_files_raise_clear_errors(tmp_path: Path, yaml_text: str, message: str) -> None:
+    path = tmp_path / "bad.yaml"
+    path.write_text(yaml_text)
+    with pytest.raises(ValueError) as info:
+        load_config(path, base=default_config())
+    assert message in str(info.value)
+    assert str(path) in str(info.value)
+
+
+def test_missing_config_file(tmp_path: Path) -> None:
+    with pytest.raises(ValueError, match="config file not found"):
+        load_config(tmp_path / "nope.yaml")
+
+
+def test_empty_file_is_the_base(tmp_path: Path) -> None:
+    path = tmp_path / "empty.yaml"
+    path.write_text("")
+    assert load_config(path, base=default_config()) == default_config()
+
+
+def test_to_dict_is_plain_data() -> None:
+    d = TrainConfig().to_dict()
+    assert isinstance(d["net_arch"], list) and isinstance(d["env"], dict)
+    assert all(not (isinstance(v, float) and math.isnan(v)) for v in d.values())
