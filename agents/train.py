@@ -475,6 +475,7 @@ def train(
         else:
             if config.eval_every > 0 and cb.last_eval_step != model.num_timesteps:
                 cb.evaluate()
+                model.logger.dump(model.num_timesteps)  # learn() has returned: write the eval scalars now
             model_dir = _save(run, out_dir / "model", model, vecnorm, "final")
             checkpoint = cb.last_checkpoint
             run.record(model.num_timesteps, "completed")
