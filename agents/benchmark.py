@@ -58,6 +58,8 @@ class BenchmarkResult:
     partial: bool = False
     policy_wall_time_s: dict[str, float] = field(default_factory=dict)
     files: list[Path] = field(default_factory=list)
+    notes: dict[str, list[str]] = field(default_factory=dict)
+    """Allowed differences between a model's training env and the benchmark env."""
 
 
 def unique_labels(specs: Sequence[str]) -> list[str]:
@@ -131,6 +133,7 @@ def run_benchmark(
         wall_time_s=time.perf_counter() - start,
         partial=partial,
         policy_wall_time_s=timings,
+        notes={label: list(getattr(p, "notes", [])) for label, p in loaded.items()},
     )
     result.files = write_outputs(result, loaded, scen.name, seed, episodes, params, cmd, plots=plots)
     if partial:

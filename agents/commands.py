@@ -87,6 +87,15 @@ def _params(overrides: list[tuple[str, float]] | None) -> Any:
         raise UserError(f"--env: {exc}") from None
 
 
+def _check_scenario(name: str, params: Any) -> None:
+    from tether_env import get_scenario
+
+    try:
+        get_scenario(name).check_fits(params)
+    except ValueError as exc:
+        raise UserError(str(exc)) from None
+
+
 def _set_threads() -> None:
     import torch
 
@@ -194,12 +203,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 
     _set_threads()
     params = _params(args.env)
-    try:
-        from tether_env import get_scenario
-
-        get_scenario(args.scenario).check_fits(params)
-    except ValueError as exc:
-        raise UserError(str(exc)) from None
+    _check_scenario(args.scenario, params)
     policy = load_policy(args.policy, params)
     label = policy_label(args.policy)
     for note in getattr(policy, "notes", []):
@@ -274,6 +278,7 @@ def cmd_benchmark(args: argparse.Namespace) -> int:
 
     _set_threads()
     params = _params(args.env)
+    _check_scenario(args.scenario, params)
     policies = args.policies or list(DEFAULT_POLICIES)
     if args.out.exists() and not args.out.is_dir():
         raise UserError(f"--out {args.out} exists and is not a directory")
@@ -289,8 +294,9 @@ def cmd_benchmark(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
         return 130
-    except ValueError as exc:
-        raise UserError(str(exc)) from None
+    for label, spec in result.specs.items():
+        for note in result.notes.get(label, []):
+            print(f"tether-rl: note: {spec} was trained with {note}", file=sys.stderr)
     print(summary_table(result.results))
     print(verdict(result.results))
     print()
