@@ -287,9 +287,11 @@ class _Callback(BaseCallback):
         return True
 
     def checkpoint(self, kind: str = "checkpoint") -> Path:
-        path = self.run.dir / "checkpoints" / f"step_{self.num_timesteps:010d}"
+        # The model's count, not the callback's copy: after Ctrl-C the latter can lag one step.
+        steps = int(self.model.num_timesteps)
+        path = self.run.dir / "checkpoints" / f"step_{steps:010d}"
         self.last_checkpoint = _save(self.run, path, self.model, self.vecnorm, kind)
-        self.run.record(self.num_timesteps)
+        self.run.record(steps)
         return path
 
     def evaluate(self) -> dict[str, Any]:
