@@ -457,18 +457,25 @@ def load_policy(spec: str | Path, env_or_params: Any = None) -> Any:
             f"unknown policy {text!r}; choose one of {', '.join(POLICY_NAMES)} or give a path to a model "
             f"directory or its {MODEL_FILE}"
         )
-    return load_model_dir(resolve_model_dir(path), params, name=policy_label(text))
+    zip_path = path if path.is_file() and path.suffix == ".zip" else None
+    return load_model_dir(resolve_model_dir(path), params, name=policy_label(text), zip_path=zip_path)
 
 
 def _looks_like_path(text: str) -> bool:
     return "/" in text or "\\" in text or text.endswith(".zip") or text.startswith((".", "~"))
 
 
-def load_model_dir(model_dir: Path, params: TetherParams, name: str = "ppo") -> LearnedPolicy:
-    """Load a model directory as a :class:`LearnedPolicy` for an env with ``params``."""
+def load_model_dir(
+    model_dir: Path, params: TetherParams, name: str = "ppo", zip_path: Path | None = None
+) -> LearnedPolicy:
+    """Load a model directory as a :class:`LearnedPolicy` for an env with ``params``.
+
+    ``zip_path``: the SB3 zip to load if not the directory's ``model.zip`` (its
+    ``model.json`` and ``vecnormalize.pkl`` still come from ``model_dir``).
+    """
     meta = read_model_meta(model_dir)
     notes = check_compatible(meta, params, where=f"model {model_dir}")
-    model = load_sb3_model(model_dir / MODEL_FILE)
+    model = load_sb3_model(zip_path if zip_path is not None else model_dir / MODEL_FILE)
     shape = tuple(model.observation_space.shape or ())
     if shape != tuple(observation_space(params).shape):
         raise UserError(
