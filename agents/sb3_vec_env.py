@@ -25,7 +25,7 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices,
 from tether_env import RewardConfig, Scenario, TetherLibrationVectorEnv, TetherParams, observation_to_state
 from tether_env.dynamics import tension_per_mass
 
-ACTION_MAPS = ("direct", "symmetric", "safe_symmetric")
+ACTION_MAPS = ("direct", "symmetric", "safe_symmetric", "safe_cubic")
 
 #: Share of the static tension (the tension with Lddot = 0) that a
 #: "safe_symmetric" deployment command may use up; the rest is the margin that
@@ -51,19 +51,25 @@ def map_action(
     observation, ``Lddot <= 0.75 * T0/m`` (at zero libration
     ``T0/m = 3 omega^2 L``, so the cap equals the c = 2.25 limit there and is
     lower where librations or a pitch rate against the orbit lower the
-    tension).  It needs ``observation``.  The environment's limits are the same
+    tension).  ``"safe_cubic"``: the negative half is ``-|u|^3`` of the full
+    braking limit (fine resolution near zero, full authority at -1, e.g.
+    u = -0.28 is the deployment limit's magnitude), with the same deployment
+    cap.  The safe maps need ``observation``.  The environment's limits are the same
     under every map; these only shape what the agent asks for.
     """
     u = np.clip(np.asarray(policy_action, dtype=np.float64), -1.0, 1.0)
     if action_map == "direct":
         return u
-    if action_map not in ("symmetric", "safe_symmetric"):
+    if action_map not in ACTION_MAPS:
         raise ValueError(f"unknown action_map {action_map!r}; choose one of {ACTION_MAPS}")
-    scale = params.deploy_accel_gain * params.nominal_length / params.brake_accel_limit
-    mapped = np.where(u < 0.0, u * scale, u)
-    if action_map == "safe_symmetric":
+    if action_map == "safe_cubic":
+        mapped = np.where(u < 0.0, u * u * u, u)
+    else:
+        scale = params.deploy_accel_gain * params.nominal_length / params.brake_accel_limit
+        mapped = np.where(u < 0.0, u * scale, u)
+    if action_map != "symmetric":
         if observation is None:
-            raise ValueError("action_map 'safe_symmetric' needs the observation")
+            raise ValueError(f"action_map {action_map!r} needs the observation")
         state = observation_to_state(np.asarray(observation, dtype=np.float64).reshape(mapped.shape[0], 6), params)
         static = tension_per_mass(
             state.theta, state.theta_dot, state.phi, state.phi_dot, state.length, 0.0, params.orbit_rate
