@@ -19,7 +19,7 @@ from typing import Any
 
 import yaml
 
-from agents.sb3_vec_env import ACTION_MAPS
+from agents.sb3_vec_env import ACTION_MAPS, OBS_FEATURES
 from tether_env import SCENARIOS, RewardConfig, Scenario, TetherParams, get_scenario
 
 DEFAULT_CONFIG_PATH = Path(__file__).resolve().parent / "configs" / "ppo_default.yaml"
@@ -45,8 +45,16 @@ class TrainConfig:
     """Named scenario of initial librations to train on (``tether_env.SCENARIOS``)."""
     action_map: str = "symmetric"
     """Agent-side map from the policy's output to the env's normalized command:
-    ``"direct"`` (unchanged) or ``"symmetric"`` (-1 commands the same magnitude as
-    the deployment limit at nominal length instead of the full brake)."""
+    ``"direct"`` (unchanged), ``"symmetric"`` (-1 commands the same magnitude as
+    the deployment limit at nominal length instead of the full brake),
+    ``"safe_symmetric"`` (also caps deployment at 75% of the static tension) or
+    ``"safe_cubic"`` (-|u|^3 of the full brake, the same cap); see
+    ``agents.sb3_vec_env.map_action``."""
+    obs_features: str = "raw"
+    """What the agent sees, computed from the env's observation
+    (``agents.sb3_vec_env.observation_features``): ``"raw"`` (the 6 values) or
+    ``"phase"`` (plus the roll and pitch phases, log amplitudes and a log length
+    error: 13 values)."""
     torch_threads: int = 1
     """torch intra-op threads; 1 is fastest for this small MLP on a 2-core machine."""
 
@@ -116,6 +124,10 @@ class TrainConfig:
         _check(
             self.action_map in ACTION_MAPS,
             f"unknown action_map {self.action_map!r}; choose one of {list(ACTION_MAPS)}",
+        )
+        _check(
+            self.obs_features in OBS_FEATURES,
+            f"unknown obs_features {self.obs_features!r}; choose one of {list(OBS_FEATURES)}",
         )
         _check(self.torch_threads >= 1, f"torch_threads must be >= 1, got {self.torch_threads}")
         _check(self.n_steps >= 1, f"n_steps must be >= 1, got {self.n_steps}")
@@ -283,7 +295,7 @@ _FLOAT_FIELDS = {
     "clip_reward",
 }
 _BOOL_FIELDS = {"normalize_obs", "normalize_reward"}
-_STR_FIELDS = {"scenario", "action_map"}
+_STR_FIELDS = {"scenario", "action_map", "obs_features"}
 
 
 def _check(condition: bool, message: str) -> None:

@@ -32,7 +32,7 @@ import numpy.typing as npt
 from gymnasium import spaces
 
 from agents.errors import UserError
-from agents.sb3_vec_env import ACTION_MAPS, map_action
+from agents.sb3_vec_env import ACTION_MAPS, OBS_FEATURES, feature_space, map_action, observation_features
 from tether_env import RewardConfig, TetherParams
 from tether_env.env import action_space, observation_space
 
@@ -85,6 +85,7 @@ def model_metadata(
     *,
     action_map: str,
     params: TetherParams,
+    obs_features: str = "raw",
     reward: RewardConfig,
     scenario: str,
     normalize_obs: bool,
@@ -99,7 +100,9 @@ def model_metadata(
         "format_version": MODEL_FORMAT_VERSION,
         "algorithm": "PPO",
         "action_map": action_map,
+        "obs_features": obs_features,
         "observation_space": space_to_dict(observation_space(params)),
+        "policy_observation_space": space_to_dict(feature_space(obs_features, params)),
         "action_space": space_to_dict(action_space()),
         "env_params": asdict(params),
         "reward_config": asdict(reward),
@@ -185,6 +188,10 @@ def read_model_meta(model_dir: str | Path) -> dict[str, Any]:
             raise UserError(f"{meta_path} lacks the key {key!r}")
     if meta["action_map"] not in ACTION_MAPS:
         raise UserError(f"{meta_path}: unknown action_map {meta['action_map']!r}; expected one of {list(ACTION_MAPS)}")
+    if meta.get("obs_features", "raw") not in OBS_FEATURES:
+        raise UserError(
+            f"{meta_path}: unknown obs_features {meta['obs_features']!r}; expected one of {list(OBS_FEATURES)}"
+        )
     return meta
 
 
@@ -306,9 +313,13 @@ class LearnedPolicy:
         meta: dict[str, Any] | None = None,
         name: str = "ppo",
         notes: list[str] | None = None,
+        obs_features: str = "raw",
     ) -> None:
         if action_map not in ACTION_MAPS:
             raise ValueError(f"unknown action_map {action_map!r}; choose one of {ACTION_MAPS}")
+        if obs_features not in OBS_FEATURES:
+            raise ValueError(f"unknown obs_features {obs_features!r}; choose one of {OBS_FEATURES}")
+        self.obs_features = obs_features
         self.model = model
         self.params = params
         self.action_map = action_map
@@ -326,7 +337,7 @@ class LearnedPolicy:
     ) -> tuple[np.ndarray, Any]:
         obs = np.asarray(observation, dtype=np.float32)
         single = obs.ndim == 1
-        batch = obs.reshape(1, -1) if single else obs
+        batch = observation_features(obs.reshape(1, -1) if single else obs, self.obs_features, self.params)
         if self.normalizer is not None:
             batch = np.asarray(self.normalizer.normalize_obs(batch), dtype=np.float32)
         raw = self._mean_action(batch) if deterministic else None
@@ -477,17 +488,22 @@ def load_model_dir(
     notes = check_compatible(meta, params, where=f"model {model_dir}")
     model = load_sb3_model(zip_path if zip_path is not None else model_dir / MODEL_FILE)
     shape = tuple(model.observation_space.shape or ())
-    if shape != tuple(observation_space(params).shape):
+    features = str(meta.get("obs_features", "raw"))
+    expected = tuple(feature_space(features, params).shape or ())
+    if shape != expected:
         raise UserError(
             f"model {model_dir} ({MODEL_FILE}) takes observations of shape {shape}, but this environment gives "
             f"{tuple(observation_space(params).shape)}"
+            + ("" if features == "raw" else f" (and {expected} after its {features!r} features)")
         )
     if tuple(model.action_space.shape or ()) != tuple(action_space().shape):
         raise UserError(f"model {model_dir} ({MODEL_FILE}) acts with shape {model.action_space.shape}, expected (1,)")
     normalizer = None
     if meta.get("normalize_obs"):
         normalizer = load_vecnormalize(model_dir / VECNORMALIZE_FILE)
-    return LearnedPolicy(model, params, meta["action_map"], normalizer, meta=meta, name=name, notes=notes)
+    return LearnedPolicy(
+        model, params, meta["action_map"], normalizer, meta=meta, name=name, notes=notes, obs_features=features
+    )
 
 
 def predict_actions(policy: Any, obs: npt.ArrayLike) -> npt.NDArray[np.float32]:

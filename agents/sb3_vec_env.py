@@ -19,6 +19,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 import numpy.typing as npt
+from gymnasium import spaces
 from gymnasium.vector import AutoresetMode
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvObs, VecEnvStepReturn
 
@@ -79,6 +80,64 @@ def map_action(
     return mapped
 
 
+OBS_FEATURES = ("raw", "phase")
+
+#: Equivalent amplitude (rad) that the observation maps to a radius of 1.
+_OBS_AMPLITUDE = 0.2
+
+
+def observation_features(
+    observation: npt.NDArray[Any], obs_features: str, params: TetherParams
+) -> npt.NDArray[np.float32]:
+    """What the agent sees, computed from the environment's observation.
+
+    ``"raw"``: the observation itself (6 values).  ``"phase"``: the 6 values,
+    then for roll and for pitch the phase of the linear libration (cos, sin:
+    the observation pairs on the unit circle) and its log amplitude,
+    ``log(A / A_capture) / log(0.2 rad / A_capture)`` (1 at 0.2 rad, 0 at the
+    capture bound, clipped to [-3, 2]), then the signed log length error
+    ``sign(dL) log(1 + |dL| / dL_capture) / log(1 + 100 m / dL_capture)``
+    (13 values).  The phase and log amplitude keep the stroke timing readable
+    when the libration is small, where the raw values shrink to zero.
+    """
+    obs = np.asarray(observation, dtype=np.float64)
+    if obs_features == "raw":
+        return obs.astype(np.float32)
+    if obs_features != "phase":
+        raise ValueError(f"unknown obs_features {obs_features!r}; choose one of {OBS_FEATURES}")
+    single = obs.ndim == 1
+    batch = obs.reshape(-1, 6)
+    columns = [batch]
+    for angle, rate, bound in ((2, 3, params.capture_roll_amplitude), (0, 1, params.capture_pitch_amplitude)):
+        radius = np.hypot(batch[:, angle], batch[:, rate])
+        safe = np.where(radius > 0.0, radius, 1.0)
+        cos = np.where(radius > 0.0, batch[:, angle] / safe, 0.0)
+        sin = np.where(radius > 0.0, batch[:, rate] / safe, 0.0)
+        amplitude = np.maximum(radius * _OBS_AMPLITUDE, 1e-12)
+        log_amp = np.clip(np.log(amplitude / bound) / np.log(_OBS_AMPLITUDE / bound), -3.0, 2.0)
+        columns.append(np.stack([cos, sin, log_amp], axis=1))
+    error = batch[:, 4] * 100.0
+    bound = params.capture_length_error
+    columns.append((np.sign(error) * np.log1p(np.abs(error) / bound) / np.log1p(100.0 / bound)).reshape(-1, 1))
+    out = np.concatenate(columns, axis=1).astype(np.float32)
+    return out[0] if single else out
+
+
+def feature_space(obs_features: str, params: TetherParams) -> spaces.Box:
+    """Observation space of :func:`observation_features`."""
+    from tether_env.env import observation_space
+
+    base = observation_space(params)
+    if obs_features == "raw":
+        return base
+    if obs_features != "phase":
+        raise ValueError(f"unknown obs_features {obs_features!r}; choose one of {OBS_FEATURES}")
+    length_high = float(np.log1p(1000.0 / params.capture_length_error) / np.log1p(100.0 / params.capture_length_error))
+    low = np.concatenate([base.low, [-1, -1, -3, -1, -1, -3, -length_high]]).astype(np.float32)
+    high = np.concatenate([base.high, [1, 1, 2, 1, 1, 2, length_high]]).astype(np.float32)
+    return spaces.Box(low, high, dtype=np.float32)
+
+
 class TetherSB3VecEnv(VecEnv):
     """SB3 vectorized environment of ``num_envs`` tether systems stepped together."""
 
@@ -89,7 +148,10 @@ class TetherSB3VecEnv(VecEnv):
         scenario: str | Scenario = "paper",
         reward: RewardConfig | None = None,
         action_map: str = "direct",
+        obs_features: str = "raw",
     ) -> None:
+        if obs_features not in OBS_FEATURES:
+            raise ValueError(f"unknown obs_features {obs_features!r}; choose one of {OBS_FEATURES}")
         if action_map not in ACTION_MAPS:
             raise ValueError(f"unknown action_map {action_map!r}; choose one of {ACTION_MAPS}")
         self.venv = TetherLibrationVectorEnv(
@@ -101,8 +163,9 @@ class TetherSB3VecEnv(VecEnv):
         )
         self.params = self.venv.params
         self.action_map = action_map
+        self.obs_features = obs_features
         self.render_mode = None
-        super().__init__(num_envs, self.venv.single_observation_space, self.venv.single_action_space)
+        super().__init__(num_envs, feature_space(obs_features, self.params), self.venv.single_action_space)
         self._actions: npt.NDArray[np.float64] = np.zeros((num_envs, 1))
         self._last_obs: npt.NDArray[np.float32] = np.zeros((num_envs, 6), dtype=np.float32)
         self._returns = np.zeros(num_envs)
@@ -121,7 +184,7 @@ class TetherSB3VecEnv(VecEnv):
         self._last_obs = obs
         self._returns[:] = 0.0
         self._lengths[:] = 0
-        return obs
+        return observation_features(obs, self.obs_features, self.params)
 
     def step_async(self, actions: np.ndarray) -> None:
         self._actions = map_action(
@@ -137,14 +200,16 @@ class TetherSB3VecEnv(VecEnv):
         step_info = info.get("final_info", info) if dones.any() else info
         infos = self._split_info(step_info)
         for i in np.flatnonzero(dones):
-            infos[i]["terminal_observation"] = info["final_obs"][i]
+            infos[i]["terminal_observation"] = observation_features(
+                info["final_obs"][i], self.obs_features, self.params
+            )
             infos[i]["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
             infos[i]["episode"] = {"r": float(self._returns[i]), "l": int(self._lengths[i]), "t": 0.0}
             self._returns[i] = 0.0
             self._lengths[i] = 0
         for i in np.flatnonzero(~dones):
             infos[i]["TimeLimit.truncated"] = False
-        return obs, reward.astype(np.float32), dones, infos
+        return observation_features(obs, self.obs_features, self.params), reward.astype(np.float32), dones, infos
 
     def close(self) -> None:
         self.venv.close()

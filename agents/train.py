@@ -103,6 +103,7 @@ def make_training_env(config: TrainConfig) -> VecEnv:
         scenario=config.scenario,
         reward=config.reward_config(),
         action_map=config.action_map,
+        obs_features=config.obs_features,
     )
     if config.normalize_obs or config.normalize_reward:
         venv = VecNormalize(
@@ -236,6 +237,7 @@ def _save(run: _Run, path: Path, model: BaseAlgorithm, vecnorm: VecNormalize | N
     config = run.config
     meta = model_metadata(
         action_map=config.action_map,
+        obs_features=config.obs_features,
         params=config.params(),
         reward=config.reward_config(),
         scenario=config.scenario,
@@ -296,7 +298,9 @@ class _Callback(BaseCallback):
 
     def evaluate(self) -> dict[str, Any]:
         config = self.config
-        policy = LearnedPolicy(self.model, config.params(), config.action_map, self.vecnorm)
+        policy = LearnedPolicy(
+            self.model, config.params(), config.action_map, self.vecnorm, obs_features=config.obs_features
+        )
         result = evaluate_policy(
             policy,
             n_episodes=config.eval_episodes,

@@ -8,7 +8,8 @@ total_timesteps: 3_000_000
 seed: 0
 n_envs: 32
 scenario: paper
-action_map: symmetric      # "direct" or "symmetric"
+action_map: symmetric      # "direct", "symmetric", "safe_symmetric" or "safe_cubic"
+obs_features: raw          # "raw" or "phase"
 torch_threads: 1
 
 # -- PPO (Stable-Baselines3)
