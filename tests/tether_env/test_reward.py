@@ -19,7 +19,7 @@ def _first_step_reward(reward: RewardConfig, roll: float, pitch: float, length: 
     env = gym.make("TetherLibration-v0", reward=reward)
     state = linear_mode_state(roll, 0.0, pitch, 0.0, length, PARAMS.orbit_rate)
     names = ("theta", "theta_dot", "phi", "phi_dot", "length", "length_dot")
-    env.reset(seed=0, options={"initial_state": dict(zip(names, state.tolist()))})
+    env.reset(seed=0, options={"initial_state": dict(zip(names, state.tolist(), strict=True))})
     _, r, _, _, info = env.step(np.zeros(1, dtype=np.float32))
     return float(r), info
 
