@@ -55,6 +55,11 @@ class TrainConfig:
     (``agents.sb3_vec_env.observation_features``): ``"raw"`` (the 6 values) or
     ``"phase"`` (plus the roll and pitch phases, log amplitudes and a log length
     error: 13 values)."""
+    shaping: float = 0.0
+    """Weight k of the potential-based reward shaping added to the training reward,
+    ``gamma Phi(s') - Phi(s)`` with ``Phi = -k * (weighted libration amplitudes and
+    length error)`` (``agents.sb3_vec_env.TetherSB3VecEnv``); 0 turns it off.  It
+    leaves the optimal policy unchanged and the logged returns are the env's own."""
     torch_threads: int = 1
     """torch intra-op threads; 1 is fastest for this small MLP on a 2-core machine."""
 
@@ -129,6 +134,7 @@ class TrainConfig:
             self.obs_features in OBS_FEATURES,
             f"unknown obs_features {self.obs_features!r}; choose one of {list(OBS_FEATURES)}",
         )
+        _check(self.shaping >= 0 and math.isfinite(self.shaping), f"shaping must be >= 0, got {self.shaping}")
         _check(self.torch_threads >= 1, f"torch_threads must be >= 1, got {self.torch_threads}")
         _check(self.n_steps >= 1, f"n_steps must be >= 1, got {self.n_steps}")
         _check(self.batch_size >= 2, f"batch_size must be >= 2, got {self.batch_size}")
@@ -293,6 +299,7 @@ _FLOAT_FIELDS = {
     "max_grad_norm",
     "log_std_init",
     "clip_reward",
+    "shaping",
 }
 _BOOL_FIELDS = {"normalize_obs", "normalize_reward"}
 _STR_FIELDS = {"scenario", "action_map", "obs_features"}

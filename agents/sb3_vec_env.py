@@ -139,7 +139,14 @@ def feature_space(obs_features: str, params: TetherParams) -> spaces.Box:
 
 
 class TetherSB3VecEnv(VecEnv):
-    """SB3 vectorized environment of ``num_envs`` tether systems stepped together."""
+    """SB3 vectorized environment of ``num_envs`` tether systems stepped together.
+
+    ``shaping > 0`` adds potential-based reward shaping (Ng, Harada and Russell,
+    1999) to the reward SB3 learns from, ``gamma * Phi(s') - Phi(s)`` with
+    :meth:`potential`: an immediate credit for every step that lowers the
+    libration, which the step cost alone pays back only slowly.  The
+    ``episode`` records in ``info`` keep the environment's own return.
+    """
 
     def __init__(
         self,
@@ -149,7 +156,13 @@ class TetherSB3VecEnv(VecEnv):
         reward: RewardConfig | None = None,
         action_map: str = "direct",
         obs_features: str = "raw",
+        shaping: float = 0.0,
+        gamma: float = 0.99,
     ) -> None:
+        if not (shaping >= 0.0 and np.isfinite(shaping)):
+            raise ValueError(f"shaping must be a finite number >= 0, got {shaping!r}")
+        if not 0.0 < gamma <= 1.0:
+            raise ValueError(f"gamma must be in (0, 1], got {gamma!r}")
         if obs_features not in OBS_FEATURES:
             raise ValueError(f"unknown obs_features {obs_features!r}; choose one of {OBS_FEATURES}")
         if action_map not in ACTION_MAPS:
@@ -164,6 +177,9 @@ class TetherSB3VecEnv(VecEnv):
         self.params = self.venv.params
         self.action_map = action_map
         self.obs_features = obs_features
+        self.shaping = float(shaping)
+        self.gamma = float(gamma)
+        self._potential = np.zeros(num_envs)
         self.render_mode = None
         super().__init__(num_envs, feature_space(obs_features, self.params), self.venv.single_action_space)
         self._actions: npt.NDArray[np.float64] = np.zeros((num_envs, 1))
@@ -182,6 +198,7 @@ class TetherSB3VecEnv(VecEnv):
         self._reset_seeds()
         self._reset_options()
         self._last_obs = obs
+        self._potential = self.potential(info)
         self._returns[:] = 0.0
         self._lengths[:] = 0
         return observation_features(obs, self.obs_features, self.params)
@@ -199,6 +216,14 @@ class TetherSB3VecEnv(VecEnv):
         self._lengths += 1
         step_info = info.get("final_info", info) if dones.any() else info
         infos = self._split_info(step_info)
+        if self.shaping > 0.0:
+            # Potential-based shaping, gamma * Phi(s') - Phi(s), with s' the last state of a
+            # finished episode (not 0, so that ending an episode never refunds its potential).
+            next_potential = self.potential(step_info)
+            learn_reward = reward + self.gamma * next_potential - self._potential
+            self._potential = np.where(dones, self.potential(info), next_potential)
+        else:
+            learn_reward = reward
         for i in np.flatnonzero(dones):
             infos[i]["terminal_observation"] = observation_features(
                 info["final_obs"][i], self.obs_features, self.params
@@ -209,7 +234,21 @@ class TetherSB3VecEnv(VecEnv):
             self._lengths[i] = 0
         for i in np.flatnonzero(~dones):
             infos[i]["TimeLimit.truncated"] = False
-        return observation_features(obs, self.obs_features, self.params), reward.astype(np.float32), dones, infos
+        features = observation_features(obs, self.obs_features, self.params)
+        return features, learn_reward.astype(np.float32), dones, infos
+
+    def potential(self, info: dict[str, Any]) -> npt.NDArray[np.float64]:
+        """Shaping potential Phi(s) = -shaping * (w_roll A_roll / A_scale + w_pitch A_pitch / A_scale
+        + w_length |dL| / dL_scale), with the weights and scales of the reward config."""
+        if self.shaping == 0.0:
+            return np.zeros(self.num_envs)
+        rc = self.venv.reward_config
+        terms = (
+            rc.roll_weight * np.asarray(info["roll_amplitude"]) / rc.amplitude_scale
+            + rc.pitch_weight * np.asarray(info["pitch_amplitude"]) / rc.amplitude_scale
+            + rc.length_weight * np.abs(np.asarray(info["length_error"])) / rc.length_scale
+        )
+        return -self.shaping * terms
 
     def close(self) -> None:
         self.venv.close()

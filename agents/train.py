@@ -104,6 +104,8 @@ def make_training_env(config: TrainConfig) -> VecEnv:
         reward=config.reward_config(),
         action_map=config.action_map,
         obs_features=config.obs_features,
+        shaping=config.shaping,
+        gamma=config.gamma,
     )
     if config.normalize_obs or config.normalize_reward:
         venv = VecNormalize(

@@ -10,6 +10,7 @@ n_envs: 32
 scenario: paper
 action_map: symmetric      # "direct", "symmetric", "safe_symmetric" or "safe_cubic"
 obs_features: raw          # "raw" or "phase"
+shaping: 0.0               # potential-based reward shaping weight (0: off)
 torch_threads: 1
 
 # -- PPO (Stable-Baselines3)
