@@ -137,3 +137,43 @@ def plot_success_vs_amplitude(results: Mapping[str, EvaluationResult], path: Pat
     axes[0].set_ylim(-0.02, 1.02)
     axes[0].legend(loc="lower left")
     return _save(fig, path)
+
+
+def plot_training_curve(evaluations_jsonl: Path, path: Path) -> Path | None:
+    """Validation metrics against training timesteps, from a run's ``evaluations.jsonl``.
+
+    Returns None (and writes nothing) when the run has no evaluation yet.
+    """
+    import json
+
+    source = Path(evaluations_jsonl)
+    if not source.is_file():
+        return None
+    rows = [json.loads(line) for line in source.read_text().splitlines() if line.strip()]
+    if not rows:
+        return None
+    steps = np.array([r["timesteps"] for r in rows], dtype=np.float64) / 1e6
+
+    def column(name: str) -> np.ndarray:
+        return np.array([np.nan if r.get(name) is None else r[name] for r in rows], dtype=np.float64)
+
+    plt = _pyplot()
+    fig, axes = plt.subplots(4, 1, figsize=(8, 9), sharex=True)
+    axes[0].plot(steps, column("mean_return"), marker=".")
+    axes[0].set_ylabel("mean return")
+    axes[1].plot(steps, 100 * column("success_rate"), marker=".")
+    axes[1].set_ylabel("success (%)")
+    axes[2].plot(steps, column("capture_time_median_orbits"), marker=".", label="median")
+    axes[2].plot(steps, column("capture_time_mean_orbits"), marker=".", label="mean of successes")
+    axes[2].set_ylabel("capture time (orbits)")
+    axes[2].legend(fontsize=8)
+    axes[3].semilogy(steps, column("final_roll_amplitude"), marker=".", label="roll (rad)")
+    axes[3].semilogy(steps, column("final_pitch_amplitude"), marker=".", label="pitch (rad)")
+    axes[3].semilogy(steps, np.abs(column("final_length_error")) / 100.0, marker=".", label="length error / 100 m")
+    axes[3].set_ylabel("final (median)")
+    axes[3].legend(fontsize=8)
+    axes[3].set_xlabel("training timesteps (millions)")
+    for ax in axes:
+        ax.grid(alpha=0.3)
+    axes[0].set_title("validation set during training")
+    return _save(fig, path)

@@ -8,6 +8,7 @@ the config asks, and keeps a run directory::
       run.json            config, seed, versions, git commit, command, timesteps, wall time, status
       config.yaml         the resolved TrainConfig (loadable with --config)
       evaluations.jsonl   one line per validation evaluation (also evaluations.csv)
+      training_curve.png  the validation metrics against timesteps
       tensorboard/PPO_1/  TensorBoard event files (SB3 losses, rollout stats, eval/*)
       checkpoints/step_<timesteps>/   model directories (resumable)
       best_model/         the model directory with the best validation result
@@ -39,6 +40,7 @@ from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
 from agents.config import TrainConfig
 from agents.evaluation import evaluate_policy
+from agents.plots import plot_training_curve
 from agents.policies import (
     MODEL_FILE,
     VECNORMALIZE_FILE,
@@ -54,6 +56,7 @@ from agents.sb3_vec_env import TetherSB3VecEnv
 RUN_FILE = "run.json"
 EVAL_JSONL = "evaluations.jsonl"
 EVAL_CSV = "evaluations.csv"
+TRAINING_CURVE = "training_curve.png"
 EVAL_CSV_FIELDS = (
     "timesteps",
     "wall_time_s",
@@ -489,6 +492,7 @@ def train(
             run.record(model.num_timesteps, "completed")
         if model.logger is not None:
             model.logger.close()
+        plot_training_curve(out_dir / EVAL_JSONL, out_dir / TRAINING_CURVE)
     finally:
         torch.set_num_threads(previous_threads)
         env.close()

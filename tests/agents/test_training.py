@@ -31,7 +31,8 @@ def _read(path: Path) -> Any:
 def test_smoke_run_directory(smoke_run: Path) -> None:
     names = {p.name for p in smoke_run.iterdir()}
     assert {"run.json", "config.yaml", "evaluations.jsonl", "evaluations.csv", "tensorboard", "checkpoints",
-            "best_model", "model"} <= names  # fmt: skip
+            "best_model", "model", "training_curve.png"} <= names  # fmt: skip
+    assert (smoke_run / "training_curve.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     run = _read(smoke_run / "run.json")
     assert run["status"] == "completed"
     assert run["seed"] == 3 and run["config"]["seed"] == 3
