@@ -4,11 +4,11 @@
 # A file given with `--config` is laid over this one: keys it leaves out keep these values.
 
 # -- run
-total_timesteps: 3_000_000
+total_timesteps: 40_000_000
 seed: 0
 n_envs: 32
 scenario: paper
-action_map: symmetric      # "direct", "symmetric", "safe_symmetric" or "safe_cubic"
+action_map: safe_symmetric # "direct", "symmetric", "safe_symmetric" or "safe_cubic"
 obs_features: raw          # "raw" or "phase"
 shaping: 0.0               # potential-based reward shaping weight (0: off)
 torch_threads: 1
@@ -33,12 +33,16 @@ normalize_reward: true
 clip_reward: 10.0          # clip of the normalized reward (also caps the termination penalty)
 
 # -- evaluation on the fixed validation set, and checkpoints
-eval_every: 250_000
+eval_every: 2_000_000
 eval_episodes: 100
 eval_seed: 900_000
-checkpoint_every: 500_000
+checkpoint_every: 5_000_000
 
 # -- overrides of tether_env.TetherParams fields (e.g. control_interval: 10.0)
 env: {}
 # -- overrides of tether_env.RewardConfig fields (e.g. effort_weight: 0.01)
-reward: {}
+reward:
+  roll_weight: 0.35
+  pitch_weight: 0.15
+  length_weight: 0.1
+  uncaptured_weight: 0.4
