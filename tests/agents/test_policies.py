@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from agents import policies
+from agents.config import default_config
 from agents.errors import UserError
 from agents.policies import LearnedPolicy, load_policy
 from agents.sb3_vec_env import map_action
