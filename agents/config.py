@@ -19,7 +19,7 @@ from typing import Any
 
 import yaml
 
-from agents.sb3_vec_env import ACTION_MAPS, OBS_FEATURES
+from agents.sb3_vec_env import ACTION_MAPS, BASE_POLICIES, OBS_FEATURES
 from tether_env import SCENARIOS, RewardConfig, Scenario, TetherParams, get_scenario
 
 DEFAULT_CONFIG_PATH = Path(__file__).resolve().parent / "configs" / "ppo_default.yaml"
@@ -55,6 +55,14 @@ class TrainConfig:
     (``agents.sb3_vec_env.observation_features``): ``"raw"`` (the 6 values) or
     ``"phase"`` (plus the roll and pitch phases, log amplitudes and a log length
     error: 13 values)."""
+    base_policy: str = "none"
+    """``"none"``: the agent commands the env alone; ``"yoyo"``: a residual policy,
+    the env command is the yo-yo law's action plus ``residual_scale`` times the
+    agent's output (clipped to [-1, 1], the "safe_" maps' deployment cap on the
+    sum), and the agent also sees the yo-yo's action."""
+    residual_scale: float = 0.2
+    """Largest change (normalized action units) a residual policy may make to the
+    base policy's action."""
     shaping: float = 0.0
     """Weight k of the potential-based reward shaping added to the training reward,
     ``gamma Phi(s') - Phi(s)`` with ``Phi = -k * (weighted libration amplitudes and
@@ -134,6 +142,11 @@ class TrainConfig:
             self.obs_features in OBS_FEATURES,
             f"unknown obs_features {self.obs_features!r}; choose one of {list(OBS_FEATURES)}",
         )
+        _check(
+            self.base_policy in BASE_POLICIES,
+            f"unknown base_policy {self.base_policy!r}; choose one of {list(BASE_POLICIES)}",
+        )
+        _check(0 < self.residual_scale <= 2, f"residual_scale must be in (0, 2], got {self.residual_scale}")
         _check(self.shaping >= 0 and math.isfinite(self.shaping), f"shaping must be >= 0, got {self.shaping}")
         _check(self.torch_threads >= 1, f"torch_threads must be >= 1, got {self.torch_threads}")
         _check(self.n_steps >= 1, f"n_steps must be >= 1, got {self.n_steps}")
@@ -300,9 +313,10 @@ _FLOAT_FIELDS = {
     "log_std_init",
     "clip_reward",
     "shaping",
+    "residual_scale",
 }
 _BOOL_FIELDS = {"normalize_obs", "normalize_reward"}
-_STR_FIELDS = {"scenario", "action_map", "obs_features"}
+_STR_FIELDS = {"scenario", "action_map", "obs_features", "base_policy"}
 
 
 def _check(condition: bool, message: str) -> None:

@@ -32,7 +32,15 @@ import numpy.typing as npt
 from gymnasium import spaces
 
 from agents.errors import UserError
-from agents.sb3_vec_env import ACTION_MAPS, OBS_FEATURES, feature_space, map_action, observation_features
+from agents.sb3_vec_env import (
+    ACTION_MAPS,
+    BASE_POLICIES,
+    OBS_FEATURES,
+    combine_residual,
+    feature_space,
+    map_action,
+    observation_features,
+)
 from tether_env import RewardConfig, TetherParams
 from tether_env.env import action_space, observation_space
 
@@ -86,6 +94,8 @@ def model_metadata(
     action_map: str,
     params: TetherParams,
     obs_features: str = "raw",
+    base_policy: str = "none",
+    residual_scale: float = 0.2,
     reward: RewardConfig,
     scenario: str,
     normalize_obs: bool,
@@ -101,8 +111,10 @@ def model_metadata(
         "algorithm": "PPO",
         "action_map": action_map,
         "obs_features": obs_features,
+        "base_policy": base_policy,
+        "residual_scale": residual_scale,
         "observation_space": space_to_dict(observation_space(params)),
-        "policy_observation_space": space_to_dict(feature_space(obs_features, params)),
+        "policy_observation_space": space_to_dict(feature_space(obs_features, params, base_policy)),
         "action_space": space_to_dict(action_space()),
         "env_params": asdict(params),
         "reward_config": asdict(reward),
@@ -188,6 +200,10 @@ def read_model_meta(model_dir: str | Path) -> dict[str, Any]:
             raise UserError(f"{meta_path} lacks the key {key!r}")
     if meta["action_map"] not in ACTION_MAPS:
         raise UserError(f"{meta_path}: unknown action_map {meta['action_map']!r}; expected one of {list(ACTION_MAPS)}")
+    if meta.get("base_policy", "none") not in BASE_POLICIES:
+        raise UserError(
+            f"{meta_path}: unknown base_policy {meta['base_policy']!r}; expected one of {list(BASE_POLICIES)}"
+        )
     if meta.get("obs_features", "raw") not in OBS_FEATURES:
         raise UserError(
             f"{meta_path}: unknown obs_features {meta['obs_features']!r}; expected one of {list(OBS_FEATURES)}"
@@ -314,7 +330,18 @@ class LearnedPolicy:
         name: str = "ppo",
         notes: list[str] | None = None,
         obs_features: str = "raw",
+        base_policy: str = "none",
+        residual_scale: float = 0.2,
     ) -> None:
+        if base_policy not in BASE_POLICIES:
+            raise ValueError(f"unknown base_policy {base_policy!r}; choose one of {BASE_POLICIES}")
+        self.base_policy = base_policy
+        self.residual_scale = float(residual_scale)
+        self._base: Any = None
+        if base_policy == "yoyo":
+            from baselines import YoYoPolicy
+
+            self._base = YoYoPolicy(params)
         if action_map not in ACTION_MAPS:
             raise ValueError(f"unknown action_map {action_map!r}; choose one of {ACTION_MAPS}")
         if obs_features not in OBS_FEATURES:
@@ -337,15 +364,27 @@ class LearnedPolicy:
     ) -> tuple[np.ndarray, Any]:
         obs = np.asarray(observation, dtype=np.float32)
         single = obs.ndim == 1
-        batch = observation_features(obs.reshape(1, -1) if single else obs, self.obs_features, self.params)
+        raw_batch = obs.reshape(1, -1) if single else obs
+        batch = observation_features(raw_batch, self.obs_features, self.params)
+        base_action = None
+        if self._base is not None:
+            start = None if episode_start is None else np.asarray(episode_start, dtype=np.bool_).reshape(-1)
+            base, _ = self._base.predict(raw_batch, episode_start=start, deterministic=True)
+            base_action = np.asarray(base, dtype=np.float64).reshape(-1, 1)
+            batch = np.concatenate([batch, base_action.astype(np.float32)], axis=1)
         if self.normalizer is not None:
             batch = np.asarray(self.normalizer.normalize_obs(batch), dtype=np.float32)
         raw = self._mean_action(batch) if deterministic else None
         if raw is None:
             raw, _ = self.model.predict(batch, deterministic=deterministic)
-        actions = map_action(np.asarray(raw).reshape(-1, 1), self.action_map, self.params, obs.reshape(-1, 6)).astype(
-            np.float32
-        )
+        policy_action = np.asarray(raw).reshape(-1, 1)
+        if base_action is None:
+            mapped = map_action(policy_action, self.action_map, self.params, raw_batch.reshape(-1, 6))
+        else:
+            mapped = combine_residual(
+                base_action, policy_action, self.residual_scale, self.action_map, self.params, raw_batch.reshape(-1, 6)
+            )
+        actions = mapped.astype(np.float32)
         return (actions[0] if single else actions), state
 
     def _mean_action(self, batch: np.ndarray) -> np.ndarray | None:
@@ -489,7 +528,8 @@ def load_model_dir(
     model = load_sb3_model(zip_path if zip_path is not None else model_dir / MODEL_FILE)
     shape = tuple(model.observation_space.shape or ())
     features = str(meta.get("obs_features", "raw"))
-    expected = tuple(feature_space(features, params).shape or ())
+    base_policy = str(meta.get("base_policy", "none"))
+    expected = tuple(feature_space(features, params, base_policy).shape or ())
     if shape != expected:
         raise UserError(
             f"model {model_dir} ({MODEL_FILE}) takes observations of shape {shape}, but this environment gives "
@@ -502,7 +542,16 @@ def load_model_dir(
     if meta.get("normalize_obs"):
         normalizer = load_vecnormalize(model_dir / VECNORMALIZE_FILE)
     return LearnedPolicy(
-        model, params, meta["action_map"], normalizer, meta=meta, name=name, notes=notes, obs_features=features
+        model,
+        params,
+        meta["action_map"],
+        normalizer,
+        meta=meta,
+        name=name,
+        notes=notes,
+        obs_features=features,
+        base_policy=base_policy,
+        residual_scale=float(meta.get("residual_scale", 0.2)),
     )
 
 

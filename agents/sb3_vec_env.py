@@ -81,6 +81,7 @@ def map_action(
 
 
 OBS_FEATURES = ("raw", "phase")
+BASE_POLICIES = ("none", "yoyo")
 
 #: Equivalent amplitude (rad) that the observation maps to a radius of 1.
 _OBS_AMPLITUDE = 0.2
@@ -123,8 +124,37 @@ def observation_features(
     return out[0] if single else out
 
 
-def feature_space(obs_features: str, params: TetherParams) -> spaces.Box:
-    """Observation space of :func:`observation_features`."""
+def feature_space(obs_features: str, params: TetherParams, base_policy: str = "none") -> spaces.Box:
+    """Observation space of :func:`observation_features` (plus the base policy's action
+    as a last column when there is a base policy)."""
+    space = _feature_space(obs_features, params)
+    if base_policy == "none":
+        return space
+    if base_policy not in BASE_POLICIES:
+        raise ValueError(f"unknown base_policy {base_policy!r}; choose one of {BASE_POLICIES}")
+    low = np.concatenate([space.low, [-1.0]]).astype(np.float32)
+    high = np.concatenate([space.high, [1.0]]).astype(np.float32)
+    return spaces.Box(low, high, dtype=np.float32)
+
+
+def combine_residual(
+    base_action: npt.NDArray[Any],
+    policy_action: npt.NDArray[Any],
+    residual_scale: float,
+    action_map: str,
+    params: TetherParams,
+    observation: npt.NDArray[Any],
+) -> npt.NDArray[np.float64]:
+    """Env command of a residual policy: ``base + residual_scale * u``, clipped to
+    [-1, 1], then (for the "safe_" maps) the deployment cap of :func:`map_action`."""
+    u = np.clip(np.asarray(policy_action, dtype=np.float64), -1.0, 1.0)
+    total = np.clip(np.asarray(base_action, dtype=np.float64).reshape(u.shape) + residual_scale * u, -1.0, 1.0)
+    if action_map.startswith("safe_"):
+        return np.minimum(total, map_action(np.ones_like(total), action_map, params, observation))
+    return total
+
+
+def _feature_space(obs_features: str, params: TetherParams) -> spaces.Box:
     from tether_env.env import observation_space
 
     base = observation_space(params)
@@ -158,7 +188,13 @@ class TetherSB3VecEnv(VecEnv):
         obs_features: str = "raw",
         shaping: float = 0.0,
         gamma: float = 0.99,
+        base_policy: str = "none",
+        residual_scale: float = 0.2,
     ) -> None:
+        if base_policy not in BASE_POLICIES:
+            raise ValueError(f"unknown base_policy {base_policy!r}; choose one of {BASE_POLICIES}")
+        if not (0.0 < residual_scale <= 2.0):
+            raise ValueError(f"residual_scale must be in (0, 2], got {residual_scale!r}")
         if not (shaping >= 0.0 and np.isfinite(shaping)):
             raise ValueError(f"shaping must be a finite number >= 0, got {shaping!r}")
         if not 0.0 < gamma <= 1.0:
@@ -178,10 +214,18 @@ class TetherSB3VecEnv(VecEnv):
         self.action_map = action_map
         self.obs_features = obs_features
         self.shaping = float(shaping)
+        self.base_policy = base_policy
+        self.residual_scale = float(residual_scale)
+        self._base: Any = None
+        if base_policy == "yoyo":
+            from baselines import YoYoPolicy
+
+            self._base = YoYoPolicy(self.venv)
+        self._base_action = np.zeros((num_envs, 1))
         self.gamma = float(gamma)
         self._potential = np.zeros(num_envs)
         self.render_mode = None
-        super().__init__(num_envs, feature_space(obs_features, self.params), self.venv.single_action_space)
+        super().__init__(num_envs, feature_space(obs_features, self.params, base_policy), self.venv.single_action_space)
         self._actions: npt.NDArray[np.float64] = np.zeros((num_envs, 1))
         self._last_obs: npt.NDArray[np.float32] = np.zeros((num_envs, 6), dtype=np.float32)
         self._returns = np.zeros(num_envs)
@@ -201,12 +245,16 @@ class TetherSB3VecEnv(VecEnv):
         self._potential = self.potential(info)
         self._returns[:] = 0.0
         self._lengths[:] = 0
-        return observation_features(obs, self.obs_features, self.params)
+        return self._agent_obs(obs, np.ones(self.num_envs, dtype=np.bool_))
 
     def step_async(self, actions: np.ndarray) -> None:
-        self._actions = map_action(
-            np.asarray(actions).reshape(self.num_envs, 1), self.action_map, self.params, self._last_obs
-        )
+        policy_action = np.asarray(actions).reshape(self.num_envs, 1)
+        if self._base is None:
+            self._actions = map_action(policy_action, self.action_map, self.params, self._last_obs)
+        else:
+            self._actions = combine_residual(
+                self._base_action, policy_action, self.residual_scale, self.action_map, self.params, self._last_obs
+            )
 
     def step_wait(self) -> VecEnvStepReturn:
         obs, reward, terminated, truncated, info = self.venv.step(self._actions)
@@ -225,17 +273,27 @@ class TetherSB3VecEnv(VecEnv):
         else:
             learn_reward = reward
         for i in np.flatnonzero(dones):
-            infos[i]["terminal_observation"] = observation_features(
-                info["final_obs"][i], self.obs_features, self.params
-            )
+            terminal = observation_features(info["final_obs"][i], self.obs_features, self.params)
+            if self._base is not None:
+                # The last base action (the base policy restarts with the new episode).
+                terminal = np.append(terminal, np.float32(self._base_action[i, 0]))
+            infos[i]["terminal_observation"] = terminal
             infos[i]["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
             infos[i]["episode"] = {"r": float(self._returns[i]), "l": int(self._lengths[i]), "t": 0.0}
             self._returns[i] = 0.0
             self._lengths[i] = 0
         for i in np.flatnonzero(~dones):
             infos[i]["TimeLimit.truncated"] = False
-        features = observation_features(obs, self.obs_features, self.params)
+        features = self._agent_obs(obs, dones)
         return features, learn_reward.astype(np.float32), dones, infos
+
+    def _agent_obs(self, obs: npt.NDArray[np.float32], episode_start: npt.NDArray[np.bool_]) -> np.ndarray:
+        features = observation_features(obs, self.obs_features, self.params)
+        if self._base is None:
+            return features
+        base, _ = self._base.predict(obs, episode_start=episode_start, deterministic=True)
+        self._base_action = np.asarray(base, dtype=np.float64).reshape(self.num_envs, 1)
+        return np.concatenate([features, self._base_action.astype(np.float32)], axis=1)
 
     def potential(self, info: dict[str, Any]) -> npt.NDArray[np.float64]:
         """Shaping potential Phi(s) = -shaping * (w_roll A_roll / A_scale + w_pitch A_pitch / A_scale

@@ -109,6 +109,8 @@ def make_training_env(config: TrainConfig) -> VecEnv:
         obs_features=config.obs_features,
         shaping=config.shaping,
         gamma=config.gamma,
+        base_policy=config.base_policy,
+        residual_scale=config.residual_scale,
     )
     if config.normalize_obs or config.normalize_reward:
         venv = VecNormalize(
@@ -243,6 +245,8 @@ def _save(run: _Run, path: Path, model: BaseAlgorithm, vecnorm: VecNormalize | N
     meta = model_metadata(
         action_map=config.action_map,
         obs_features=config.obs_features,
+        base_policy=config.base_policy,
+        residual_scale=config.residual_scale,
         params=config.params(),
         reward=config.reward_config(),
         scenario=config.scenario,
@@ -304,7 +308,13 @@ class _Callback(BaseCallback):
     def evaluate(self) -> dict[str, Any]:
         config = self.config
         policy = LearnedPolicy(
-            self.model, config.params(), config.action_map, self.vecnorm, obs_features=config.obs_features
+            self.model,
+            config.params(),
+            config.action_map,
+            self.vecnorm,
+            obs_features=config.obs_features,
+            base_policy=config.base_policy,
+            residual_scale=config.residual_scale,
         )
         result = evaluate_policy(
             policy,

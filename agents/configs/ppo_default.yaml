@@ -10,6 +10,8 @@ n_envs: 32
 scenario: paper
 action_map: safe_symmetric # "direct", "symmetric", "safe_symmetric" or "safe_cubic"
 obs_features: raw          # "raw" or "phase"
+base_policy: none          # "none" or "yoyo" (a residual policy on top of the yo-yo law)
+residual_scale: 0.2        # largest residual change of the normalized action
 shaping: 0.0               # potential-based reward shaping weight (0: off)
 torch_threads: 1
 
