@@ -1,0 +1,35 @@
+total_timesteps: 40000000
+seed: 0
+n_envs: 32
+scenario: paper
+action_map: safe_symmetric
+obs_features: raw
+shaping: 0.0
+torch_threads: 1
+n_steps: 512
+batch_size: 2048
+n_epochs: 5
+gamma: 0.999
+gae_lambda: 0.98
+learning_rate: 0.0003
+clip_range: 0.2
+ent_coef: 0.0
+vf_coef: 0.5
+max_grad_norm: 0.5
+net_arch:
+- 64
+- 64
+log_std_init: -1.0
+normalize_obs: false
+normalize_reward: true
+clip_reward: 10.0
+eval_every: 2000000
+eval_episodes: 100
+eval_seed: 900000
+checkpoint_every: 5000000
+env: {}
+reward:
+  roll_weight: 0.35
+  pitch_weight: 0.15
+  length_weight: 0.1
+  uncaptured_weight: 0.4
