@@ -12,13 +12,14 @@ import numpy.typing as npt
 from gymnasium import spaces
 
 from tether_env.dynamics import TetherState
-from tether_env.params import RewardConfig, Scenario, TetherParams, get_scenario
+from tether_env.params import RewardConfig, Scenario, TetherParams
 from tether_env.task import (
     KernelArgs,
     TaskBuffers,
     _observe_batch,
     _step_batch,
     parse_initial_state,
+    resolve_task,
     sample_initial_state,
     termination_reason,
 )
@@ -193,14 +194,7 @@ class TetherLibrationEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32
         reward: RewardConfig | None = None,
         render_mode: str | None = None,
     ) -> None:
-        self.params = params if params is not None else TetherParams()
-        if not isinstance(self.params, TetherParams):
-            raise ValueError(f"params must be a TetherParams, got {type(self.params).__name__}")
-        self.scenario = get_scenario(scenario)
-        self.scenario.check_fits(self.params)
-        self.reward_config = reward if reward is not None else RewardConfig()
-        if not isinstance(self.reward_config, RewardConfig):
-            raise ValueError(f"reward must be a RewardConfig, got {type(self.reward_config).__name__}")
+        self.params, self.scenario, self.reward_config = resolve_task(params, scenario, reward)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
         self.render_mode = render_mode

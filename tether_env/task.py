@@ -23,7 +23,7 @@ from tether_env.dynamics import (
     _njit,
     linear_mode_state,
 )
-from tether_env.params import RewardConfig, Scenario, TetherParams
+from tether_env.params import RewardConfig, Scenario, TetherParams, get_scenario
 
 #: Observation scales: obs = (theta / A, theta_dot / (sqrt(3) omega A), phi / A,
 #: phi_dot / (2 omega A), (L - L_nom) / OBS_LENGTH_SCALE, Ldot / OBS_LENGTH_RATE_SCALE).
@@ -282,6 +282,21 @@ def _step_batch(
         if not captured[i]:
             c += w_uncaptured
         cost[i] = min(1.0, c)
+
+
+def resolve_task(
+    params: TetherParams | None, scenario: str | Scenario, reward: RewardConfig | None
+) -> tuple[TetherParams, Scenario, RewardConfig]:
+    """Defaults and checks of the arguments every front end takes (clear ValueErrors)."""
+    params = params if params is not None else TetherParams()
+    if not isinstance(params, TetherParams):
+        raise ValueError(f"params must be a TetherParams, got {type(params).__name__}")
+    resolved = get_scenario(scenario)
+    resolved.check_fits(params)
+    reward = reward if reward is not None else RewardConfig()
+    if not isinstance(reward, RewardConfig):
+        raise ValueError(f"reward must be a RewardConfig, got {type(reward).__name__}")
+    return params, resolved, reward
 
 
 def sample_initial_state(rng: np.random.Generator, scenario: Scenario, params: TetherParams) -> FloatArray:

@@ -12,13 +12,14 @@ from gymnasium.vector.utils import batch_space
 
 from tether_env.dynamics import EVENT_NAMES, TetherState, tension_per_mass
 from tether_env.env import action_space, check_action, observation_space
-from tether_env.params import RewardConfig, Scenario, TetherParams, get_scenario
+from tether_env.params import RewardConfig, Scenario, TetherParams
 from tether_env.task import (
     KernelArgs,
     TaskBuffers,
     _observe_batch,
     _step_batch,
     parse_initial_state,
+    resolve_task,
     sample_initial_state,
 )
 
@@ -71,14 +72,7 @@ class TetherLibrationVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np
         if render_mode is not None:
             raise ValueError("the vector env does not render; render a single TetherLibration-v0 env instead")
         self.num_envs = int(num_envs)
-        self.params = params if params is not None else TetherParams()
-        if not isinstance(self.params, TetherParams):
-            raise ValueError(f"params must be a TetherParams, got {type(self.params).__name__}")
-        self.scenario = get_scenario(scenario)
-        self.scenario.check_fits(self.params)
-        self.reward_config = reward if reward is not None else RewardConfig()
-        if not isinstance(self.reward_config, RewardConfig):
-            raise ValueError(f"reward must be a RewardConfig, got {type(self.reward_config).__name__}")
+        self.params, self.scenario, self.reward_config = resolve_task(params, scenario, reward)
         self.max_episode_steps = self.params.max_episode_steps
         if max_episode_steps is not None and max_episode_steps != self.max_episode_steps:
             raise ValueError(
