@@ -71,13 +71,18 @@ def map_action(
     if action_map != "symmetric":
         if observation is None:
             raise ValueError(f"action_map {action_map!r} needs the observation")
-        state = observation_to_state(np.asarray(observation, dtype=np.float64).reshape(mapped.shape[0], 6), params)
-        static = tension_per_mass(
-            state.theta, state.theta_dot, state.phi, state.phi_dot, state.length, 0.0, params.orbit_rate
-        )
-        cap = np.clip(SAFE_TENSION_SHARE * static / (params.deploy_accel_gain * state.length), 0.0, 1.0)
-        mapped = np.minimum(mapped, cap.reshape(mapped.shape))
+        mapped = np.minimum(mapped, deployment_cap(observation, params).reshape(mapped.shape))
     return mapped
+
+
+def deployment_cap(observation: npt.NDArray[Any], params: TetherParams) -> npt.NDArray[np.float64]:
+    """Largest normalized deployment command of the "safe_" maps, per observation row:
+    ``SAFE_TENSION_SHARE`` of the static tension over the deployment limit, in [0, 1]."""
+    state = observation_to_state(np.asarray(observation, dtype=np.float64).reshape(-1, 6), params)
+    static = tension_per_mass(
+        state.theta, state.theta_dot, state.phi, state.phi_dot, state.length, 0.0, params.orbit_rate
+    )
+    return np.clip(SAFE_TENSION_SHARE * static / (params.deploy_accel_gain * state.length), 0.0, 1.0)
 
 
 OBS_FEATURES = ("raw", "phase")
@@ -150,7 +155,7 @@ def combine_residual(
     u = np.clip(np.asarray(policy_action, dtype=np.float64), -1.0, 1.0)
     total = np.clip(np.asarray(base_action, dtype=np.float64).reshape(u.shape) + residual_scale * u, -1.0, 1.0)
     if action_map.startswith("safe_"):
-        return np.minimum(total, map_action(np.ones_like(total), action_map, params, observation))
+        return np.minimum(total, deployment_cap(observation, params).reshape(total.shape))
     return total
 
 

@@ -112,16 +112,21 @@ def make_training_env(config: TrainConfig) -> VecEnv:
         base_policy=config.base_policy,
         residual_scale=config.residual_scale,
     )
-    if config.normalize_obs or config.normalize_reward:
-        venv = VecNormalize(
-            venv,
-            norm_obs=config.normalize_obs,
-            norm_reward=config.normalize_reward,
-            gamma=config.gamma,
-            clip_obs=10.0,
-            clip_reward=config.clip_reward,
-        )
-    return venv
+    return wrap_normalization(venv, config)
+
+
+def wrap_normalization(venv: VecEnv, config: TrainConfig) -> VecEnv:
+    """VecNormalize as the config asks (or ``venv`` itself when it normalizes nothing)."""
+    if not (config.normalize_obs or config.normalize_reward):
+        return venv
+    return VecNormalize(
+        venv,
+        norm_obs=config.normalize_obs,
+        norm_reward=config.normalize_reward,
+        gamma=config.gamma,
+        clip_obs=10.0,
+        clip_reward=config.clip_reward,
+    )
 
 
 def make_model(config: TrainConfig, env: VecEnv, tensorboard_log: str | None) -> PPO:

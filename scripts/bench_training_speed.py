@@ -25,24 +25,15 @@ from typing import Any
 
 import torch
 from stable_baselines3.common.env_util import make_vec_env
-from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecNormalize
+from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv
 
 from agents.config import TrainConfig, default_config, load_config
-from agents.train import make_model, make_training_env
+from agents.train import make_model, make_training_env, wrap_normalization
 
 
 def pendulum_env(config: TrainConfig) -> VecEnv:
     venv: VecEnv = make_vec_env("Pendulum-v1", n_envs=config.n_envs, seed=config.seed, vec_env_cls=DummyVecEnv)
-    if config.normalize_obs or config.normalize_reward:
-        venv = VecNormalize(
-            venv,
-            norm_obs=config.normalize_obs,
-            norm_reward=config.normalize_reward,
-            gamma=config.gamma,
-            clip_obs=10.0,
-            clip_reward=config.clip_reward,
-        )
-    return venv
+    return wrap_normalization(venv, config)  # the same wrapping as our env's
 
 
 def timed_learn(model: Any, steps: int) -> float:

@@ -157,14 +157,8 @@ class TetherLibrationVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np
         reward = np.where(terminated, -(1.0 + (self.max_episode_steps - self._steps)), -b.cost)
 
         if resetting.any():
-            for i in np.flatnonzero(resetting):
-                self._state[i] = sample_initial_state(self._rngs[i], self.scenario, self.params)
-            self._steps[resetting] = 0
-            self._time[resetting] = 0.0
-            b.length_accel[resetting] = 0.0
-            b.event[resetting] = 0
+            self._start_episodes(resetting)
             reward[resetting] = 0.0
-            self._observe(resetting)
 
         done = terminated | truncated
         if self.autoreset_mode is AutoresetMode.SAME_STEP:
@@ -174,12 +168,7 @@ class TetherLibrationVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np
             final_obs = np.full(self.num_envs, None, dtype=object)
             for i in np.flatnonzero(done):
                 final_obs[i] = b.obs[i].copy()
-                self._state[i] = sample_initial_state(self._rngs[i], self.scenario, self.params)
-            self._steps[done] = 0
-            self._time[done] = 0.0
-            b.length_accel[done] = 0.0
-            b.event[done] = 0
-            self._observe(done)
+            self._start_episodes(done)
             info = self._info()
             info["final_obs"] = final_obs
             info["_final_obs"] = done.copy()
@@ -201,6 +190,16 @@ class TetherLibrationVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np
     def elapsed_steps(self) -> npt.NDArray[np.int64]:
         """Control steps taken in each sub-env's current episode."""
         return self._steps.copy()
+
+    def _start_episodes(self, mask: npt.NDArray[np.bool_]) -> None:
+        """Autoreset: new initial states for the sub-envs in ``mask``, from their own generators."""
+        for i in np.flatnonzero(mask):
+            self._state[i] = sample_initial_state(self._rngs[i], self.scenario, self.params)
+        self._steps[mask] = 0
+        self._time[mask] = 0.0
+        self._buf.length_accel[mask] = 0.0
+        self._buf.event[mask] = 0
+        self._observe(mask)
 
     def _observe(self, mask: npt.NDArray[np.bool_]) -> None:
         b = self._buf
