@@ -59,14 +59,22 @@ class TrainConfig:
     """``"none"``: the agent commands the env alone; ``"yoyo"``: a residual policy,
     the env command is the yo-yo law's action plus ``residual_scale`` times the
     agent's output (clipped to [-1, 1], the "safe_" maps' deployment cap on the
-    sum), and the agent also sees the yo-yo's action."""
+    sum), and the agent also sees the yo-yo's action; ``"yoyo_finish"``: a hybrid,
+    the agent pumps roll down and the yo-yo law takes over at its roll barrier
+    (0.01 rad) to finish pitch and length (``agents.hybrid``); the agent then
+    learns the capture time itself (in orbits, see ``violation_penalty``) instead
+    of the env's reward."""
+    violation_penalty: float = 12.0
+    """``"yoyo_finish"`` only: extra cost (orbits) of an episode that ends early (slack
+    tether, length stop, angle limit), on top of the remaining horizon it then loses."""
     residual_scale: float = 0.2
     """Largest change (normalized action units) a residual policy may make to the
     base policy's action."""
     shaping: float = 0.0
     """Weight k of the potential-based reward shaping added to the training reward,
     ``gamma Phi(s') - Phi(s)`` with ``Phi = -k * (weighted libration amplitudes and
-    length error)`` (``agents.sb3_vec_env.TetherSB3VecEnv``); 0 turns it off.  It
+    length error)`` (``agents.sb3_vec_env.TetherSB3VecEnv``), or with ``"yoyo_finish"``
+    ``Phi = -k ln(A_roll / 0.01 rad)`` (orbits per e-fold of roll); 0 turns it off.  It
     leaves the optimal policy unchanged and the logged returns are the env's own."""
     torch_threads: int = 1
     """torch intra-op threads; 1 is fastest for this small MLP on a 2-core machine."""
@@ -147,6 +155,10 @@ class TrainConfig:
             f"unknown base_policy {self.base_policy!r}; choose one of {list(BASE_POLICIES)}",
         )
         _check(0 < self.residual_scale <= 2, f"residual_scale must be in (0, 2], got {self.residual_scale}")
+        _check(
+            self.violation_penalty >= 0 and math.isfinite(self.violation_penalty),
+            f"violation_penalty must be a finite number >= 0, got {self.violation_penalty}",
+        )
         _check(self.shaping >= 0 and math.isfinite(self.shaping), f"shaping must be >= 0, got {self.shaping}")
         _check(self.torch_threads >= 1, f"torch_threads must be >= 1, got {self.torch_threads}")
         _check(self.n_steps >= 1, f"n_steps must be >= 1, got {self.n_steps}")
@@ -314,6 +326,7 @@ _FLOAT_FIELDS = {
     "clip_reward",
     "shaping",
     "residual_scale",
+    "violation_penalty",
 }
 _BOOL_FIELDS = {"normalize_obs", "normalize_reward"}
 _STR_FIELDS = {"scenario", "action_map", "obs_features", "base_policy"}

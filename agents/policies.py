@@ -36,6 +36,7 @@ from agents.sb3_vec_env import (
     ACTION_MAPS,
     BASE_POLICIES,
     OBS_FEATURES,
+    SAFE_TENSION_SHARE,
     combine_residual,
     feature_space,
     map_action,
@@ -342,6 +343,11 @@ class LearnedPolicy:
             from baselines import YoYoPolicy
 
             self._base = YoYoPolicy(params)
+        self._finisher: Any = None
+        if base_policy == "yoyo_finish":
+            from agents.hybrid import YoYoFinisher
+
+            self._finisher = YoYoFinisher(params, SAFE_TENSION_SHARE)
         if action_map not in ACTION_MAPS:
             raise ValueError(f"unknown action_map {action_map!r}; choose one of {ACTION_MAPS}")
         if obs_features not in OBS_FEATURES:
@@ -380,6 +386,9 @@ class LearnedPolicy:
         policy_action = np.asarray(raw).reshape(-1, 1)
         if base_action is None:
             mapped = map_action(policy_action, self.action_map, self.params, raw_batch.reshape(-1, 6))
+            if self._finisher is not None:
+                start = None if episode_start is None else np.asarray(episode_start, dtype=np.bool_).reshape(-1)
+                mapped = self._finisher.combine(raw_batch, mapped, start)
         else:
             mapped = combine_residual(
                 base_action, policy_action, self.residual_scale, self.action_map, self.params, raw_batch.reshape(-1, 6)

@@ -75,18 +75,20 @@ def map_action(
     return mapped
 
 
-def deployment_cap(observation: npt.NDArray[Any], params: TetherParams) -> npt.NDArray[np.float64]:
+def deployment_cap(
+    observation: npt.NDArray[Any], params: TetherParams, share: float = SAFE_TENSION_SHARE
+) -> npt.NDArray[np.float64]:
     """Largest normalized deployment command of the "safe_" maps, per observation row:
-    ``SAFE_TENSION_SHARE`` of the static tension over the deployment limit, in [0, 1]."""
+    ``share`` (default ``SAFE_TENSION_SHARE``) of the static tension over the deployment limit, in [0, 1]."""
     state = observation_to_state(np.asarray(observation, dtype=np.float64).reshape(-1, 6), params)
     static = tension_per_mass(
         state.theta, state.theta_dot, state.phi, state.phi_dot, state.length, 0.0, params.orbit_rate
     )
-    return np.clip(SAFE_TENSION_SHARE * static / (params.deploy_accel_gain * state.length), 0.0, 1.0)
+    return np.clip(share * static / (params.deploy_accel_gain * state.length), 0.0, 1.0)
 
 
 OBS_FEATURES = ("raw", "phase")
-BASE_POLICIES = ("none", "yoyo")
+BASE_POLICIES = ("none", "yoyo", "yoyo_finish")
 
 #: Equivalent amplitude (rad) that the observation maps to a radius of 1.
 _OBS_AMPLITUDE = 0.2
@@ -133,7 +135,7 @@ def feature_space(obs_features: str, params: TetherParams, base_policy: str = "n
     """Observation space of :func:`observation_features` (plus the base policy's action
     as a last column when there is a base policy)."""
     space = _feature_space(obs_features, params)
-    if base_policy == "none":
+    if base_policy in ("none", "yoyo_finish"):
         return space
     if base_policy not in BASE_POLICIES:
         raise ValueError(f"unknown base_policy {base_policy!r}; choose one of {BASE_POLICIES}")
@@ -195,7 +197,10 @@ class TetherSB3VecEnv(VecEnv):
         gamma: float = 0.99,
         base_policy: str = "none",
         residual_scale: float = 0.2,
+        violation_penalty: float = 12.0,
     ) -> None:
+        if not (violation_penalty >= 0.0 and np.isfinite(violation_penalty)):
+            raise ValueError(f"violation_penalty must be a finite number >= 0, got {violation_penalty!r}")
         if base_policy not in BASE_POLICIES:
             raise ValueError(f"unknown base_policy {base_policy!r}; choose one of {BASE_POLICIES}")
         if not (0.0 < residual_scale <= 2.0):
@@ -226,6 +231,13 @@ class TetherSB3VecEnv(VecEnv):
             from baselines import YoYoPolicy
 
             self._base = YoYoPolicy(self.venv)
+        self.finish = base_policy == "yoyo_finish"
+        self.violation_penalty = float(violation_penalty)
+        self._step_orbits = self.params.control_interval / self.params.orbit_period
+        if self.finish:
+            from agents.hybrid import finish_threshold
+
+            self._finish_threshold = finish_threshold(self.params)
         self._base_action = np.zeros((num_envs, 1))
         self.gamma = float(gamma)
         self._potential = np.zeros(num_envs)
@@ -246,6 +258,8 @@ class TetherSB3VecEnv(VecEnv):
         self.reset_infos = self._split_info(info)
         self._reset_seeds()
         self._reset_options()
+        if self.finish:
+            obs, info = self._skip_finished_starts(obs, info, np.ones(self.num_envs, dtype=np.bool_))
         self._last_obs = obs
         self._potential = self.potential(info)
         self._returns[:] = 0.0
@@ -262,6 +276,8 @@ class TetherSB3VecEnv(VecEnv):
             )
 
     def step_wait(self) -> VecEnvStepReturn:
+        if self.finish:
+            return self._step_wait_finish()
         obs, reward, terminated, truncated, info = self.venv.step(self._actions)
         self._last_obs = obs
         dones = terminated | truncated
@@ -292,6 +308,81 @@ class TetherSB3VecEnv(VecEnv):
         features = self._agent_obs(obs, dones)
         return features, learn_reward.astype(np.float32), dones, infos
 
+    # -- "yoyo_finish": the agent's episode ends where the yo-yo law takes over ---------------
+
+    def _step_wait_finish(self) -> VecEnvStepReturn:
+        """One step of the hybrid's learning problem (see :mod:`agents.hybrid`).
+
+        The reward is the capture-time objective in orbits: -1 control interval
+        per agent step; at the hand-over, minus the law's simulated time from
+        there to capture (the whole remaining horizon if it does not capture,
+        plus ``violation_penalty`` if the episode ends early); a termination
+        while the agent acts costs the remaining horizon plus ``violation_penalty``.
+        """
+        from agents.hybrid import finish_with_yoyo, handover_due
+
+        venv = self.venv
+        horizon = venv.max_episode_steps
+        obs, env_reward, terminated, truncated, info = venv.step(self._actions)
+        dones = terminated | truncated
+        step_info = info.get("final_info", info) if dones.any() else info
+        dt = self._step_orbits
+        learn_reward = np.full(self.num_envs, -dt)
+        # The env pays -(1 + steps left) at a termination: this step and every remaining one.
+        learn_reward[terminated] = env_reward[terminated] * dt - self.violation_penalty
+        handover = ~dones & handover_due(obs, self.params)
+        tail = np.zeros(self.num_envs)
+        if handover.any():
+            idx = np.flatnonzero(handover)
+            steps_left = horizon - venv.elapsed_steps[idx]
+            last_outside, terminated_at = finish_with_yoyo(
+                np.column_stack(venv.state)[idx], obs[idx], steps_left, self.params, SAFE_TENSION_SHARE
+            )
+            cost = np.where(terminated_at > 0, steps_left * dt + self.violation_penalty, last_outside * dt)
+            tail[idx] = -cost
+            learn_reward[idx] += tail[idx]
+        self._returns += learn_reward  # logged without the shaping
+        if self.shaping > 0.0:
+            next_potential = self.potential(step_info)
+            learn_reward = learn_reward + self.gamma * next_potential - self._potential
+        final_obs = info.get("final_obs")
+        infos = self._split_info(step_info)
+        ended = dones | handover
+        self._lengths += 1
+        for i in np.flatnonzero(ended):
+            last = final_obs[i] if dones[i] and final_obs is not None else obs[i]
+            infos[i]["terminal_observation"] = observation_features(last, self.obs_features, self.params)
+            infos[i]["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
+            infos[i]["handover"] = bool(handover[i])
+            infos[i]["tail_reward"] = float(tail[i])
+            infos[i]["episode"] = {"r": float(self._returns[i]), "l": int(self._lengths[i]), "t": 0.0}
+            self._returns[i] = 0.0
+            self._lengths[i] = 0
+        for i in np.flatnonzero(~ended):
+            infos[i]["TimeLimit.truncated"] = False
+        if handover.any():
+            obs, info = venv.reset(options={"reset_mask": handover})
+        if ended.any():
+            obs, info = self._skip_finished_starts(obs, info, ended)
+        if self.shaping > 0.0:
+            self._potential = self.potential(info)
+        self._last_obs = obs
+        features = observation_features(obs, self.obs_features, self.params)
+        return features, learn_reward.astype(np.float32), ended, infos
+
+    def _skip_finished_starts(
+        self, obs: npt.NDArray[np.float32], info: dict[str, Any], new: npt.NDArray[np.bool_]
+    ) -> tuple[npt.NDArray[np.float32], dict[str, Any]]:
+        """Redraw new episodes that start at or below the hand-over barrier: the law alone
+        would fly them, and the agent has nothing to learn there."""
+        from agents.hybrid import handover_due
+
+        redraw = new & handover_due(obs, self.params)
+        while redraw.any():
+            obs, info = self.venv.reset(options={"reset_mask": redraw})
+            redraw = redraw & handover_due(obs, self.params)
+        return obs, info
+
     def _agent_obs(self, obs: npt.NDArray[np.float32], episode_start: npt.NDArray[np.bool_]) -> np.ndarray:
         features = observation_features(obs, self.obs_features, self.params)
         if self._base is None:
@@ -305,6 +396,11 @@ class TetherSB3VecEnv(VecEnv):
         + w_length |dL| / dL_scale), with the weights and scales of the reward config."""
         if self.shaping == 0.0:
             return np.zeros(self.num_envs)
+        if self.finish:
+            # Time to go of an exponential decay is proportional to the log of the amplitude:
+            # Phi = -shaping * ln(A_roll / phi_m), in orbits per e-fold.
+            ratio = np.maximum(np.asarray(info["roll_amplitude"]) / self._finish_threshold, 1.0)
+            return -self.shaping * np.log(ratio)
         rc = self.venv.reward_config
         terms = (
             rc.roll_weight * np.asarray(info["roll_amplitude"]) / rc.amplitude_scale

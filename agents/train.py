@@ -111,6 +111,7 @@ def make_training_env(config: TrainConfig) -> VecEnv:
         gamma=config.gamma,
         base_policy=config.base_policy,
         residual_scale=config.residual_scale,
+        violation_penalty=config.violation_penalty,
     )
     return wrap_normalization(venv, config)
 

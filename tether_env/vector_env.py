@@ -44,7 +44,10 @@ class TetherLibrationVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np
 
     ``info`` holds one array per single-env key, each with the usual
     ``"_key"`` mask (all True).  ``reset(options={"initial_state": {...}})``
-    takes scalars or sequences of ``num_envs`` values per field.
+    takes scalars or sequences of ``num_envs`` values per field;
+    ``reset(options={"reset_mask": mask})`` (a bool array) starts new episodes
+    in the masked sub-envs only, as Gymnasium's own vector envs do (with
+    ``seed``, the masked sub-envs are reseeded with their entries).
     """
 
     metadata: dict[str, Any] = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
@@ -114,11 +117,13 @@ class TetherLibrationVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np
             seeds = list(seed)
             if len(seeds) != n:
                 raise ValueError(f"seed list must have {n} entries, got {len(seeds)}")
-        if seed is not None:
+        if seed is not None and not (options and options.get("reset_mask") is not None):
             self._rngs = [seeding.np_random(s)[0] for s in seeds]
             self._np_random, self._np_random_seed = seeding.np_random(seeds[0])
         if options is not None and not isinstance(options, dict):
             raise ValueError(f"options must be a dict or None, got {type(options).__name__}")
+        if options and options.get("reset_mask") is not None:
+            return self._reset_masked(seeds if seed is not None else None, options)
         if options and options.get("initial_state") is not None:
             self._state[:] = parse_initial_state(options["initial_state"], self.params, n)
         else:
@@ -179,6 +184,29 @@ class TetherLibrationVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np
         return b.obs.copy(), reward.astype(np.float64), terminated, truncated, self._info()
 
     # -- helpers -------------------------------------------------------------------------------
+
+    def _reset_masked(
+        self, seeds: list[int | None] | None, options: dict[str, Any]
+    ) -> tuple[npt.NDArray[np.float32], dict[str, Any]]:
+        """``reset(options={"reset_mask": mask})``: new episodes in the masked sub-envs only
+        (Gymnasium's partial reset); the others keep their state and step count."""
+        if not self._has_reset:
+            raise RuntimeError("call reset() without a reset_mask before a partial reset")
+        mask = options["reset_mask"]
+        if not (isinstance(mask, np.ndarray) and mask.dtype == np.bool_ and mask.shape == (self.num_envs,)):
+            raise ValueError(
+                f"options['reset_mask'] must be a numpy bool array of shape ({self.num_envs},), "
+                f"got {type(mask).__name__} {getattr(mask, 'dtype', '')} {np.shape(mask)}"
+            )
+        if options.get("initial_state") is not None:
+            raise ValueError("options cannot hold both reset_mask and initial_state")
+        if seeds is not None:
+            for i in np.flatnonzero(mask):
+                if seeds[i] is not None:
+                    self._rngs[i] = seeding.np_random(seeds[i])[0]
+        self._start_episodes(mask)
+        self._prev_done[mask] = False
+        return self._buf.obs.copy(), self._info()
 
     @property
     def state(self) -> TetherState:

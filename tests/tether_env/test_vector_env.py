@@ -276,3 +276,40 @@ def test_batch_of_one_thousand_agrees_with_a_few_singles() -> None:
             obs, r, te, *_ = singles[i].step(actions[i])
             np.testing.assert_array_equal(vobs[i], obs)
             assert vrew[i] == r and vterm[i] == te
+
+
+def test_partial_reset_with_reset_mask() -> None:
+    n = 4
+    env = TetherLibrationVectorEnv(num_envs=n)
+    env.reset(seed=5)
+    for _ in range(3):
+        obs, *_ = env.step(np.zeros((n, 1)))
+    before = np.column_stack(env.state)
+    mask = np.array([False, True, False, True])
+    obs, info = env.reset(seed=[None, 40, None, 41], options={"reset_mask": mask})
+    after = np.column_stack(env.state)
+    # Untouched sub-envs keep their state and step count; the masked ones restart.
+    assert np.array_equal(after[~mask], before[~mask])
+    assert list(env.elapsed_steps) == [3, 0, 3, 0]
+    for i, seed in ((1, 40), (3, 41)):
+        single = TetherLibrationEnv()
+        single_obs, _ = single.reset(seed=seed)
+        assert np.array_equal(obs[i], single_obs)
+    assert info["length_error"].shape == (n,)
+    # Without seeds the masked sub-envs draw from their own generators: a new draw, not a repeat.
+    obs2, _ = env.reset(options={"reset_mask": mask})
+    assert not np.array_equal(obs2[mask], obs[mask])
+    assert np.array_equal(obs2[~mask], obs[~mask])
+
+
+def test_reset_mask_errors() -> None:
+    env = TetherLibrationVectorEnv(num_envs=2)
+    with pytest.raises(RuntimeError, match="partial reset"):
+        env.reset(options={"reset_mask": np.array([True, False])})
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="reset_mask"):
+        env.reset(options={"reset_mask": [True, False]})
+    with pytest.raises(ValueError, match="reset_mask"):
+        env.reset(options={"reset_mask": np.array([True])})
+    with pytest.raises(ValueError, match="both"):
+        env.reset(options={"reset_mask": np.array([True, False]), "initial_state": {"length": 1000.0}})

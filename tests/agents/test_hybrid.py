@@ -1,0 +1,195 @@
+"""The "yoyo_finish" hybrid: hand-over detection, the simulated finish, the training adapter."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from agents.evaluation import evaluate_policy
+from agents.hybrid import YoYoFinisher, finish_threshold, finish_with_yoyo, handover_due
+from agents.sb3_vec_env import SAFE_TENSION_SHARE, TetherSB3VecEnv, deployment_cap
+from baselines import YoYoPolicy
+from tether_env import TetherLibrationVectorEnv, TetherParams, observation_to_state
+from tether_env.dynamics import roll_amplitude
+
+PARAMS = TetherParams()
+DT_ORBITS = PARAMS.control_interval / PARAMS.orbit_period
+
+
+class ScriptedHybrid:
+    """A stand-in agent (the yo-yo law with 900/1,100 m strokes, capped) finished by the law."""
+
+    def __init__(self, params: TetherParams = PARAMS) -> None:
+        self.params = params
+        self.agent = YoYoPolicy(params, lower_length=900.0, upper_length=1100.0)
+        self.finisher = YoYoFinisher(params, SAFE_TENSION_SHARE)
+
+    def agent_command(self, obs: np.ndarray, episode_start: np.ndarray | None) -> np.ndarray:
+        action, _ = self.agent.predict(obs, episode_start=episode_start)
+        cap = deployment_cap(obs, self.params).reshape(-1, 1)
+        return np.minimum(np.asarray(action, dtype=np.float64).reshape(-1, 1), cap)
+
+    def predict(
+        self, obs: np.ndarray, state: Any = None, episode_start: np.ndarray | None = None, deterministic: bool = True
+    ) -> tuple[np.ndarray, Any]:
+        command = self.agent_command(obs, episode_start)
+        return self.finisher.combine(obs, command, episode_start).astype(np.float32), state
+
+
+def test_handover_due_is_the_roll_barrier() -> None:
+    rng = np.random.default_rng(0)
+    obs = rng.normal(scale=0.06, size=(2000, 6)).astype(np.float32)
+    state = observation_to_state(obs, PARAMS)
+    amplitude = roll_amplitude(state.phi, state.phi_dot, PARAMS.orbit_rate)
+    due = handover_due(obs, PARAMS)
+    assert finish_threshold(PARAMS) == 0.01
+    assert due.any() and not due.all()
+    clear = np.abs(amplitude - 0.01) > 1e-9
+    assert np.array_equal(due[clear], amplitude[clear] <= 0.01)
+    # The law itself no longer pumps roll there: from rest at 1,000 m it commands nothing.
+    obs_rest = obs[due].copy()
+    obs_rest[:, 4:] = 0.0
+    obs_rest[:, :2] = 0.0
+    action, _ = YoYoPolicy(PARAMS).predict(obs_rest)
+    assert np.all(np.asarray(action) == 0.0)
+
+
+def test_simulated_finish_equals_the_hybrid_stepped_in_the_env() -> None:
+    n, seed = 16, 321
+    result = evaluate_policy(ScriptedHybrid(), n_episodes=n, seed=seed)
+    # Step the same hybrid, record each hand-over, then simulate the finish from there.
+    env = TetherLibrationVectorEnv(num_envs=n)
+    obs, _ = env.reset(seed=seed)
+    hybrid = ScriptedHybrid()
+    start = np.ones(n, dtype=np.bool_)
+    hand_step = np.where(handover_due(obs, PARAMS), 0, -1)
+    hand_state = np.column_stack(env.state)
+    hand_obs = obs.copy()
+    running = np.ones(n, dtype=np.bool_)
+    for k in range(1, env.max_episode_steps + 1):
+        action, _ = hybrid.predict(obs, episode_start=start)
+        start[:] = False
+        obs, _, terminated, truncated, _ = env.step(action)
+        new = running & (hand_step < 0) & ~terminated & handover_due(obs, PARAMS)
+        hand_step[new] = k
+        hand_state[new] = np.column_stack(env.state)[new]
+        hand_obs[new] = obs[new]
+        running &= ~(terminated | truncated)
+        if not (running & (hand_step < 0)).any():
+            break
+    assert np.all(hand_step >= 0)
+    last_outside, terminated_at = finish_with_yoyo(
+        hand_state, hand_obs, env.max_episode_steps - hand_step, PARAMS, SAFE_TENSION_SHARE
+    )
+    captures = [e.capture_time_orbits for e in result.episodes]
+    assert sum(c is not None for c in captures) >= n - 1
+    for i, capture in enumerate(captures):
+        if capture is None:
+            continue
+        assert terminated_at[i] == 0
+        assert capture == pytest.approx((hand_step[i] + last_outside[i] + 1) * DT_ORBITS, abs=1e-12)
+
+
+def test_simulated_finish_reports_a_termination() -> None:
+    # Running out at 5 m/s, 9 m short of the upper stop: the brake (0.1 m/s^2) cannot stop it.
+    state = np.array([[0.0, 0.0, 0.0, 0.0, 1491.0, 5.0], [0.0, 0.0, 0.0, 0.0, 1000.0, 0.0]])
+    env = TetherLibrationVectorEnv(num_envs=2)
+    names = ("theta", "theta_dot", "phi", "phi_dot", "length", "length_dot")
+    obs, _ = env.reset(options={"initial_state": dict(zip(names, state.T, strict=True))})
+    last_outside, terminated_at = finish_with_yoyo(
+        np.column_stack(env.state), obs, np.array([100, 100]), PARAMS, SAFE_TENSION_SHARE
+    )
+    assert terminated_at[0] >= 1 and last_outside[0] == terminated_at[0]
+    # At rest on the nominal length the bounds hold from the start.
+    assert terminated_at[1] == 0 and last_outside[1] == 0
+    # Zero steps left: nothing runs.
+    lo, ta = finish_with_yoyo(np.column_stack(env.state), obs, np.array([0, 0]), PARAMS, SAFE_TENSION_SHARE)
+    assert list(lo) == [0, 0] and list(ta) == [0, 0]
+
+
+def test_adapter_ends_the_agent_episode_at_the_handover() -> None:
+    n, seed = 8, 77
+    adapter = TetherSB3VecEnv(n, action_map="direct", base_policy="yoyo_finish")
+    assert adapter.observation_space.shape == (6,)
+    adapter.seed(seed)
+    obs = adapter.reset()
+    assert not handover_due(obs, PARAMS).any()
+    reference = evaluate_policy(ScriptedHybrid(), n_episodes=n, seed=seed)
+    hybrid = ScriptedHybrid()
+    start = np.ones(n, dtype=np.bool_)
+    first_return: dict[int, float] = {}
+    for _ in range(PARAMS.max_episode_steps):
+        command = hybrid.agent_command(obs, start)
+        start[:] = False
+        obs, reward, dones, infos = adapter.step(command)
+        for i in np.flatnonzero(dones):
+            info = infos[i]
+            assert "terminal_observation" in info
+            if info["handover"]:
+                assert not info["TimeLimit.truncated"]
+                assert reward[i] == pytest.approx(-DT_ORBITS + info["tail_reward"], rel=1e-6)
+            first_return.setdefault(int(i), info["episode"]["r"])
+            start[i] = True
+        # New episodes never start at the barrier (the law alone would fly them).
+        assert not handover_due(obs[dones], PARAMS).any()
+        if len(first_return) == n:
+            break
+    assert len(first_return) == n
+    # The agent's return is minus the capture time (less one step) of the same episode run whole.
+    for i, episode in enumerate(reference.episodes):
+        assert episode.capture_time_orbits is not None
+        assert first_return[i] == pytest.approx(-(episode.capture_time_orbits - DT_ORBITS), rel=1e-5)
+
+
+def test_adapter_termination_costs_the_horizon_and_the_penalty() -> None:
+    adapter = TetherSB3VecEnv(2, action_map="direct", base_policy="yoyo_finish", violation_penalty=5.0)
+    adapter.seed(3)
+    adapter.reset()
+    horizon = adapter.venv.max_episode_steps
+    for k in range(1, 200):
+        _, reward, dones, infos = adapter.step(np.full((2, 1), -1.0))  # full brake: reaches the lower stop
+        if dones[0]:
+            assert not infos[0]["handover"] and not infos[0]["TimeLimit.truncated"]
+            assert reward[0] == pytest.approx(-(horizon - k + 1) * DT_ORBITS - 5.0, rel=1e-6)
+            break
+        assert reward[0] == pytest.approx(-DT_ORBITS)
+    else:
+        pytest.fail("full brake never ended the episode")
+    with pytest.raises(ValueError, match="violation_penalty"):
+        TetherSB3VecEnv(1, base_policy="yoyo_finish", violation_penalty=-1.0)
+
+
+def test_log_roll_shaping_potential() -> None:
+    adapter = TetherSB3VecEnv(3, base_policy="yoyo_finish", shaping=2.0)
+    phi = adapter.potential({"roll_amplitude": np.array([0.005, 0.01, 0.01 * np.e])})
+    assert phi == pytest.approx([0.0, 0.0, -2.0])
+
+
+def test_hybrid_model_saves_loads_and_hands_over(tmp_path: Path) -> None:
+    from agents.config import TrainConfig
+    from agents.policies import LearnedPolicy, load_policy
+    from agents.train import train
+
+    params = TetherParams(horizon_orbits=0.5)
+    config = TrainConfig(
+        total_timesteps=1024, n_envs=4, n_steps=128, batch_size=256, n_epochs=1, eval_every=0,
+        checkpoint_every=0, env={"horizon_orbits": 0.5}, base_policy="yoyo_finish", shaping=1.0,
+        action_map="safe_symmetric",
+    )  # fmt: skip
+    result = train(config, tmp_path / "run", progress=False)
+    loaded = load_policy(result.model_dir, params)
+    assert isinstance(loaded, LearnedPolicy) and loaded.base_policy == "yoyo_finish"
+    in_memory = LearnedPolicy(result.model, params, "safe_symmetric", result.vecnormalize, base_policy="yoyo_finish")
+    a = evaluate_policy(in_memory, n_episodes=3, seed=4, params=params)
+    b = evaluate_policy(loaded, n_episodes=3, seed=4, params=params)
+    assert [e.to_dict() for e in a.episodes] == [e.to_dict() for e in b.episodes]
+    # Below the barrier the command is the capped law's, whatever the network says.
+    env = TetherLibrationVectorEnv(num_envs=1, params=params)
+    obs, _ = env.reset(options={"initial_state": {"phi": 0.005, "theta": 0.05, "length": 1050.0}})
+    action, _ = loaded.predict(obs, episode_start=np.ones(1, dtype=np.bool_))
+    law, _ = YoYoPolicy(params).predict(obs)
+    expected = np.minimum(np.asarray(law, dtype=np.float64).reshape(-1), deployment_cap(obs, params))
+    assert np.asarray(action).reshape(-1) == pytest.approx(expected)
