@@ -10,8 +10,9 @@ n_envs: 32
 scenario: paper
 action_map: safe_symmetric # "direct", "symmetric", "safe_symmetric" or "safe_cubic"
 obs_features: raw          # "raw" or "phase"
-base_policy: none          # "none" or "yoyo" (a residual policy on top of the yo-yo law)
+base_policy: none          # "none", "yoyo" (residual on the yo-yo law) or "yoyo_finish" (hybrid)
 residual_scale: 0.2        # largest residual change of the normalized action
+violation_penalty: 12.0    # "yoyo_finish" only: extra cost (orbits) of an episode ended early
 shaping: 0.0               # potential-based reward shaping weight (0: off)
 torch_threads: 1
 
