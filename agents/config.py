@@ -64,6 +64,10 @@ class TrainConfig:
     (0.01 rad) to finish pitch and length (``agents.hybrid``); the agent then
     learns the capture time itself (in orbits, see ``violation_penalty``) instead
     of the env's reward."""
+    action_repeat: int = 1
+    """Env control steps (10 s each by default) that one agent decision is held for; the
+    action map is applied at every env step.  The env's own control interval and limits
+    are unchanged; a longer agent step shortens the credit-assignment horizon."""
     violation_penalty: float = 12.0
     """``"yoyo_finish"`` only: extra cost (orbits) of an episode that ends early (slack
     tether, length stop, angle limit), on top of the remaining horizon it then loses."""
@@ -155,6 +159,7 @@ class TrainConfig:
             f"unknown base_policy {self.base_policy!r}; choose one of {list(BASE_POLICIES)}",
         )
         _check(0 < self.residual_scale <= 2, f"residual_scale must be in (0, 2], got {self.residual_scale}")
+        _check(self.action_repeat >= 1, f"action_repeat must be >= 1, got {self.action_repeat}")
         _check(
             self.violation_penalty >= 0 and math.isfinite(self.violation_penalty),
             f"violation_penalty must be a finite number >= 0, got {self.violation_penalty}",
@@ -311,6 +316,7 @@ _INT_FIELDS = {
     "n_epochs",
     "eval_every",
     "eval_episodes",
+    "action_repeat",
     "eval_seed",
     "checkpoint_every",
 }

@@ -97,6 +97,7 @@ def model_metadata(
     obs_features: str = "raw",
     base_policy: str = "none",
     residual_scale: float = 0.2,
+    action_repeat: int = 1,
     reward: RewardConfig,
     scenario: str,
     normalize_obs: bool,
@@ -114,6 +115,7 @@ def model_metadata(
         "obs_features": obs_features,
         "base_policy": base_policy,
         "residual_scale": residual_scale,
+        "action_repeat": action_repeat,
         "observation_space": space_to_dict(observation_space(params)),
         "policy_observation_space": space_to_dict(feature_space(obs_features, params, base_policy)),
         "action_space": space_to_dict(action_space()),
@@ -333,9 +335,15 @@ class LearnedPolicy:
         obs_features: str = "raw",
         base_policy: str = "none",
         residual_scale: float = 0.2,
+        action_repeat: int = 1,
     ) -> None:
         if base_policy not in BASE_POLICIES:
             raise ValueError(f"unknown base_policy {base_policy!r}; choose one of {BASE_POLICIES}")
+        if isinstance(action_repeat, bool) or not isinstance(action_repeat, (int, np.integer)) or action_repeat < 1:
+            raise ValueError(f"action_repeat must be an integer >= 1, got {action_repeat!r}")
+        self.action_repeat = int(action_repeat)
+        self._held = np.zeros((0, 1))
+        self._since_decision = np.zeros(0, dtype=np.int64)
         self.base_policy = base_policy
         self.residual_scale = float(residual_scale)
         self._base: Any = None
@@ -380,10 +388,7 @@ class LearnedPolicy:
             batch = np.concatenate([batch, base_action.astype(np.float32)], axis=1)
         if self.normalizer is not None:
             batch = np.asarray(self.normalizer.normalize_obs(batch), dtype=np.float32)
-        raw = self._mean_action(batch) if deterministic else None
-        if raw is None:
-            raw, _ = self.model.predict(batch, deterministic=deterministic)
-        policy_action = np.asarray(raw).reshape(-1, 1)
+        policy_action = self._policy_output(batch, episode_start, deterministic)
         if base_action is None:
             mapped = map_action(policy_action, self.action_map, self.params, raw_batch.reshape(-1, 6))
             if self._finisher is not None:
@@ -395,6 +400,35 @@ class LearnedPolicy:
             )
         actions = mapped.astype(np.float32)
         return (actions[0] if single else actions), state
+
+    def _policy_output(
+        self, batch: np.ndarray, episode_start: np.ndarray | None, deterministic: bool
+    ) -> npt.NDArray[Any]:
+        """The network's output, (n, 1); with ``action_repeat`` k > 1 it is computed at the
+        first step of each episode and every k steps after, and held in between (as in training)."""
+        n = batch.shape[0]
+        if self.action_repeat == 1:
+            raw = self._mean_action(batch) if deterministic else None
+            if raw is None:
+                raw, _ = self.model.predict(batch, deterministic=deterministic)
+            return np.asarray(raw).reshape(-1, 1)
+        if self._held.shape[0] != n:
+            self._held = np.zeros((n, 1))
+            self._since_decision = np.zeros(n, dtype=np.int64)
+            due = np.ones(n, dtype=np.bool_)
+        else:
+            due = self._since_decision >= self.action_repeat
+            if episode_start is not None:
+                due |= np.asarray(episode_start, dtype=np.bool_).reshape(-1)
+        if due.any():
+            raw = self._mean_action(batch) if deterministic else None
+            if raw is None:
+                raw, _ = self.model.predict(batch, deterministic=deterministic)
+            fresh = np.asarray(raw, dtype=np.float64).reshape(-1, 1)
+            self._held[due] = fresh[due]
+            self._since_decision[due] = 0
+        self._since_decision += 1
+        return self._held.copy()
 
     def _mean_action(self, batch: np.ndarray) -> np.ndarray | None:
         """The Gaussian policy's mean, clipped to the action space: what SB3's
@@ -561,6 +595,7 @@ def load_model_dir(
         obs_features=features,
         base_policy=base_policy,
         residual_scale=float(meta.get("residual_scale", 0.2)),
+        action_repeat=int(meta.get("action_repeat", 1)),
     )
 
 

@@ -198,7 +198,11 @@ class TetherSB3VecEnv(VecEnv):
         base_policy: str = "none",
         residual_scale: float = 0.2,
         violation_penalty: float = 12.0,
+        action_repeat: int = 1,
     ) -> None:
+        if isinstance(action_repeat, bool) or not isinstance(action_repeat, (int, np.integer)) or action_repeat < 1:
+            raise ValueError(f"action_repeat must be an integer >= 1, got {action_repeat!r}")
+        self.action_repeat = int(action_repeat)
         if not (violation_penalty >= 0.0 and np.isfinite(violation_penalty)):
             raise ValueError(f"violation_penalty must be a finite number >= 0, got {violation_penalty!r}")
         if base_policy not in BASE_POLICIES:
@@ -244,6 +248,7 @@ class TetherSB3VecEnv(VecEnv):
         self.render_mode = None
         super().__init__(num_envs, feature_space(obs_features, self.params, base_policy), self.venv.single_action_space)
         self._actions: npt.NDArray[np.float64] = np.zeros((num_envs, 1))
+        self._policy_action: npt.NDArray[Any] = np.zeros((num_envs, 1))
         self._last_obs: npt.NDArray[np.float32] = np.zeros((num_envs, 6), dtype=np.float32)
         self._returns = np.zeros(num_envs)
         self._lengths = np.zeros(num_envs, dtype=np.int64)
@@ -267,7 +272,11 @@ class TetherSB3VecEnv(VecEnv):
         return self._agent_obs(obs, np.ones(self.num_envs, dtype=np.bool_))
 
     def step_async(self, actions: np.ndarray) -> None:
-        policy_action = np.asarray(actions).reshape(self.num_envs, 1)
+        self._policy_action = np.asarray(actions).reshape(self.num_envs, 1)
+        self._map_actions(self._policy_action)
+
+    def _map_actions(self, policy_action: npt.NDArray[Any]) -> None:
+        """Env commands for the policy's output, through the action map (with the current observation)."""
         if self._base is None:
             self._actions = map_action(policy_action, self.action_map, self.params, self._last_obs)
         else:
@@ -276,6 +285,31 @@ class TetherSB3VecEnv(VecEnv):
             )
 
     def step_wait(self) -> VecEnvStepReturn:
+        """One agent step: ``action_repeat`` env steps with the policy's output held (the action
+        map is applied at every env step, with that step's observation).  The rewards of the env
+        steps are summed.  A sub-env whose episode ends within the block reports that step's
+        ``done`` and info; its new episode coasts (command 0, free libration) for the rest of the
+        block and starts with the next agent step."""
+        if self.action_repeat == 1:
+            return self._env_step()
+        n = self.num_envs
+        total = np.zeros(n, dtype=np.float32)
+        ended = np.zeros(n, dtype=np.bool_)
+        block_infos: list[dict[str, Any]] = [{} for _ in range(n)]
+        features: Any = None
+        for j in range(self.action_repeat):
+            if j > 0:
+                self._map_actions(self._policy_action)
+                self._actions[ended] = 0.0
+            features, reward, dones, infos = self._env_step()
+            live = ~ended
+            total[live] += reward[live]
+            for i in np.flatnonzero(live):
+                block_infos[i] = infos[i]
+            ended |= dones
+        return features, total, ended, block_infos
+
+    def _env_step(self) -> VecEnvStepReturn:
         if self.finish:
             return self._step_wait_finish()
         obs, reward, terminated, truncated, info = self.venv.step(self._actions)

@@ -112,6 +112,7 @@ def make_training_env(config: TrainConfig) -> VecEnv:
         base_policy=config.base_policy,
         residual_scale=config.residual_scale,
         violation_penalty=config.violation_penalty,
+        action_repeat=config.action_repeat,
     )
     return wrap_normalization(venv, config)
 
@@ -253,6 +254,7 @@ def _save(run: _Run, path: Path, model: BaseAlgorithm, vecnorm: VecNormalize | N
         obs_features=config.obs_features,
         base_policy=config.base_policy,
         residual_scale=config.residual_scale,
+        action_repeat=config.action_repeat,
         params=config.params(),
         reward=config.reward_config(),
         scenario=config.scenario,
@@ -321,6 +323,7 @@ class _Callback(BaseCallback):
             obs_features=config.obs_features,
             base_policy=config.base_policy,
             residual_scale=config.residual_scale,
+            action_repeat=config.action_repeat,
         )
         result = evaluate_policy(
             policy,

@@ -12,6 +12,7 @@ action_map: safe_symmetric # "direct", "symmetric", "safe_symmetric" or "safe_cu
 obs_features: raw          # "raw" or "phase"
 base_policy: none          # "none", "yoyo" (residual on the yo-yo law) or "yoyo_finish" (hybrid)
 residual_scale: 0.2        # largest residual change of the normalized action
+action_repeat: 1           # env steps (10 s) each agent decision is held for
 violation_penalty: 12.0    # "yoyo_finish" only: extra cost (orbits) of an episode ended early
 shaping: 0.0               # potential-based reward shaping weight (0: off)
 torch_threads: 1
