@@ -347,11 +347,17 @@ class TetherSB3VecEnv(VecEnv):
     def _step_wait_finish(self) -> VecEnvStepReturn:
         """One step of the hybrid's learning problem (see :mod:`agents.hybrid`).
 
-        The reward is the capture-time objective in orbits: -1 control interval
-        per agent step; at the hand-over, minus the law's simulated time from
-        there to capture (the whole remaining horizon if it does not capture,
-        plus ``violation_penalty`` if the episode ends early); a termination
-        while the agent acts costs the remaining horizon plus ``violation_penalty``.
+        The reward is the capture-time objective in orbits: one control interval
+        per agent step; at the hand-over, the law's simulated time from there to
+        capture (the whole remaining horizon if it does not capture, plus
+        ``violation_penalty`` if the episode ends early); a termination while
+        the agent acts costs the remaining horizon plus ``violation_penalty``.
+        Time paid in a lump at the end of the agent's episode is paid as the
+        discounted sum of the per-step costs it stands for, so that the
+        discounted return is a monotone function of the total capture time (a
+        plain sum would make a late hand-over look cheaper under discounting);
+        the violation penalty is a lump sum.  ``info["episode"]["r"]`` is the
+        undiscounted objective, minus the capture time (less one step) in orbits.
         """
         from agents.hybrid import finish_with_yoyo, handover_due
 
@@ -361,9 +367,19 @@ class TetherSB3VecEnv(VecEnv):
         dones = terminated | truncated
         step_info = info.get("final_info", info) if dones.any() else info
         dt = self._step_orbits
+        # Discount per env step (the agent's gamma spans action_repeat env steps).
+        g = self.gamma ** (1.0 / self.action_repeat)
+
+        def discounted(steps: npt.NDArray[Any]) -> npt.NDArray[np.float64]:
+            m = np.asarray(steps, dtype=np.float64)
+            return m if g == 1.0 else (1.0 - g**m) / (1.0 - g)
+
         learn_reward = np.full(self.num_envs, -dt)
+        objective = np.full(self.num_envs, -dt)
         # The env pays -(1 + steps left) at a termination: this step and every remaining one.
-        learn_reward[terminated] = env_reward[terminated] * dt - self.violation_penalty
+        lost = -env_reward[terminated]
+        learn_reward[terminated] = -dt * discounted(lost) - self.violation_penalty
+        objective[terminated] = -dt * lost - self.violation_penalty
         handover = ~dones & handover_due(obs, self.params)
         tail = np.zeros(self.num_envs)
         if handover.any():
@@ -372,10 +388,13 @@ class TetherSB3VecEnv(VecEnv):
             last_outside, terminated_at = finish_with_yoyo(
                 np.column_stack(venv.state)[idx], obs[idx], steps_left, self.params, SAFE_TENSION_SHARE
             )
-            cost = np.where(terminated_at > 0, steps_left * dt + self.violation_penalty, last_outside * dt)
-            tail[idx] = -cost
-            learn_reward[idx] += tail[idx]
-        self._returns += learn_reward  # logged without the shaping
+            failed = terminated_at > 0
+            tail_steps = np.where(failed, steps_left, last_outside)
+            penalty = np.where(failed, self.violation_penalty, 0.0)
+            tail[idx] = -tail_steps * dt - penalty
+            objective[idx] += tail[idx]
+            learn_reward[idx] += -dt * g * discounted(tail_steps) - penalty
+        self._returns += objective
         if self.shaping > 0.0:
             next_potential = self.potential(step_info)
             learn_reward = learn_reward + self.gamma * next_potential - self._potential

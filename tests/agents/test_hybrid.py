@@ -121,16 +121,23 @@ def test_adapter_ends_the_agent_episode_at_the_handover() -> None:
     hybrid = ScriptedHybrid()
     start = np.ones(n, dtype=np.bool_)
     first_return: dict[int, float] = {}
-    for _ in range(PARAMS.max_episode_steps):
+    discounted_return = np.zeros(n)
+    gamma = adapter.gamma
+    for k in range(PARAMS.max_episode_steps):
         command = hybrid.agent_command(obs, start)
         start[:] = False
         obs, reward, dones, infos = adapter.step(command)
+        discounted_return += np.where([i in first_return for i in range(n)], 0.0, gamma**k * reward)
         for i in np.flatnonzero(dones):
             info = infos[i]
             assert "terminal_observation" in info
-            if info["handover"]:
+            if info["handover"] and i not in first_return:
                 assert not info["TimeLimit.truncated"]
-                assert reward[i] == pytest.approx(-DT_ORBITS + info["tail_reward"], rel=1e-6)
+                # The discounted return is that of paying one step's cost through the whole
+                # capture time: -dt (1 - gamma^T) / (1 - gamma), T = agent steps + finish steps.
+                total_steps = (k + 1) + round(-info["tail_reward"] / DT_ORBITS)
+                expected = -DT_ORBITS * (1 - gamma**total_steps) / (1 - gamma)
+                assert discounted_return[i] == pytest.approx(expected, rel=1e-4)
             first_return.setdefault(int(i), info["episode"]["r"])
             start[i] = True
         # New episodes never start at the barrier (the law alone would fly them).
@@ -153,7 +160,10 @@ def test_adapter_termination_costs_the_horizon_and_the_penalty() -> None:
         _, reward, dones, infos = adapter.step(np.full((2, 1), -1.0))  # full brake: reaches the lower stop
         if dones[0]:
             assert not infos[0]["handover"] and not infos[0]["TimeLimit.truncated"]
-            assert reward[0] == pytest.approx(-(horizon - k + 1) * DT_ORBITS - 5.0, rel=1e-6)
+            lost = horizon - k + 1  # this step and every remaining one, paid discounted
+            gamma = adapter.gamma
+            assert reward[0] == pytest.approx(-DT_ORBITS * (1 - gamma**lost) / (1 - gamma) - 5.0, rel=1e-5)
+            assert infos[0]["episode"]["r"] == pytest.approx(-(k - 1) * DT_ORBITS - lost * DT_ORBITS - 5.0)
             break
         assert reward[0] == pytest.approx(-DT_ORBITS)
     else:
