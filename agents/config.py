@@ -48,8 +48,9 @@ class TrainConfig:
     ``"direct"`` (unchanged), ``"symmetric"`` (-1 commands the same magnitude as
     the deployment limit at nominal length instead of the full brake),
     ``"safe_symmetric"`` (also caps deployment at 75% of the static tension) or
-    ``"safe_cubic"`` (-|u|^3 of the full brake, the same cap); see
-    ``agents.sb3_vec_env.map_action``."""
+    ``"safe_cubic"`` (-|u|^3 of the full brake, the same cap) or ``"target_length"``
+    (the output asks for a length within +-200 m of nominal, tracked by a PD law,
+    the same cap); see ``agents.sb3_vec_env.map_action``."""
     obs_features: str = "raw"
     """What the agent sees, computed from the env's observation
     (``agents.sb3_vec_env.observation_features``): ``"raw"`` (the 6 values) or

@@ -26,7 +26,14 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices,
 from tether_env import RewardConfig, Scenario, TetherLibrationVectorEnv, TetherParams, observation_to_state
 from tether_env.dynamics import tension_per_mass
 
-ACTION_MAPS = ("direct", "symmetric", "safe_symmetric", "safe_cubic")
+ACTION_MAPS = ("direct", "symmetric", "safe_symmetric", "safe_cubic", "target_length")
+
+#: ``"target_length"`` map: the policy output u in [-1, 1] asks for the length
+#: ``L_nom + u * TARGET_LENGTH_RANGE`` (m) ...
+TARGET_LENGTH_RANGE = 200.0
+#: ... tracked by a critically damped PD law of this bandwidth (rad/s): a 100-m error
+#: asks for about the c = 2.25 deployment limit at 1 km (omega_c^2 * 100 m = 2.1e-3 m/s^2).
+TARGET_TRACKING_RATE = 4.6e-3
 
 #: Share of the static tension (the tension with Lddot = 0) that a
 #: "safe_symmetric" deployment command may use up; the rest is the margin that
@@ -55,14 +62,35 @@ def map_action(
     tension).  ``"safe_cubic"``: the negative half is ``-|u|^3`` of the full
     braking limit (fine resolution near zero, full authority at -1, e.g.
     u = -0.28 is the deployment limit's magnitude), with the same deployment
-    cap.  The safe maps need ``observation``.  The environment's limits are the same
-    under every map; these only shape what the agent asks for.
+    cap.  ``"target_length"``: u asks for a tether length,
+    ``L* = L_nom + u * TARGET_LENGTH_RANGE``, and a critically damped PD law
+    tracks it, ``Lddot = w_c^2 (L* - L) - 2 w_c Ldot`` with
+    ``w_c = TARGET_TRACKING_RATE``, scaled to the env command (deployment side
+    as a share of ``c omega^2 L``, retraction side of the brake), with the
+    same deployment cap; exploration noise then moves the tether by metres,
+    not by integrated random accelerations.  The safe maps and
+    "target_length" need ``observation``.  The environment's limits are the
+    same under every map; these only shape what the agent asks for.
     """
     u = np.clip(np.asarray(policy_action, dtype=np.float64), -1.0, 1.0)
     if action_map == "direct":
         return u
     if action_map not in ACTION_MAPS:
         raise ValueError(f"unknown action_map {action_map!r}; choose one of {ACTION_MAPS}")
+    if action_map == "target_length":
+        if observation is None:
+            raise ValueError(f"action_map {action_map!r} needs the observation")
+        state = observation_to_state(np.asarray(observation, dtype=np.float64).reshape(-1, 6), params)
+        length = state.length.reshape(u.shape)
+        length_dot = state.length_dot.reshape(u.shape)
+        target = params.nominal_length + u * TARGET_LENGTH_RANGE
+        w = TARGET_TRACKING_RATE
+        accel = w * w * (target - length) - 2.0 * w * length_dot
+        command = np.where(
+            accel >= 0.0, accel / (params.deploy_accel_gain * length), accel / params.brake_accel_limit
+        )
+        command = np.clip(command, -1.0, 1.0)
+        return np.minimum(command, deployment_cap(observation, params).reshape(command.shape))
     if action_map == "safe_cubic":
         mapped = np.where(u < 0.0, u * u * u, u)
     else:
@@ -156,7 +184,7 @@ def combine_residual(
     [-1, 1], then (for the "safe_" maps) the deployment cap of :func:`map_action`."""
     u = np.clip(np.asarray(policy_action, dtype=np.float64), -1.0, 1.0)
     total = np.clip(np.asarray(base_action, dtype=np.float64).reshape(u.shape) + residual_scale * u, -1.0, 1.0)
-    if action_map.startswith("safe_"):
+    if action_map.startswith("safe_") or action_map == "target_length":
         return np.minimum(total, deployment_cap(observation, params).reshape(total.shape))
     return total
 

@@ -11,6 +11,7 @@ from agents.sb3_vec_env import (
     ACTION_MAPS,
     SAFE_TENSION_SHARE,
     TetherSB3VecEnv,
+    deployment_cap,
     feature_space,
     map_action,
     observation_features,
@@ -104,3 +105,28 @@ def test_adapter_serves_features_and_keeps_terminal_observation_consistent() -> 
             assert not infos[i]["TimeLimit.truncated"]
         assert all(venv.observation_space.contains(o) for o in obs)
     assert finished >= 4
+
+
+def test_target_length_map_tracks_the_asked_length() -> None:
+    from agents.sb3_vec_env import TARGET_LENGTH_RANGE
+
+    env = TetherLibrationVectorEnv(num_envs=3)
+    obs, _ = env.reset(options={"initial_state": {"length": [1000.0, 1000.0, 900.0]}})
+    # At the nominal length and at rest, u = 0 asks for nothing.
+    zero = map_action(np.zeros((3, 1)), "target_length", PARAMS, obs)
+    assert zero[0, 0] == 0.0 and zero[1, 0] == 0.0
+    # Holding u: the length settles on L_nom + u * range without overshooting past it, and
+    # never more than the deployment cap is asked.
+    u = np.array([[0.5], [-0.5], [0.0]])
+    targets = PARAMS.nominal_length + u[:, 0] * TARGET_LENGTH_RANGE
+    start = env.state.length.copy()
+    for _ in range(400):
+        command = map_action(u, "target_length", PARAMS, obs)
+        assert np.all(command <= deployment_cap(obs, PARAMS).reshape(-1, 1) + 1e-12)
+        obs, _, terminated, _, _ = env.step(command)
+        assert not terminated.any()
+        length = env.state.length
+        assert np.all((length - targets) * np.sign(start - targets) >= -0.5)
+    assert env.state.length == pytest.approx(targets, abs=1.0)
+    with pytest.raises(ValueError, match="needs the observation"):
+        map_action(u, "target_length", PARAMS)
