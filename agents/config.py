@@ -69,6 +69,9 @@ class TrainConfig:
     """Env control steps (10 s each by default) that one agent decision is held for; the
     action map is applied at every env step.  The env's own control interval and limits
     are unchanged; a longer agent step shortens the credit-assignment horizon."""
+    roll_cost: float = 0.0
+    """``"yoyo_finish"`` only: weight k of an extra per-step charge ``k dt ln(A_roll / 0.01 rad)``
+    (orbits) while the agent acts; a dense signal toward the capture-time objective."""
     violation_penalty: float = 12.0
     """``"yoyo_finish"`` only: extra cost (orbits) of an episode that ends early (slack
     tether, length stop, angle limit), on top of the remaining horizon it then loses."""
@@ -161,6 +164,9 @@ class TrainConfig:
         )
         _check(0 < self.residual_scale <= 2, f"residual_scale must be in (0, 2], got {self.residual_scale}")
         _check(self.action_repeat >= 1, f"action_repeat must be >= 1, got {self.action_repeat}")
+        _check(
+            self.roll_cost >= 0 and math.isfinite(self.roll_cost), f"roll_cost must be >= 0, got {self.roll_cost}"
+        )
         _check(
             self.violation_penalty >= 0 and math.isfinite(self.violation_penalty),
             f"violation_penalty must be a finite number >= 0, got {self.violation_penalty}",
@@ -334,6 +340,7 @@ _FLOAT_FIELDS = {
     "shaping",
     "residual_scale",
     "violation_penalty",
+    "roll_cost",
 }
 _BOOL_FIELDS = {"normalize_obs", "normalize_reward"}
 _STR_FIELDS = {"scenario", "action_map", "obs_features", "base_policy"}

@@ -113,6 +113,7 @@ def make_training_env(config: TrainConfig) -> VecEnv:
         residual_scale=config.residual_scale,
         violation_penalty=config.violation_penalty,
         action_repeat=config.action_repeat,
+        roll_cost=config.roll_cost,
     )
     return wrap_normalization(venv, config)
 

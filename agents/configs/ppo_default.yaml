@@ -13,6 +13,7 @@ obs_features: raw          # "raw" or "phase"
 base_policy: none          # "none", "yoyo" (residual on the yo-yo law) or "yoyo_finish" (hybrid)
 residual_scale: 0.2        # largest residual change of the normalized action
 action_repeat: 1           # env steps (10 s) each agent decision is held for
+roll_cost: 0.0             # "yoyo_finish" only: per-step charge on the log roll amplitude
 violation_penalty: 12.0    # "yoyo_finish" only: extra cost (orbits) of an episode ended early
 shaping: 0.0               # potential-based reward shaping weight (0: off)
 torch_threads: 1

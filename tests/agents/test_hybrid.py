@@ -203,3 +203,16 @@ def test_hybrid_model_saves_loads_and_hands_over(tmp_path: Path) -> None:
     law, _ = YoYoPolicy(params).predict(obs)
     expected = np.minimum(np.asarray(law, dtype=np.float64).reshape(-1), deployment_cap(obs, params))
     assert np.asarray(action).reshape(-1) == pytest.approx(expected)
+
+
+def test_roll_cost_charges_the_log_roll_amplitude() -> None:
+    adapter = TetherSB3VecEnv(2, base_policy="yoyo_finish", roll_cost=2.0)
+    adapter.seed(11)
+    adapter.reset()
+    _, reward, dones, infos = adapter.step(np.zeros((2, 1)))
+    assert not dones.any()
+    amplitude = np.array([info["roll_amplitude"] for info in infos])
+    expected = -DT_ORBITS * (1.0 + 2.0 * np.log(np.maximum(amplitude / 0.01, 1.0)))
+    assert reward == pytest.approx(expected, rel=1e-5)
+    with pytest.raises(ValueError, match="roll_cost"):
+        TetherSB3VecEnv(1, base_policy="yoyo_finish", roll_cost=-1.0)
