@@ -72,6 +72,9 @@ class TrainConfig:
     roll_cost: float = 0.0
     """``"yoyo_finish"`` only: weight k of an extra per-step charge ``k dt ln(A_roll / 0.01 rad)``
     (orbits) while the agent acts; a dense signal toward the capture-time objective."""
+    pitch_cost: float = 0.0
+    """``"yoyo_finish"`` only: the same per-step charge on the log pitch amplitude,
+    ``k dt ln(A_pitch / 0.01 rad)``: pitch the agent pumps up is slow for the law to remove."""
     violation_penalty: float = 12.0
     """``"yoyo_finish"`` only: extra cost (orbits) of an episode that ends early (slack
     tether, length stop, angle limit), on top of the remaining horizon it then loses."""
@@ -166,6 +169,9 @@ class TrainConfig:
         _check(self.action_repeat >= 1, f"action_repeat must be >= 1, got {self.action_repeat}")
         _check(
             self.roll_cost >= 0 and math.isfinite(self.roll_cost), f"roll_cost must be >= 0, got {self.roll_cost}"
+        )
+        _check(
+            self.pitch_cost >= 0 and math.isfinite(self.pitch_cost), f"pitch_cost must be >= 0, got {self.pitch_cost}"
         )
         _check(
             self.violation_penalty >= 0 and math.isfinite(self.violation_penalty),
@@ -341,6 +347,7 @@ _FLOAT_FIELDS = {
     "residual_scale",
     "violation_penalty",
     "roll_cost",
+    "pitch_cost",
 }
 _BOOL_FIELDS = {"normalize_obs", "normalize_reward"}
 _STR_FIELDS = {"scenario", "action_map", "obs_features", "base_policy"}

@@ -228,10 +228,13 @@ class TetherSB3VecEnv(VecEnv):
         violation_penalty: float = 12.0,
         action_repeat: int = 1,
         roll_cost: float = 0.0,
+        pitch_cost: float = 0.0,
     ) -> None:
-        if not (roll_cost >= 0.0 and np.isfinite(roll_cost)):
-            raise ValueError(f"roll_cost must be a finite number >= 0, got {roll_cost!r}")
+        for name, value in (("roll_cost", roll_cost), ("pitch_cost", pitch_cost)):
+            if not (value >= 0.0 and np.isfinite(value)):
+                raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
         self.roll_cost = float(roll_cost)
+        self.pitch_cost = float(pitch_cost)
         if isinstance(action_repeat, bool) or not isinstance(action_repeat, (int, np.integer)) or action_repeat < 1:
             raise ValueError(f"action_repeat must be an integer >= 1, got {action_repeat!r}")
         self.action_repeat = int(action_repeat)
@@ -389,8 +392,9 @@ class TetherSB3VecEnv(VecEnv):
         discounted return is a monotone function of the total capture time (a
         plain sum would make a late hand-over look cheaper under discounting);
         the violation penalty is a lump sum.  ``roll_cost`` k > 0 adds
-        ``-k dt ln(A_roll / 0.01 rad)`` per step while the agent acts (not part
-        of the objective: a denser signal).  ``info["episode"]["r"]`` is the
+        ``-k dt ln(A_roll / 0.01 rad)`` per step while the agent acts, and
+        ``pitch_cost`` the same for the pitch amplitude (not part of the
+        objective: denser signals).  ``info["episode"]["r"]`` is the
         undiscounted objective, minus the capture time (less one step) in orbits.
         """
         from agents.hybrid import finish_with_yoyo, handover_due
@@ -415,6 +419,10 @@ class TetherSB3VecEnv(VecEnv):
             # signal under discounting when the capture takes several discount horizons.
             ratio = np.maximum(np.asarray(step_info["roll_amplitude"]) / self._finish_threshold, 1.0)
             learn_reward -= dt * self.roll_cost * np.log(ratio)
+        if self.pitch_cost > 0.0:
+            # Pitch pumped up while the agent acts is the law's to remove, and a large one takes long.
+            ratio = np.maximum(np.asarray(step_info["pitch_amplitude"]) / self._finish_threshold, 1.0)
+            learn_reward -= dt * self.pitch_cost * np.log(ratio)
         # The env pays -(1 + steps left) at a termination: this step and every remaining one.
         lost = -env_reward[terminated]
         learn_reward[terminated] = -dt * discounted(lost) - self.violation_penalty

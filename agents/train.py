@@ -114,6 +114,7 @@ def make_training_env(config: TrainConfig) -> VecEnv:
         violation_penalty=config.violation_penalty,
         action_repeat=config.action_repeat,
         roll_cost=config.roll_cost,
+        pitch_cost=config.pitch_cost,
     )
     return wrap_normalization(venv, config)
 

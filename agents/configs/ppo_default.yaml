@@ -4,16 +4,17 @@
 # A file given with `--config` is laid over this one: keys it leaves out keep these values.
 
 # -- run
-total_timesteps: 40_000_000
+total_timesteps: 30_000_000
 seed: 0
 n_envs: 32
 scenario: paper
-action_map: safe_symmetric # "direct", "symmetric", "safe_symmetric" or "safe_cubic"
-obs_features: raw          # "raw" or "phase"
-base_policy: none          # "none", "yoyo" (residual on the yo-yo law) or "yoyo_finish" (hybrid)
+action_map: target_length  # "direct", "symmetric", "safe_symmetric", "safe_cubic" or "target_length"
+obs_features: phase        # "raw" or "phase"
+base_policy: yoyo_finish   # "none", "yoyo" (residual on the yo-yo law) or "yoyo_finish" (hybrid)
 residual_scale: 0.2        # largest residual change of the normalized action
 action_repeat: 1           # env steps (10 s) each agent decision is held for
-roll_cost: 0.0             # "yoyo_finish" only: per-step charge on the log roll amplitude
+roll_cost: 3.0             # "yoyo_finish" only: per-step charge on the log roll amplitude
+pitch_cost: 0.0            # "yoyo_finish" only: the same on the log pitch amplitude
 violation_penalty: 12.0    # "yoyo_finish" only: extra cost (orbits) of an episode ended early
 shaping: 0.0               # potential-based reward shaping weight (0: off)
 torch_threads: 1
@@ -30,15 +31,15 @@ ent_coef: 0.0
 vf_coef: 0.5
 max_grad_norm: 0.5
 net_arch: [64, 64]
-log_std_init: -1.0
+log_std_init: -2.0
 
 # -- normalization (VecNormalize, saved with the model)
 normalize_obs: false       # observations are already O(1)
 normalize_reward: true
-clip_reward: 10.0          # clip of the normalized reward (also caps the termination penalty)
+clip_reward: 100.0          # clip of the normalized reward (also caps the termination penalty)
 
 # -- evaluation on the fixed validation set, and checkpoints
-eval_every: 2_000_000
+eval_every: 1_000_000
 eval_episodes: 100
 eval_seed: 900_000
 checkpoint_every: 5_000_000
