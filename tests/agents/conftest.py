@@ -16,7 +16,14 @@ from agents.cli import main
 
 #: A short horizon keeps evaluation episodes cheap (0.5 orbit = 323 steps of 10 s).
 SHORT_HORIZON = 0.5
+# The plain agent (no hybrid), so that the tests below can check its actions by hand; the shipped
+# hybrid config is smoke-trained through the CLI in test_cli_agents.py.
 SMOKE_CONFIG = f"""
+action_map: symmetric
+obs_features: raw
+base_policy: none
+log_std_init: -1.0
+clip_reward: 10.0
 total_timesteps: 4096
 n_envs: 8
 n_steps: 64

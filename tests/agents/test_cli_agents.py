@@ -185,3 +185,21 @@ def test_error_damaged_model(cli: Any, one_line_error: Any, smoke_model: Path, t
     one_line_error(cli("evaluate", "--policy", model, "--env", H), *fragments)
     one_line_error(cli("benchmark", "--policies", f"yoyo,{model}", "--env", H, "--out", tmp_path / "b"), *fragments)
     assert not (tmp_path / "b").exists()  # checked before anything ran
+
+
+def test_shipped_config_smoke_trains_and_evaluates_through_the_cli(cli: Any, tmp_path: Path) -> None:
+    """The shipped config (the yoyo_finish hybrid) for a few thousand steps, then evaluate."""
+    config = tmp_path / "short.yaml"
+    config.write_text(f"total_timesteps: 2048\nn_envs: 4\nn_steps: 256\nbatch_size: 512\neval_every: 0\n"
+                      f"checkpoint_every: 0\nenv: {{{H.replace('=', ': ')}}}\n")  # fmt: skip
+    run_dir = tmp_path / "run"
+    result = cli("train", "--config", config, "--out", run_dir, "--no-progress")
+    assert result.code == 0, result.err
+    meta = _read(run_dir / "model" / "model.json")
+    assert meta["base_policy"] == "yoyo_finish" and meta["action_map"] == "target_length"
+    assert _read(run_dir / "run.json")["config"]["roll_cost"] == 3.0
+    out_json = tmp_path / "eval.json"
+    result = cli("evaluate", "--policy", run_dir / "model", "--episodes", "2", "--env", H, "--json", out_json,
+                 "--no-progress")  # fmt: skip
+    assert result.code == 0, result.err
+    assert len(_read(out_json)["episodes"]) == 2

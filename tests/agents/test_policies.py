@@ -10,7 +10,6 @@ import numpy as np
 import pytest
 
 from agents import policies
-from agents.config import default_config
 from agents.errors import UserError
 from agents.policies import LearnedPolicy, load_policy
 from agents.sb3_vec_env import map_action
@@ -32,7 +31,7 @@ def test_model_directory_layout(smoke_model: Path) -> None:
     assert meta["observation_space"]["shape"] == [6] and len(meta["observation_space"]["low"]) == 6
     assert meta["action_space"] == {"type": "Box", "shape": [1], "dtype": "float32", "low": [-1.0], "high": [1.0]}
     assert meta["env_params"]["horizon_orbits"] == 0.5
-    assert meta["action_map"] == default_config().action_map and meta["scenario"] == "paper"
+    assert meta["action_map"] == "symmetric" and meta["scenario"] == "paper"  # the smoke config's
     assert meta["normalize_obs"] is True
     assert set(meta["reward_config"]) >= {"roll_weight", "pitch_weight", "length_weight"}
     training = meta["training"]
