@@ -167,9 +167,7 @@ class TrainConfig:
         )
         _check(0 < self.residual_scale <= 2, f"residual_scale must be in (0, 2], got {self.residual_scale}")
         _check(self.action_repeat >= 1, f"action_repeat must be >= 1, got {self.action_repeat}")
-        _check(
-            self.roll_cost >= 0 and math.isfinite(self.roll_cost), f"roll_cost must be >= 0, got {self.roll_cost}"
-        )
+        _check(self.roll_cost >= 0 and math.isfinite(self.roll_cost), f"roll_cost must be >= 0, got {self.roll_cost}")
         _check(
             self.pitch_cost >= 0 and math.isfinite(self.pitch_cost), f"pitch_cost must be >= 0, got {self.pitch_cost}"
         )

@@ -86,9 +86,7 @@ def map_action(
         target = params.nominal_length + u * TARGET_LENGTH_RANGE
         w = TARGET_TRACKING_RATE
         accel = w * w * (target - length) - 2.0 * w * length_dot
-        command = np.where(
-            accel >= 0.0, accel / (params.deploy_accel_gain * length), accel / params.brake_accel_limit
-        )
+        command = np.where(accel >= 0.0, accel / (params.deploy_accel_gain * length), accel / params.brake_accel_limit)
         command = np.clip(command, -1.0, 1.0)
         return np.minimum(command, deployment_cap(observation, params).reshape(command.shape))
     if action_map == "safe_cubic":
