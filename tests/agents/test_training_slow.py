@@ -3,29 +3,44 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
+import numpy as np
 import pytest
 
 from agents.config import default_config
 from agents.evaluation import evaluate_policy
+from agents.hybrid import YoYoFinisher
 from agents.policies import load_policy
+from agents.sb3_vec_env import SAFE_TENSION_SHARE
 from agents.train import train
-from baselines import ZeroPolicy
 from tether_env import TetherParams
 
 
+class _IdleAgentHybrid:
+    """The hybrid with an agent that never commands anything: the yo-yo law only finishes
+    the episodes that start at or below its roll barrier."""
+
+    def __init__(self, params: TetherParams) -> None:
+        self.finisher = YoYoFinisher(params, SAFE_TENSION_SHARE)
+
+    def predict(
+        self, obs: np.ndarray, state: Any = None, episode_start: np.ndarray | None = None, deterministic: bool = True
+    ) -> tuple[np.ndarray, Any]:
+        idle = np.zeros((np.asarray(obs).reshape(-1, 6).shape[0], 1))
+        return self.finisher.combine(obs, idle, episode_start).astype(np.float32), state
+
+
 @pytest.mark.slow
-def test_shipped_config_learns_to_pump_roll_down(tmp_path: Path) -> None:
-    """4M steps of the shipped config: the policy damps roll and holds the tether far better than no control."""
-    config = default_config().replace(total_timesteps=4_000_000, eval_every=0, checkpoint_every=0)
+def test_shipped_config_learns_the_roll_pump_down(tmp_path: Path) -> None:
+    """8M steps of the shipped config: the agent pumps roll down to the law's barrier in
+    nearly every validation episode, without a slack tether; idle, it would in almost none."""
+    config = default_config().replace(total_timesteps=8_000_000, eval_every=0, checkpoint_every=0)
     result = train(config, tmp_path / "run", progress=False)
     assert not result.interrupted and result.model_dir is not None
     params = TetherParams()
-    learned = evaluate_policy(load_policy(result.model_dir, params), n_episodes=100, seed=900_000)
-    zero = evaluate_policy(ZeroPolicy(params), n_episodes=100, seed=900_000)
-    s, z = learned.summary(), zero.summary()
-    assert s["tension_violations"] == 0
-    # Zero control keeps the initial libration (median ~0.1 rad roll) and length error (~50 m).
-    assert s["final_roll_amplitude"] < 0.5 * z["final_roll_amplitude"]
-    assert s["final_length_error"] < 0.5 * z["final_length_error"]
-    assert s["mean_return"] > z["mean_return"]
+    learned = evaluate_policy(load_policy(result.model_dir, params), n_episodes=100, seed=900_000).summary()
+    idle = evaluate_policy(_IdleAgentHybrid(params), n_episodes=100, seed=900_000).summary()
+    assert learned["tension_violations"] == 0
+    assert learned["success_rate"] >= 0.9
+    assert idle["success_rate"] <= 0.1
