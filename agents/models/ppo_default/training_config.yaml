@@ -1,9 +1,15 @@
-total_timesteps: 40000000
+total_timesteps: 30000000
 seed: 0
 n_envs: 32
 scenario: paper
-action_map: safe_symmetric
-obs_features: raw
+action_map: target_length
+obs_features: phase
+base_policy: yoyo_finish
+action_repeat: 1
+roll_cost: 3.0
+pitch_cost: 0.0
+violation_penalty: 12.0
+residual_scale: 0.2
 shaping: 0.0
 torch_threads: 1
 n_steps: 512
@@ -19,11 +25,11 @@ max_grad_norm: 0.5
 net_arch:
 - 64
 - 64
-log_std_init: -1.0
+log_std_init: -2.0
 normalize_obs: false
 normalize_reward: true
-clip_reward: 10.0
-eval_every: 2000000
+clip_reward: 100.0
+eval_every: 1000000
 eval_episodes: 100
 eval_seed: 900000
 checkpoint_every: 5000000
