@@ -408,10 +408,7 @@ class LearnedPolicy:
         first step of each episode and every k steps after, and held in between (as in training)."""
         n = batch.shape[0]
         if self.action_repeat == 1:
-            raw = self._mean_action(batch) if deterministic else None
-            if raw is None:
-                raw, _ = self.model.predict(batch, deterministic=deterministic)
-            return np.asarray(raw).reshape(-1, 1)
+            return self._network_output(batch, deterministic)
         if self._held.shape[0] != n:
             self._held = np.zeros((n, 1))
             self._since_decision = np.zeros(n, dtype=np.int64)
@@ -421,14 +418,16 @@ class LearnedPolicy:
             if episode_start is not None:
                 due |= np.asarray(episode_start, dtype=np.bool_).reshape(-1)
         if due.any():
-            raw = self._mean_action(batch) if deterministic else None
-            if raw is None:
-                raw, _ = self.model.predict(batch, deterministic=deterministic)
-            fresh = np.asarray(raw, dtype=np.float64).reshape(-1, 1)
-            self._held[due] = fresh[due]
+            self._held[due] = self._network_output(batch, deterministic)[due]
             self._since_decision[due] = 0
         self._since_decision += 1
         return self._held.copy()
+
+    def _network_output(self, batch: np.ndarray, deterministic: bool) -> npt.NDArray[np.float64]:
+        raw = self._mean_action(batch) if deterministic else None
+        if raw is None:
+            raw, _ = self.model.predict(batch, deterministic=deterministic)
+        return np.asarray(raw, dtype=np.float64).reshape(-1, 1)
 
     def _mean_action(self, batch: np.ndarray) -> np.ndarray | None:
         """The Gaussian policy's mean, clipped to the action space: what SB3's
