@@ -29,7 +29,8 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from baselines.yoyo import _NF, _NI, YoYoPolicy, _yoyo_batch
+from agents.sb3_vec_env import deployment_cap
+from baselines.yoyo import _NF, _NI, YoYoParams, YoYoPolicy, _yoyo_batch
 from tether_env import RewardConfig, TetherParams, observation_to_state
 from tether_env.dynamics import _njit, _tension_jit
 from tether_env.task import (
@@ -41,9 +42,10 @@ from tether_env.task import (
 )
 
 
-def finish_threshold(params: TetherParams) -> float:
-    """Roll equivalent amplitude at which control passes to the yo-yo law (rad): the law's ``phi_m``."""
-    return float(YoYoPolicy(params).params.residual_angle)
+def finish_threshold() -> float:
+    """Roll equivalent amplitude at which control passes to the yo-yo law (rad): the ``phi_m`` of
+    the law the hybrid uses (default :class:`~baselines.yoyo.YoYoParams`)."""
+    return float(YoYoParams().residual_angle)
 
 
 def handover_due(observation: npt.ArrayLike, params: TetherParams) -> npt.NDArray[np.bool_]:
@@ -51,7 +53,8 @@ def handover_due(observation: npt.ArrayLike, params: TetherParams) -> npt.NDArra
     ``phi_dot^2 + 4 omega^2 phi^2 <= 4 omega^2 phi_m^2`` (the law then stops pumping roll)."""
     state = observation_to_state(np.asarray(observation, dtype=np.float32).reshape(-1, 6), params)
     w2 = params.orbit_rate**2
-    phi_m = finish_threshold(params)
+    phi_m = finish_threshold()
+    # Written as the law's kernel writes it, so that both agree to the last bit at the barrier.
     e_roll = state.phi_dot * state.phi_dot + 4.0 * w2 * state.phi * state.phi
     return np.asarray(e_roll <= 4.0 * w2 * phi_m * phi_m)
 
@@ -94,8 +97,6 @@ class YoYoFinisher:
         return np.where(self.handed_over, law_command, agent).reshape(n, 1)
 
     def _cap(self, obs: npt.NDArray[np.float32]) -> npt.NDArray[np.float64]:
-        from agents.sb3_vec_env import deployment_cap
-
         return deployment_cap(obs, self.params, share=self.safe_share).reshape(-1)
 
 

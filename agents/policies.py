@@ -381,18 +381,17 @@ class LearnedPolicy:
         raw_batch = obs.reshape(1, -1) if single else obs
         batch = observation_features(raw_batch, self.obs_features, self.params)
         base_action = None
+        start = None if episode_start is None else np.asarray(episode_start, dtype=np.bool_).reshape(-1)
         if self._base is not None:
-            start = None if episode_start is None else np.asarray(episode_start, dtype=np.bool_).reshape(-1)
             base, _ = self._base.predict(raw_batch, episode_start=start, deterministic=True)
             base_action = np.asarray(base, dtype=np.float64).reshape(-1, 1)
             batch = np.concatenate([batch, base_action.astype(np.float32)], axis=1)
         if self.normalizer is not None:
             batch = np.asarray(self.normalizer.normalize_obs(batch), dtype=np.float32)
-        policy_action = self._policy_output(batch, episode_start, deterministic)
+        policy_action = self._policy_output(batch, start, deterministic)
         if base_action is None:
             mapped = map_action(policy_action, self.action_map, self.params, raw_batch.reshape(-1, 6))
             if self._finisher is not None:
-                start = None if episode_start is None else np.asarray(episode_start, dtype=np.bool_).reshape(-1)
                 mapped = self._finisher.combine(raw_batch, mapped, start)
         else:
             mapped = combine_residual(
@@ -416,7 +415,7 @@ class LearnedPolicy:
         else:
             due = self._since_decision >= self.action_repeat
             if episode_start is not None:
-                due |= np.asarray(episode_start, dtype=np.bool_).reshape(-1)
+                due |= episode_start
         if due.any():
             self._held[due] = self._network_output(batch, deterministic)[due]
             self._since_decision[due] = 0

@@ -274,7 +274,7 @@ class TetherSB3VecEnv(VecEnv):
         if self.finish:
             from agents.hybrid import finish_threshold
 
-            self._finish_threshold = finish_threshold(self.params)
+            self._finish_threshold = finish_threshold()
         self._base_action = np.zeros((num_envs, 1))
         self.gamma = float(gamma)
         self._potential = np.zeros(num_envs)
@@ -360,18 +360,14 @@ class TetherSB3VecEnv(VecEnv):
             self._potential = np.where(dones, self.potential(info), next_potential)
         else:
             learn_reward = reward
+        terminal_obs: dict[int, npt.NDArray[np.float32]] = {}
         for i in np.flatnonzero(dones):
             terminal = observation_features(info["final_obs"][i], self.obs_features, self.params)
             if self._base is not None:
                 # The last base action (the base policy restarts with the new episode).
                 terminal = np.append(terminal, np.float32(self._base_action[i, 0]))
-            infos[i]["terminal_observation"] = terminal
-            infos[i]["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
-            infos[i]["episode"] = {"r": float(self._returns[i]), "l": int(self._lengths[i]), "t": 0.0}
-            self._returns[i] = 0.0
-            self._lengths[i] = 0
-        for i in np.flatnonzero(~dones):
-            infos[i]["TimeLimit.truncated"] = False
+            terminal_obs[int(i)] = terminal
+        self._close_episodes(infos, terminal_obs, terminated, truncated)
         features = self._agent_obs(obs, dones)
         return features, learn_reward.astype(np.float32), dones, infos
 
@@ -447,17 +443,13 @@ class TetherSB3VecEnv(VecEnv):
         infos = self._split_info(step_info)
         ended = dones | handover
         self._lengths += 1
+        terminal_obs: dict[int, npt.NDArray[np.float32]] = {}
         for i in np.flatnonzero(ended):
             last = final_obs[i] if dones[i] and final_obs is not None else obs[i]
-            infos[i]["terminal_observation"] = observation_features(last, self.obs_features, self.params)
-            infos[i]["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
+            terminal_obs[int(i)] = observation_features(last, self.obs_features, self.params)
             infos[i]["handover"] = bool(handover[i])
             infos[i]["tail_reward"] = float(tail[i])
-            infos[i]["episode"] = {"r": float(self._returns[i]), "l": int(self._lengths[i]), "t": 0.0}
-            self._returns[i] = 0.0
-            self._lengths[i] = 0
-        for i in np.flatnonzero(~ended):
-            infos[i]["TimeLimit.truncated"] = False
+        self._close_episodes(infos, terminal_obs, terminated, truncated)
         if handover.any():
             obs, info = venv.reset(options={"reset_mask": handover})
         if ended.any():
@@ -467,6 +459,27 @@ class TetherSB3VecEnv(VecEnv):
         self._last_obs = obs
         features = observation_features(obs, self.obs_features, self.params)
         return features, learn_reward.astype(np.float32), ended, infos
+
+    def _close_episodes(
+        self,
+        infos: list[dict[str, Any]],
+        terminal_obs: dict[int, npt.NDArray[np.float32]],
+        terminated: npt.NDArray[np.bool_],
+        truncated: npt.NDArray[np.bool_],
+    ) -> None:
+        """SB3's end-of-episode entries for the sub-envs in ``terminal_obs`` (their last agent
+        observation): ``terminal_observation``, ``TimeLimit.truncated`` (horizon only) and the
+        ``episode`` record; the return and length counters restart.  Others get
+        ``TimeLimit.truncated = False``."""
+        for i in range(self.num_envs):
+            if i not in terminal_obs:
+                infos[i]["TimeLimit.truncated"] = False
+                continue
+            infos[i]["terminal_observation"] = terminal_obs[i]
+            infos[i]["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
+            infos[i]["episode"] = {"r": float(self._returns[i]), "l": int(self._lengths[i]), "t": 0.0}
+            self._returns[i] = 0.0
+            self._lengths[i] = 0
 
     def _skip_finished_starts(
         self, obs: npt.NDArray[np.float32], info: dict[str, Any], new: npt.NDArray[np.bool_]

@@ -45,7 +45,7 @@ def test_handover_due_is_the_roll_barrier() -> None:
     state = observation_to_state(obs, PARAMS)
     amplitude = roll_amplitude(state.phi, state.phi_dot, PARAMS.orbit_rate)
     due = handover_due(obs, PARAMS)
-    assert finish_threshold(PARAMS) == 0.01
+    assert finish_threshold() == 0.01
     assert due.any() and not due.all()
     clear = np.abs(amplitude - 0.01) > 1e-9
     assert np.array_equal(due[clear], amplitude[clear] <= 0.01)
