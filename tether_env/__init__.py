@@ -8,7 +8,8 @@ from __future__ import annotations
 from gymnasium.envs.registration import register, registry
 
 from tether_env.dynamics import TetherState
-from tether_env.env import TetherLibrationEnv, observation_to_state
+from tether_env.env import TetherLibrationEnv
+from tether_env.metrics import CaptureTracker
 from tether_env.params import (
     DEFAULT_MAX_EPISODE_STEPS,
     SCENARIOS,
@@ -16,7 +17,9 @@ from tether_env.params import (
     Scenario,
     TetherParams,
     get_scenario,
+    params_of,
 )
+from tether_env.spaces import observation_to_state
 from tether_env.vector_env import TetherLibrationVectorEnv
 
 __version__ = "0.1.0"
@@ -33,6 +36,7 @@ if ENV_ID not in registry:
 
 __all__ = [
     "DEFAULT_MAX_EPISODE_STEPS",
+    "CaptureTracker",
     "ENV_ID",
     "SCENARIOS",
     "RewardConfig",
@@ -44,4 +48,5 @@ __all__ = [
     "__version__",
     "get_scenario",
     "observation_to_state",
+    "params_of",
 ]

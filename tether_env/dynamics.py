@@ -30,23 +30,7 @@ from typing import Any, NamedTuple
 import numpy as np
 import numpy.typing as npt
 
-try:  # numba is a hard dependency; the fallback keeps the equations usable without it.
-    import numba
-    from numba.extending import register_jitable
-
-    _njit: Any = numba.njit(cache=True, fastmath=False, nogil=True)
-    #: Plain Python for Python callers, inlined when called from compiled code.
-    _jitable: Any = register_jitable
-    HAVE_NUMBA = True
-except ImportError:  # pragma: no cover - exercised only without numba
-    HAVE_NUMBA = False
-
-    def _njit(func: Any) -> Any:
-        return func
-
-    def _jitable(func: Any) -> Any:
-        return func
-
+from tether_env.jit import jitable, njit
 
 FloatArray = npt.NDArray[np.float64]
 ArrayLike = Any  # float or ndarray; the equations broadcast over both
@@ -101,7 +85,7 @@ def orbit_rate(altitude: float, earth_mu: float = 3.986004418e14, earth_radius: 
 # ---------------------------------------------------------------------------
 
 
-@_jitable
+@jitable
 def accelerations_from_trig(
     sin_theta: ArrayLike,
     cos_theta: ArrayLike,
@@ -129,7 +113,7 @@ def accelerations_from_trig(
     return theta_ddot, phi_ddot
 
 
-@_jitable
+@jitable
 def tension_from_trig(
     cos_theta: ArrayLike,
     cos_phi: ArrayLike,
@@ -279,28 +263,52 @@ def linear_mode_state(
 # Batched fixed-step RK4 with a zero-order-held length-acceleration law.
 # ---------------------------------------------------------------------------
 
-_accel_jit = _njit(libration_accelerations)
-_tension_jit = _njit(tension_per_mass)
+tension_jit = njit(tension_per_mass)
+"""Eq. (3) compiled for numba callers (same arguments as :func:`tension_per_mass`)."""
 
 
-@_njit
+class IntegratorParams(NamedTuple):
+    """What the batched integrator needs, as one struct that numba accepts."""
+
+    orbit_rate: float
+    """omega (rad/s)."""
+    n_substeps: int
+    """Equal RK4 substeps per interval."""
+    substep: float
+    """Length of one substep (s)."""
+    min_length: float
+    """Lower length stop (m)."""
+    max_length: float
+    """Upper length stop (m)."""
+    angle_limit: float
+    """Largest |theta| or |phi| (rad)."""
+    tension_floor: float
+    """Tension per unit mass below which the tether counts as slack (N/kg); 0, or -inf to integrate through."""
+
+
+class StepResult(NamedTuple):
+    """What the integrator reports for each system."""
+
+    min_tension: FloatArray
+    """Lowest tension per unit mass at the start and the end of each substep (N/kg)."""
+    event: npt.NDArray[np.int8]
+    """0 none, 1 tension < 0, 2 length outside its stops, 3 angle beyond its limit."""
+    elapsed: FloatArray
+    """Time integrated before the event, or the full interval (s)."""
+
+
+@njit
 def _rk4_substep(
-    theta: float,
-    theta_dot: float,
-    phi: float,
-    phi_dot: float,
-    length: float,
-    length_dot: float,
-    sin_theta: float,
-    cos_theta: float,
-    sin_phi: float,
-    cos_phi: float,
+    state: tuple[float, float, float, float, float, float],
+    trig: tuple[float, float, float, float],
     gain: float,
     offset: float,
     omega: float,
     dt: float,
 ) -> tuple[float, float, float, float, float, float]:
-    """One classical RK4 step; sin/cos of the starting angles come from the caller (who has them)."""
+    """One classical RK4 step; ``trig`` = sin/cos of the starting angles (the caller has them)."""
+    theta, theta_dot, phi, phi_dot, length, length_dot = state
+    sin_theta, cos_theta, sin_phi, cos_phi = trig
     # Stage 1
     a1, b1 = accelerations_from_trig(
         sin_theta, cos_theta, sin_phi, cos_phi, theta_dot, phi_dot, length, length_dot, omega
@@ -351,88 +359,54 @@ def _rk4_substep(
     )
 
 
-@_njit
-def _integrate_batch(
+@njit
+def integrate_batch(
     state: FloatArray,
     gain: FloatArray,
     offset: FloatArray,
-    omega: float,
-    n_substeps: int,
-    dt: float,
-    min_length: float,
-    max_length: float,
-    angle_limit: float,
-    tension_floor: float,
     active: npt.NDArray[np.bool_],
-    min_tension: FloatArray,
-    event: npt.NDArray[np.int8],
-    elapsed: FloatArray,
+    p: IntegratorParams,
+    out: StepResult,
 ) -> None:
+    """Advance the rows of ``state`` with ``active[i]`` over one interval, in place (see :func:`integrate`)."""
+    omega = p.orbit_rate
+    dt = p.substep
     for i in range(state.shape[0]):
         if not active[i]:
             continue
-        theta = state[i, 0]
-        theta_dot = state[i, 1]
-        phi = state[i, 2]
-        phi_dot = state[i, 3]
-        length = state[i, 4]
-        length_dot = state[i, 5]
+        s = (state[i, 0], state[i, 1], state[i, 2], state[i, 3], state[i, 4], state[i, 5])
         g = gain[i]
         c = offset[i]
         # sin/cos of the angles at each substep boundary serve both the tension check there and
         # the first RK4 stage of the next substep: 4 trig calls per substep saved, same results.
-        sin_theta = math.sin(theta)
-        cos_theta = math.cos(theta)
-        sin_phi = math.sin(phi)
-        cos_phi = math.cos(phi)
-        tension = tension_from_trig(cos_theta, cos_phi, theta_dot, phi_dot, length, g * length + c, omega)
+        trig = (math.sin(s[0]), math.cos(s[0]), math.sin(s[2]), math.cos(s[2]))
+        tension = tension_from_trig(trig[1], trig[3], s[1], s[3], s[4], g * s[4] + c, omega)
         lowest = tension
         code = 0
         steps_done = 0
-        if tension < tension_floor:
+        if tension < p.tension_floor:
             code = 1
         else:
-            for _ in range(n_substeps):
-                theta, theta_dot, phi, phi_dot, length, length_dot = _rk4_substep(
-                    theta, theta_dot, phi, phi_dot, length, length_dot,
-                    sin_theta, cos_theta, sin_phi, cos_phi, g, c, omega, dt,
-                )  # fmt: skip
+            for _ in range(p.n_substeps):
+                s = _rk4_substep(s, trig, g, c, omega, dt)
                 steps_done += 1
-                sin_theta = math.sin(theta)
-                cos_theta = math.cos(theta)
-                sin_phi = math.sin(phi)
-                cos_phi = math.cos(phi)
-                tension = tension_from_trig(cos_theta, cos_phi, theta_dot, phi_dot, length, g * length + c, omega)
+                trig = (math.sin(s[0]), math.cos(s[0]), math.sin(s[2]), math.cos(s[2]))
+                tension = tension_from_trig(trig[1], trig[3], s[1], s[3], s[4], g * s[4] + c, omega)
                 if tension < lowest:
                     lowest = tension
-                if tension < tension_floor:
+                if tension < p.tension_floor:
                     code = 1
-                elif length < min_length or length > max_length:
+                elif s[4] < p.min_length or s[4] > p.max_length:
                     code = 2
-                elif abs(theta) > angle_limit or abs(phi) > angle_limit:
+                elif abs(s[0]) > p.angle_limit or abs(s[2]) > p.angle_limit:
                     code = 3
                 if code != 0:
                     break
-        state[i, 0] = theta
-        state[i, 1] = theta_dot
-        state[i, 2] = phi
-        state[i, 3] = phi_dot
-        state[i, 4] = length
-        state[i, 5] = length_dot
-        min_tension[i] = lowest
-        event[i] = code
-        elapsed[i] = steps_done * dt
-
-
-class StepResult(NamedTuple):
-    """What :func:`integrate` reports for each system."""
-
-    min_tension: FloatArray
-    """Lowest tension per unit mass at the start and the end of each substep (N/kg)."""
-    event: npt.NDArray[np.int8]
-    """0 none, 1 tension < 0, 2 length outside its stops, 3 angle beyond its limit."""
-    elapsed: FloatArray
-    """Time integrated before the event, or the full interval (s)."""
+        for j in range(6):
+            state[i, j] = s[j]
+        out.min_tension[i] = lowest
+        out.event[i] = code
+        out.elapsed[i] = steps_done * dt
 
 
 def integrate(
@@ -472,11 +446,7 @@ def integrate(
     n_substeps = max(1, math.ceil(duration / max_substep - 1e-9))
     if active is None:
         active = np.ones(n, dtype=np.bool_)
-    result = StepResult(np.zeros(n), np.zeros(n, dtype=np.int8), np.zeros(n))
-    _integrate_batch(
-        state,
-        gain,
-        offset,
+    p = IntegratorParams(
         float(orbit_rate),
         n_substeps,
         duration / n_substeps,
@@ -484,11 +454,9 @@ def integrate(
         float(max_length),
         float(angle_limit),
         0.0 if stop_on_slack else -math.inf,
-        active,
-        result.min_tension,
-        result.event,
-        result.elapsed,
     )
+    result = StepResult(np.zeros(n), np.zeros(n, dtype=np.int8), np.zeros(n))
+    integrate_batch(state, gain, offset, active, p, result)
     return result
 
 

@@ -2,76 +2,27 @@
 
 from __future__ import annotations
 
-import math
 from collections import deque
 from typing import Any, SupportsFloat
 
 import gymnasium as gym
 import numpy as np
 import numpy.typing as npt
-from gymnasium import spaces
 
-from tether_env.dynamics import TetherState
+from tether_env.dynamics import TetherState, tension_per_mass
 from tether_env.params import RewardConfig, Scenario, TetherParams
+from tether_env.spaces import action_space, check_action, observation_space
 from tether_env.task import (
-    KernelArgs,
-    TaskBuffers,
-    _observe_batch,
-    _step_batch,
+    check_reset_options,
+    kernel_params,
+    observe_batch,
     parse_initial_state,
     resolve_task,
     sample_initial_state,
+    step_batch,
+    step_buffers,
     termination_reason,
 )
-
-
-def check_action(action: Any, batch: int | None = None) -> npt.NDArray[np.float64]:
-    """Validate an action (or batch of actions) and return it as float64.
-
-    Accepts shape ``(1,)`` (or a scalar) for one env, ``(batch, 1)`` or
-    ``(batch,)`` for ``batch`` envs.  Raises ValueError for a wrong shape or
-    a non-finite value; out-of-range values are clipped later.
-    """
-    try:
-        arr = np.asarray(action, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"action must be numeric, got {action!r}") from exc
-    if batch is None:
-        if arr.shape not in ((1,), ()):
-            raise ValueError(f"action must have shape (1,), got shape {arr.shape}")
-        arr = arr.reshape(1)
-    else:
-        if arr.shape not in ((batch, 1), (batch,)):
-            raise ValueError(f"actions must have shape ({batch}, 1), got shape {arr.shape}")
-        arr = arr.reshape(batch)
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"action must be finite (no NaN or inf), got {action!r}")
-    return np.array(arr, dtype=np.float64)  # a private copy: the kernel clips in place
-
-
-def observation_space(params: TetherParams) -> spaces.Box:
-    """The (single-env) observation space.
-
-    Finite bounds that no state inside the hard limits reaches: angles to
-    pi/2, rates to 100 times a 0.2-rad libration's, the length one scale unit
-    past each stop, the length rate to 100 m/s (the reel brake cannot build
-    more than about 15 m/s between the stops).
-    """
-    from tether_env.task import OBS_ANGLE_SCALE, OBS_LENGTH_RATE_SCALE, OBS_LENGTH_SCALE
-
-    angle = (math.pi / 2) / OBS_ANGLE_SCALE
-    rate = 100.0
-    low_len = (params.min_length - params.nominal_length) / OBS_LENGTH_SCALE - 1.0
-    high_len = (params.max_length - params.nominal_length) / OBS_LENGTH_SCALE + 1.0
-    high_rate_len = 100.0 / OBS_LENGTH_RATE_SCALE
-    low = np.array([-angle, -rate, -angle, -rate, low_len, -high_rate_len], dtype=np.float32)
-    high = np.array([angle, rate, angle, rate, high_len, high_rate_len], dtype=np.float32)
-    return spaces.Box(low, high, dtype=np.float32)
-
-
-def action_space() -> spaces.Box:
-    """The (single-env) action space."""
-    return spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
 
 
 class TetherLibrationEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
@@ -149,7 +100,7 @@ class TetherLibrationEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32
 
     ``reset(options={"initial_state": {"theta": ..., "theta_dot": ..., "phi": ...,
     "phi_dot": ..., "length": ..., "length_dot": ...}})`` starts from an exact
-    state (SI units; missing fields are the equilibrium at 1,000 m).
+    state (SI units; all six fields are required).
 
     ## Episode End
 
@@ -202,10 +153,8 @@ class TetherLibrationEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32
         self.action_space = action_space()  # type: ignore[assignment]
         self.observation_space = observation_space(self.params)  # type: ignore[assignment]
 
-        self._kernel = KernelArgs.build(self.params, self.reward_config)
-        self._step_args = self._kernel.step_args()
-        self._observe_args = self._kernel.observe_args()
-        self._buf = TaskBuffers(1)
+        self._kernel = kernel_params(self.params, self.reward_config)
+        self._buf = step_buffers(1)
         self._active = np.ones(1, dtype=np.bool_)
         self._state = np.zeros((1, 6))
         self._state[0, 4] = self.params.nominal_length
@@ -222,9 +171,8 @@ class TetherLibrationEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32
     ) -> tuple[npt.NDArray[np.float32], dict[str, Any]]:
         super().reset(seed=seed)
         self._check_spec()
-        if options is not None and not isinstance(options, dict):
-            raise ValueError(f"options must be a dict or None, got {type(options).__name__}")
-        if options and "initial_state" in options and options["initial_state"] is not None:
+        check_reset_options(options, ("initial_state",))
+        if options and options.get("initial_state") is not None:
             initial = parse_initial_state(options["initial_state"], self.params)
         else:
             initial = sample_initial_state(self.np_random, self.scenario, self.params)
@@ -233,13 +181,10 @@ class TetherLibrationEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32
         self._time = 0.0
         self._needs_reset = False
         b = self._buf
-        _observe_batch(
-            self._state, self._active, *self._observe_args,
-            b.obs, b.roll_energy, b.pitch_energy, b.roll_amplitude, b.pitch_amplitude, b.length_error, b.captured,
-        )  # fmt: skip
-        b.min_tension[0] = self._tension_at_rest()
+        observe_batch(self._state, self._active, self._kernel, b)
+        b.integration.min_tension[0] = self._tension_at_rest()
         b.length_accel[0] = 0.0
-        b.event[0] = 0
+        b.integration.event[0] = 0
         self._history.clear()
         self._record()
         return b.obs[0].copy(), self._info()
@@ -249,14 +194,10 @@ class TetherLibrationEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32
             raise RuntimeError("call reset() before step() (and after an episode ends)")
         act = check_action(action)
         b = self._buf
-        _step_batch(
-            self._state, act, self._active, *self._step_args,
-            b.gain, b.offset, b.obs, b.cost, b.min_tension, b.length_accel, b.event, b.elapsed,
-            b.roll_energy, b.pitch_energy, b.roll_amplitude, b.pitch_amplitude, b.length_error, b.captured,
-        )  # fmt: skip
+        step_batch(self._state, act, self._active, self._kernel, b)
         self._steps += 1
-        event = int(b.event[0])
-        self._time += float(b.elapsed[0]) if event else self.params.control_interval
+        event = int(b.integration.event[0])
+        self._time += float(b.integration.elapsed[0]) if event else self.params.control_interval
         terminated = event != 0
         truncated = not terminated and self._steps >= self.max_episode_steps
         if terminated:
@@ -274,7 +215,7 @@ class TetherLibrationEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32
                 'render() called without a render_mode; use gym.make("TetherLibration-v0", render_mode="rgb_array")'
             )
             return None
-        from tether_env.rendering import render_frame
+        from tether_env.rendering import render_frame  # matplotlib loads only when rendering
 
         return render_frame(self.state, self.params, list(self._history))
 
@@ -292,15 +233,13 @@ class TetherLibrationEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32
         return self._steps
 
     def _tension_at_rest(self) -> float:
-        from tether_env.dynamics import tension_per_mass
-
         s = self._state[0]
         return float(tension_per_mass(s[0], s[1], s[2], s[3], s[4], 0.0, self.params.orbit_rate))
 
     def _info(self) -> dict[str, Any]:
         b = self._buf
         return {
-            "tension": float(b.min_tension[0]),
+            "tension": float(b.integration.min_tension[0]),
             "length_accel": float(b.length_accel[0]),
             "time": self._time,
             "roll_energy": float(b.roll_energy[0]),
@@ -309,7 +248,7 @@ class TetherLibrationEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32
             "pitch_amplitude": float(b.pitch_amplitude[0]),
             "length_error": float(b.length_error[0]),
             "captured": bool(b.captured[0]),
-            "termination_reason": termination_reason(b.event[0]),
+            "termination_reason": termination_reason(b.integration.event[0]),
         }
 
     def _record(self) -> None:
@@ -327,21 +266,3 @@ class TetherLibrationEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32
                 f"{self.max_episode_steps} steps ({self.params.horizon_orbits} orbits of "
                 f"{self.params.control_interval} s steps); pass max_episode_steps=params.max_episode_steps"
             )
-
-
-def observation_to_state(obs: npt.ArrayLike, params: TetherParams) -> TetherState:
-    """Invert the observation scaling: SI state from an observation (or a batch)."""
-    arr = np.asarray(obs, dtype=np.float64)
-    if arr.shape[-1] != 6:
-        raise ValueError(f"observation must have 6 components on its last axis, got shape {arr.shape}")
-    from tether_env.task import OBS_ANGLE_SCALE, OBS_LENGTH_RATE_SCALE, OBS_LENGTH_SCALE
-
-    omega = params.orbit_rate
-    return TetherState(
-        theta=arr[..., 0] * OBS_ANGLE_SCALE,
-        theta_dot=arr[..., 1] * math.sqrt(3.0) * omega * OBS_ANGLE_SCALE,
-        phi=arr[..., 2] * OBS_ANGLE_SCALE,
-        phi_dot=arr[..., 3] * 2.0 * omega * OBS_ANGLE_SCALE,
-        length=params.nominal_length + arr[..., 4] * OBS_LENGTH_SCALE,
-        length_dot=arr[..., 5] * OBS_LENGTH_RATE_SCALE,
-    )

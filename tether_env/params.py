@@ -9,6 +9,10 @@ from __future__ import annotations
 import math
 import numbers
 from dataclasses import dataclass, fields
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
 
 #: Standard gravitational parameter of the Earth (m^3/s^2), WGS-84.
 EARTH_MU = 3.986004418e14
@@ -21,6 +25,27 @@ NOTE_ALTITUDE = 600 * 1852.0
 def _require(condition: bool, message: str) -> None:
     if not condition:
         raise ValueError(message)
+
+
+def as_real_array(value: Any, what: str) -> npt.NDArray[np.float64]:
+    """``value`` (a real number or an array-like of them) as a float64 array.
+
+    ValueError naming ``what`` for None, strings, bools, complex numbers and anything else
+    that is not real numbers (finiteness is the caller's to check).
+    """
+    if value is None or isinstance(value, (str, bytes)):
+        raise ValueError(f"{what} must be a real number or an array of them, got {value!r}")
+    try:
+        arr = np.asarray(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{what} must be a real number or an array of them, got {value!r}") from None
+    if arr.dtype == object:
+        real = all(isinstance(x, numbers.Real) and not isinstance(x, bool) for x in arr.ravel())
+    else:
+        real = arr.dtype != np.bool_ and np.issubdtype(arr.dtype, np.number) and not np.iscomplexobj(arr)
+    if not real:
+        raise ValueError(f"{what} must be real numbers, got {value!r}")
+    return arr.astype(np.float64)
 
 
 def _require_finite(obj: object) -> None:
@@ -263,3 +288,30 @@ class RewardConfig:
 
 #: Control steps in the default horizon (used for the registration).
 DEFAULT_MAX_EPISODE_STEPS: int = TetherParams().max_episode_steps
+
+
+def params_of(env: Any) -> TetherParams:
+    """The :class:`TetherParams` of an env, found through any stack of wrappers.
+
+    Takes a single env (``gym.make`` wrappers included), a vector env (wrapped or not),
+    a Stable-Baselines3 VecEnv over one (``venv``), anything with a ``params`` attribute
+    holding TetherParams, or TetherParams themselves.  ValueError if there are none.
+    """
+    seen: set[int] = set()
+    candidate = env
+    while candidate is not None and id(candidate) not in seen:
+        seen.add(id(candidate))
+        if isinstance(candidate, TetherParams):
+            return candidate
+        params = getattr(candidate, "params", None)
+        if isinstance(params, TetherParams):
+            return params
+        unwrapped = getattr(candidate, "unwrapped", None)
+        params = getattr(unwrapped, "params", None)
+        if isinstance(params, TetherParams):
+            return params
+        candidate = getattr(candidate, "env", None) or getattr(candidate, "venv", None)
+    raise ValueError(
+        f"cannot find TetherParams on {type(env).__name__}: pass a TetherLibration-v0 env, its vector env, "
+        "an SB3 VecEnv over one, or a TetherParams"
+    )

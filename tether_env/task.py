@@ -9,8 +9,7 @@ and shared by :class:`~tether_env.env.TetherLibrationEnv` (a batch of one) and
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import numpy.typing as npt
@@ -19,11 +18,13 @@ from tether_env.dynamics import (
     EVENT_NAMES,
     STATE_FIELDS,
     FloatArray,
-    _integrate_batch,
-    _njit,
+    IntegratorParams,
+    StepResult,
+    integrate_batch,
     linear_mode_state,
 )
-from tether_env.params import RewardConfig, Scenario, TetherParams, get_scenario
+from tether_env.jit import njit
+from tether_env.params import RewardConfig, Scenario, TetherParams, as_real_array, get_scenario
 
 #: Observation scales: obs = (theta / A, theta_dot / (sqrt(3) omega A), phi / A,
 #: phi_dot / (2 omega A), (L - L_nom) / OBS_LENGTH_SCALE, Ldot / OBS_LENGTH_RATE_SCALE).
@@ -35,124 +36,120 @@ OBS_LENGTH_RATE_SCALE = 1.0
 """Length rate that maps to 1 in the observation (m/s)."""
 OBS_NAMES = ("theta", "theta_dot", "phi", "phi_dot", "length_error", "length_dot")
 
+class KernelParams(NamedTuple):
+    """Everything the task kernels need, built once from the env's parameters (like gymnax's
+    ``EnvParams``): one struct that numba accepts, handed to :func:`step_batch` and
+    :func:`observe_batch`."""
 
-@dataclass(frozen=True)
-class KernelArgs:
-    """Parameters flattened to floats for the kernels."""
-
-    omega: float
+    integrator: IntegratorParams
+    """The RK4 integrator's parameters (orbit rate, substeps, stops, angle limit, slack floor)."""
     deploy_gain: float
+    """c omega^2: the normalized action +1 commands Lddot = deploy_gain * L (1/s^2)."""
     brake: float
-    n_substeps: int
-    dt: float
-    min_length: float
-    max_length: float
-    angle_limit: float
+    """The normalized action -1 commands Lddot = -brake (m/s^2)."""
     nominal_length: float
-    cap_roll: float
-    cap_pitch: float
-    cap_length: float
-    w_roll: float
-    w_pitch: float
-    w_length: float
-    w_effort: float
+    """L_nom (m)."""
+    capture_roll: float
+    """Capture bound on the roll equivalent amplitude (rad)."""
+    capture_pitch: float
+    """Capture bound on the pitch equivalent amplitude (rad)."""
+    capture_length: float
+    """Capture bound on |L - L_nom| (m)."""
+    roll_weight: float
+    """Reward weights, scales and shape: the fields of :class:`~tether_env.RewardConfig`."""
+    pitch_weight: float
+    length_weight: float
+    effort_weight: float
+    uncaptured_weight: float
     amplitude_scale: float
     length_scale: float
     log_shape: bool
-    w_uncaptured: float
-
-    @classmethod
-    def build(cls, params: TetherParams, reward: RewardConfig) -> KernelArgs:
-        n_substeps = params.substeps_per_step
-        return cls(
-            omega=params.orbit_rate,
-            deploy_gain=params.deploy_accel_gain,
-            brake=params.brake_accel_limit,
-            n_substeps=n_substeps,
-            dt=params.control_interval / n_substeps,
-            min_length=params.min_length,
-            max_length=params.max_length,
-            angle_limit=params.angle_limit,
-            nominal_length=params.nominal_length,
-            cap_roll=params.capture_roll_amplitude,
-            cap_pitch=params.capture_pitch_amplitude,
-            cap_length=params.capture_length_error,
-            w_roll=reward.roll_weight,
-            w_pitch=reward.pitch_weight,
-            w_length=reward.length_weight,
-            w_effort=reward.effort_weight,
-            amplitude_scale=reward.amplitude_scale,
-            length_scale=reward.length_scale,
-            log_shape=reward.shape == "log",
-            w_uncaptured=reward.uncaptured_weight,
-        )
-
-    def observe_args(self) -> tuple[float, ...]:
-        return (self.omega, self.nominal_length, self.cap_roll, self.cap_pitch, self.cap_length)
-
-    def step_args(self) -> tuple[Any, ...]:
-        return (
-            self.omega,
-            self.deploy_gain,
-            self.brake,
-            self.n_substeps,
-            self.dt,
-            self.min_length,
-            self.max_length,
-            self.angle_limit,
-            self.nominal_length,
-            self.cap_roll,
-            self.cap_pitch,
-            self.cap_length,
-            self.w_roll,
-            self.w_pitch,
-            self.w_length,
-            self.w_effort,
-            self.amplitude_scale,
-            self.length_scale,
-            self.log_shape,
-            self.w_uncaptured,
-        )
 
 
-class TaskBuffers:
-    """Preallocated per-system outputs of the kernels."""
+def kernel_params(params: TetherParams, reward: RewardConfig) -> KernelParams:
+    """The :class:`KernelParams` of an env with ``params`` and ``reward``."""
+    n_substeps = params.substeps_per_step
+    integrator = IntegratorParams(
+        orbit_rate=params.orbit_rate,
+        n_substeps=n_substeps,
+        substep=params.control_interval / n_substeps,
+        min_length=params.min_length,
+        max_length=params.max_length,
+        angle_limit=params.angle_limit,
+        tension_floor=0.0,
+    )
+    return KernelParams(
+        integrator=integrator,
+        deploy_gain=params.deploy_accel_gain,
+        brake=params.brake_accel_limit,
+        nominal_length=params.nominal_length,
+        capture_roll=params.capture_roll_amplitude,
+        capture_pitch=params.capture_pitch_amplitude,
+        capture_length=params.capture_length_error,
+        roll_weight=reward.roll_weight,
+        pitch_weight=reward.pitch_weight,
+        length_weight=reward.length_weight,
+        effort_weight=reward.effort_weight,
+        uncaptured_weight=reward.uncaptured_weight,
+        amplitude_scale=reward.amplitude_scale,
+        length_scale=reward.length_scale,
+        log_shape=reward.shape == "log",
+    )
 
-    def __init__(self, n: int) -> None:
-        self.obs = np.zeros((n, 6), dtype=np.float32)
-        self.cost = np.zeros(n)
-        self.min_tension = np.zeros(n)
-        self.length_accel = np.zeros(n)
-        self.event = np.zeros(n, dtype=np.int8)
-        self.elapsed = np.zeros(n)
-        self.roll_energy = np.zeros(n)
-        self.pitch_energy = np.zeros(n)
-        self.roll_amplitude = np.zeros(n)
-        self.pitch_amplitude = np.zeros(n)
-        self.length_error = np.zeros(n)
-        self.captured = np.zeros(n, dtype=np.bool_)
-        self.gain = np.zeros(n)
-        self.offset = np.zeros(n)
+
+class StepBuffers(NamedTuple):
+    """Per-system outputs of the kernels, preallocated by :func:`step_buffers`."""
+
+    obs: npt.NDArray[np.float32]
+    """The observation (N, 6)."""
+    cost: FloatArray
+    """The step cost (the reward is its negative)."""
+    length_accel: FloatArray
+    """Lddot applied at the start of the step (m/s^2)."""
+    gain: FloatArray
+    """The zero-order-held law over the step is Lddot = gain * L + offset (1/s^2) ..."""
+    offset: FloatArray
+    """... (m/s^2)."""
+    integration: StepResult
+    """Lowest tension, event code and integrated time of the step."""
+    roll_energy: FloatArray
+    """Eq. 12a metric (1/s^2)."""
+    pitch_energy: FloatArray
+    """Its pitch analogue (1/s^2)."""
+    roll_amplitude: FloatArray
+    """Roll equivalent amplitude (rad)."""
+    pitch_amplitude: FloatArray
+    """Pitch equivalent amplitude (rad)."""
+    length_error: FloatArray
+    """L - L_nom (m)."""
+    captured: npt.NDArray[np.bool_]
+    """All three capture bounds hold."""
 
 
-@_njit
-def _observe_batch(
-    state: FloatArray,
-    active: npt.NDArray[np.bool_],
-    omega: float,
-    nominal_length: float,
-    cap_roll: float,
-    cap_pitch: float,
-    cap_length: float,
-    obs: npt.NDArray[np.float32],
-    roll_energy: FloatArray,
-    pitch_energy: FloatArray,
-    roll_amp: FloatArray,
-    pitch_amp: FloatArray,
-    length_error: FloatArray,
-    captured: npt.NDArray[np.bool_],
-) -> None:
+def step_buffers(n: int) -> StepBuffers:
+    """Zeroed :class:`StepBuffers` for ``n`` systems."""
+    return StepBuffers(
+        obs=np.zeros((n, 6), dtype=np.float32),
+        cost=np.zeros(n),
+        length_accel=np.zeros(n),
+        gain=np.zeros(n),
+        offset=np.zeros(n),
+        integration=StepResult(np.zeros(n), np.zeros(n, dtype=np.int8), np.zeros(n)),
+        roll_energy=np.zeros(n),
+        pitch_energy=np.zeros(n),
+        roll_amplitude=np.zeros(n),
+        pitch_amplitude=np.zeros(n),
+        length_error=np.zeros(n),
+        captured=np.zeros(n, dtype=np.bool_),
+    )
+
+
+@njit
+def observe_batch(state: FloatArray, active: npt.NDArray[np.bool_], p: KernelParams, buf: StepBuffers) -> None:
+    """Observation, equivalent amplitudes, length error and capture of the active rows."""
     sqrt3 = math.sqrt(3.0)
+    omega = p.integrator.orbit_rate
+    obs = buf.obs
     for i in range(state.shape[0]):
         if not active[i]:
             continue
@@ -163,13 +160,15 @@ def _observe_batch(
         # Equivalent amplitudes from the energy-like metrics (Eq. 12a and its pitch analogue).
         e_roll = phi_dot * phi_dot + 4.0 * omega * omega * phi * phi
         e_pitch = theta_dot * theta_dot + 3.0 * omega * omega * theta * theta
-        roll_energy[i] = e_roll
-        pitch_energy[i] = e_pitch
-        roll_amp[i] = math.sqrt(e_roll) / (2.0 * omega)
-        pitch_amp[i] = math.sqrt(e_pitch) / (sqrt3 * omega)
-        err = state[i, 4] - nominal_length
-        length_error[i] = err
-        captured[i] = roll_amp[i] <= cap_roll and pitch_amp[i] <= cap_pitch and abs(err) <= cap_length
+        buf.roll_energy[i] = e_roll
+        buf.pitch_energy[i] = e_pitch
+        roll_amp = math.sqrt(e_roll) / (2.0 * omega)
+        pitch_amp = math.sqrt(e_pitch) / (sqrt3 * omega)
+        buf.roll_amplitude[i] = roll_amp
+        buf.pitch_amplitude[i] = pitch_amp
+        err = state[i, 4] - p.nominal_length
+        buf.length_error[i] = err
+        buf.captured[i] = roll_amp <= p.capture_roll and pitch_amp <= p.capture_pitch and abs(err) <= p.capture_length
         obs[i, 0] = theta / OBS_ANGLE_SCALE
         obs[i, 1] = theta_dot / (sqrt3 * omega * OBS_ANGLE_SCALE)
         obs[i, 2] = phi / OBS_ANGLE_SCALE
@@ -178,46 +177,11 @@ def _observe_batch(
         obs[i, 5] = state[i, 5] / OBS_LENGTH_RATE_SCALE
 
 
-@_njit
-def _step_batch(
-    state: FloatArray,
-    action: FloatArray,
-    active: npt.NDArray[np.bool_],
-    omega: float,
-    deploy_gain: float,
-    brake: float,
-    n_substeps: int,
-    dt: float,
-    min_length: float,
-    max_length: float,
-    angle_limit: float,
-    nominal_length: float,
-    cap_roll: float,
-    cap_pitch: float,
-    cap_length: float,
-    w_roll: float,
-    w_pitch: float,
-    w_length: float,
-    w_effort: float,
-    amplitude_scale: float,
-    length_scale: float,
-    log_shape: bool,
-    w_uncaptured: float,
-    gain: FloatArray,
-    offset: FloatArray,
-    obs: npt.NDArray[np.float32],
-    cost: FloatArray,
-    min_tension: FloatArray,
-    length_accel: FloatArray,
-    event: npt.NDArray[np.int8],
-    elapsed: FloatArray,
-    roll_energy: FloatArray,
-    pitch_energy: FloatArray,
-    roll_amp: FloatArray,
-    pitch_amp: FloatArray,
-    length_error: FloatArray,
-    captured: npt.NDArray[np.bool_],
+@njit
+def step_batch(
+    state: FloatArray, action: FloatArray, active: npt.NDArray[np.bool_], p: KernelParams, buf: StepBuffers
 ) -> None:
+    """One control step of the active rows: clip the action (in place) and map it, integrate, observe, cost."""
     n = state.shape[0]
     for i in range(n):
         if not active[i]:
@@ -228,60 +192,43 @@ def _step_batch(
         # Asymmetric map: +1 is the tension-safe deployment limit c omega^2 L (it
         # follows L through the step), -1 the reel's braking limit.
         if a >= 0.0:
-            gain[i] = a * deploy_gain
-            offset[i] = 0.0
+            buf.gain[i] = a * p.deploy_gain
+            buf.offset[i] = 0.0
         else:
-            gain[i] = 0.0
-            offset[i] = a * brake
-        length_accel[i] = gain[i] * state[i, 4] + offset[i]
-    _integrate_batch(
-        state,
-        gain,
-        offset,
-        omega,
-        n_substeps,
-        dt,
-        min_length,
-        max_length,
-        angle_limit,
-        0.0,
-        active,
-        min_tension,
-        event,
-        elapsed,
-    )
-    _observe_batch(
-        state,
-        active,
-        omega,
-        nominal_length,
-        cap_roll,
-        cap_pitch,
-        cap_length,
-        obs,
-        roll_energy,
-        pitch_energy,
-        roll_amp,
-        pitch_amp,
-        length_error,
-        captured,
-    )
+            buf.gain[i] = 0.0
+            buf.offset[i] = a * p.brake
+        buf.length_accel[i] = buf.gain[i] * state[i, 4] + buf.offset[i]
+    integrate_batch(state, buf.gain, buf.offset, active, p.integrator, buf.integration)
+    observe_batch(state, active, p, buf)
     for i in range(n):
-        if not active[i]:
-            continue
-        if log_shape:
-            # log(1 + x / bound) / log(1 + scale / bound): 1 at the scale, steep near the capture bound.
-            roll_term = math.log1p(roll_amp[i] / cap_roll) / math.log1p(amplitude_scale / cap_roll)
-            pitch_term = math.log1p(pitch_amp[i] / cap_pitch) / math.log1p(amplitude_scale / cap_pitch)
-            length_term = math.log1p(abs(length_error[i]) / cap_length) / math.log1p(length_scale / cap_length)
-        else:
-            roll_term = roll_amp[i] / amplitude_scale
-            pitch_term = pitch_amp[i] / amplitude_scale
-            length_term = abs(length_error[i]) / length_scale
-        c = w_roll * roll_term + w_pitch * pitch_term + w_length * length_term + w_effort * action[i] * action[i]
-        if not captured[i]:
-            c += w_uncaptured
-        cost[i] = min(1.0, c)
+        if active[i]:
+            buf.cost[i] = _step_cost(i, action[i], p, buf)
+
+
+@njit
+def _step_cost(i: int, action: float, p: KernelParams, buf: StepBuffers) -> float:
+    if p.log_shape:
+        # log(1 + x / bound) / log(1 + scale / bound): 1 at the scale, steep near the capture bound.
+        roll_term = math.log1p(buf.roll_amplitude[i] / p.capture_roll) / math.log1p(p.amplitude_scale / p.capture_roll)
+        pitch_term = math.log1p(buf.pitch_amplitude[i] / p.capture_pitch) / math.log1p(
+            p.amplitude_scale / p.capture_pitch
+        )
+        length_term = math.log1p(abs(buf.length_error[i]) / p.capture_length) / math.log1p(
+            p.length_scale / p.capture_length
+        )
+    else:
+        roll_term = buf.roll_amplitude[i] / p.amplitude_scale
+        pitch_term = buf.pitch_amplitude[i] / p.amplitude_scale
+        length_term = abs(buf.length_error[i]) / p.length_scale
+    c = (
+        p.roll_weight * roll_term
+        + p.pitch_weight * pitch_term
+        + p.length_weight * length_term
+        + p.effort_weight * action * action
+    )
+    if not buf.captured[i]:
+        c += p.uncaptured_weight
+    return min(1.0, c)
 
 
 def resolve_task(
@@ -309,37 +256,22 @@ def sample_initial_state(rng: np.random.Generator, scenario: Scenario, params: T
 
 
 def parse_initial_state(spec: Any, params: TetherParams, n: int | None = None) -> FloatArray:
-    """Build initial state(s) from a mapping of the six named fields (SI units).
+    """Build initial state(s) from a mapping of all six named fields (SI units).
 
-    Missing fields default to the equilibrium at the nominal length.  With
-    ``n`` given, each field may be a scalar or a sequence of ``n`` values and
-    an ``(n, 6)`` array is returned; otherwise a ``(6,)`` array.
+    Every field of :data:`~tether_env.dynamics.STATE_FIELDS` is required: the state is
+    exact, nothing is filled in.  With ``n`` given, each field may be a scalar or a
+    sequence of ``n`` values and an ``(n, 6)`` array is returned; otherwise a ``(6,)`` array.
     """
     if not isinstance(spec, dict):
         raise ValueError(f"options['initial_state'] must be a dict with keys {STATE_FIELDS}, got {type(spec).__name__}")
     unknown = set(spec) - set(STATE_FIELDS)
     if unknown:
         raise ValueError(f"unknown initial_state keys {sorted(unknown)}; allowed: {list(STATE_FIELDS)}")
-    defaults = {"length": params.nominal_length}
+    missing = [name for name in STATE_FIELDS if name not in spec]
+    if missing:
+        raise ValueError(f"initial_state lacks {missing}: give all six fields {list(STATE_FIELDS)} (SI units)")
     shape = () if n is None else (n,)
-    columns = []
-    for name in STATE_FIELDS:
-        raw = spec.get(name, defaults.get(name, 0.0))
-        try:
-            value = np.asarray(raw, dtype=np.float64)
-        except (TypeError, ValueError) as exc:
-            raise ValueError(f"initial_state[{name!r}] must be a number, got {raw!r}") from exc
-        try:
-            value = np.broadcast_to(value, shape)
-        except ValueError as exc:
-            raise ValueError(
-                f"initial_state[{name!r}] must be a scalar"
-                + ("" if n is None else f" or have {n} values")
-                + f", got shape {value.shape}"
-            ) from exc
-        if not np.all(np.isfinite(value)):
-            raise ValueError(f"initial_state[{name!r}] must be finite, got {raw!r}")
-        columns.append(value)
+    columns = [_state_column(name, spec[name], shape, n) for name in STATE_FIELDS]
     state = np.stack(columns, axis=-1).astype(np.float64)
     lengths = state[..., 4]
     if np.any(lengths <= params.min_length) or np.any(lengths >= params.max_length):
@@ -347,6 +279,33 @@ def parse_initial_state(spec: Any, params: TetherParams, n: int | None = None) -
     if np.any(np.abs(state[..., 0]) >= params.angle_limit) or np.any(np.abs(state[..., 2]) >= params.angle_limit):
         raise ValueError(f"initial_state angles must be inside the angle limit {params.angle_limit} rad")
     return np.ascontiguousarray(state)
+
+
+def _state_column(name: str, raw: Any, shape: tuple[int, ...], n: int | None) -> FloatArray:
+    """One field of an initial state as a float64 array of ``shape``."""
+    value = as_real_array(raw, f"initial_state[{name!r}]")
+    try:
+        value = np.broadcast_to(value, shape)
+    except ValueError as exc:
+        raise ValueError(
+            f"initial_state[{name!r}] must be a scalar"
+            + ("" if n is None else f" or have {n} values")
+            + f", got shape {value.shape}"
+        ) from exc
+    if not np.all(np.isfinite(value)):
+        raise ValueError(f"initial_state[{name!r}] must be finite, got {raw!r}")
+    return value
+
+
+def check_reset_options(options: Any, allowed: tuple[str, ...]) -> None:
+    """ValueError unless ``options`` is None or a dict whose keys are all in ``allowed``."""
+    if options is None:
+        return
+    if not isinstance(options, dict):
+        raise ValueError(f"options must be a dict or None, got {type(options).__name__}")
+    unknown = sorted(str(k) for k in options if k not in allowed)
+    if unknown:
+        raise ValueError(f"unknown reset option(s) {unknown}; allowed: {list(allowed)}")
 
 
 def termination_reason(code: int) -> str:

@@ -11,16 +11,17 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from tether_env.dynamics import EVENT_NAMES, TetherState, tension_per_mass
-from tether_env.env import action_space, check_action, observation_space
 from tether_env.params import RewardConfig, Scenario, TetherParams
+from tether_env.spaces import action_space, check_action, observation_space
 from tether_env.task import (
-    KernelArgs,
-    TaskBuffers,
-    _observe_batch,
-    _step_batch,
+    check_reset_options,
+    kernel_params,
+    observe_batch,
     parse_initial_state,
     resolve_task,
     sample_initial_state,
+    step_batch,
+    step_buffers,
 )
 
 _REASONS = np.array([EVENT_NAMES[k] for k in sorted(EVENT_NAMES)], dtype=object)
@@ -90,10 +91,8 @@ class TetherLibrationVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
 
         n = self.num_envs
-        kernel = KernelArgs.build(self.params, self.reward_config)
-        self._step_args = kernel.step_args()
-        self._observe_args = kernel.observe_args()
-        self._buf = TaskBuffers(n)
+        self._kernel = kernel_params(self.params, self.reward_config)
+        self._buf = step_buffers(n)
         self._state = np.zeros((n, 6))
         self._state[:, 4] = self.params.nominal_length
         self._steps = np.zeros(n, dtype=np.int64)
@@ -109,6 +108,7 @@ class TetherLibrationVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np
         self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None
     ) -> tuple[npt.NDArray[np.float32], dict[str, Any]]:
         n = self.num_envs
+        check_reset_options(options, ("initial_state", "reset_mask"))
         if seed is None:
             seeds: list[int | None] = [None] * n
         elif isinstance(seed, (int, np.integer)):
@@ -120,8 +120,6 @@ class TetherLibrationVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np
         if seed is not None and not (options and options.get("reset_mask") is not None):
             self._rngs = [seeding.np_random(s)[0] for s in seeds]
             self._np_random, self._np_random_seed = seeding.np_random(seeds[0])
-        if options is not None and not isinstance(options, dict):
-            raise ValueError(f"options must be a dict or None, got {type(options).__name__}")
         if options and options.get("reset_mask") is not None:
             return self._reset_masked(seeds if seed is not None else None, options)
         if options and options.get("initial_state") is not None:
@@ -135,7 +133,7 @@ class TetherLibrationVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np
         self._has_reset = True
         b = self._buf
         b.length_accel[:] = 0.0
-        b.event[:] = 0
+        b.integration.event[:] = 0
         self._observe(self._all)
         return b.obs.copy(), self._info()
 
@@ -150,14 +148,11 @@ class TetherLibrationVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np
         b = self._buf
         resetting = self._prev_done.copy()
         stepping = ~resetting
-        _step_batch(
-            self._state, act, stepping, *self._step_args,
-            b.gain, b.offset, b.obs, b.cost, b.min_tension, b.length_accel, b.event, b.elapsed,
-            b.roll_energy, b.pitch_energy, b.roll_amplitude, b.pitch_amplitude, b.length_error, b.captured,
-        )  # fmt: skip
+        step_batch(self._state, act, stepping, self._kernel, b)
         self._steps[stepping] += 1
-        terminated = (b.event != 0) & stepping
-        self._time[stepping] += np.where(terminated[stepping], b.elapsed[stepping], self.params.control_interval)
+        terminated = (b.integration.event != 0) & stepping
+        elapsed = b.integration.elapsed[stepping]
+        self._time[stepping] += np.where(terminated[stepping], elapsed, self.params.control_interval)
         truncated = stepping & ~terminated & (self._steps >= self.max_episode_steps)
         reward = np.where(terminated, -(1.0 + (self.max_episode_steps - self._steps)), -b.cost)
 
@@ -226,22 +221,19 @@ class TetherLibrationVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np
         self._steps[mask] = 0
         self._time[mask] = 0.0
         self._buf.length_accel[mask] = 0.0
-        self._buf.event[mask] = 0
+        self._buf.integration.event[mask] = 0
         self._observe(mask)
 
     def _observe(self, mask: npt.NDArray[np.bool_]) -> None:
         b = self._buf
-        _observe_batch(
-            self._state, mask, *self._observe_args,
-            b.obs, b.roll_energy, b.pitch_energy, b.roll_amplitude, b.pitch_amplitude, b.length_error, b.captured,
-        )  # fmt: skip
+        observe_batch(self._state, mask, self._kernel, b)
         s = self._state[mask]
-        b.min_tension[mask] = tension_per_mass(s[:, 0], s[:, 1], s[:, 2], s[:, 3], s[:, 4], 0.0, self.params.orbit_rate)
+        b.integration.min_tension[mask] = tension_per_mass(s[:, 0], s[:, 1], s[:, 2], s[:, 3], s[:, 4], 0.0, self.params.orbit_rate)
 
     def _info(self) -> dict[str, Any]:
         b = self._buf
         info: dict[str, Any] = {
-            "tension": b.min_tension.copy(),
+            "tension": b.integration.min_tension.copy(),
             "length_accel": b.length_accel.copy(),
             "time": self._time.copy(),
             "roll_energy": b.roll_energy.copy(),
@@ -250,7 +242,7 @@ class TetherLibrationVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np
             "pitch_amplitude": b.pitch_amplitude.copy(),
             "length_error": b.length_error.copy(),
             "captured": b.captured.copy(),
-            "termination_reason": _REASONS[b.event],
+            "termination_reason": _REASONS[b.integration.event],
         }
         mask = np.ones(self.num_envs, dtype=np.bool_)
         for key in list(info):

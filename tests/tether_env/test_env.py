@@ -209,9 +209,20 @@ def test_initial_state_option_is_exact(env: gym.Env[Any, Any]) -> None:
     np.testing.assert_allclose(tether_env.observation_to_state(obs, PARAMS), tuple(spec.values()), rtol=1e-6)
 
 
-def test_missing_initial_state_fields_are_the_equilibrium(env: gym.Env[Any, Any]) -> None:
-    env.reset(options={"initial_state": {"phi": 0.1}})
-    assert env.unwrapped.state._asdict() == {**EQUILIBRIUM, "phi": 0.1}  # type: ignore[attr-defined]
+def test_initial_state_needs_all_six_fields(env: gym.Env[Any, Any]) -> None:
+    with pytest.raises(ValueError, match=r"initial_state lacks \['theta', 'theta_dot'"):
+        env.reset(options={"initial_state": {"phi": 0.1, "phi_dot": 0.0, "length": 1000.0, "length_dot": 0.0}})
+
+
+@pytest.mark.parametrize("value", ["0.1", True, None, 1j, [0.1]])
+def test_initial_state_values_must_be_real_scalars(env: gym.Env[Any, Any], value: Any) -> None:
+    with pytest.raises(ValueError, match=r"initial_state\['phi'\]"):
+        env.reset(options={"initial_state": {**EQUILIBRIUM, "phi": value}})
+
+
+def test_unknown_reset_option_is_refused(env: gym.Env[Any, Any]) -> None:
+    with pytest.raises(ValueError, match=r"unknown reset option\(s\) \['intial_state'\]"):
+        env.reset(options={"intial_state": EQUILIBRIUM})
 
 
 @pytest.mark.parametrize(
@@ -225,14 +236,15 @@ def test_missing_initial_state_fields_are_the_equilibrium(env: gym.Env[Any, Any]
         ({"length": -1.0}, "inside the stops"),
         ({"phi": 1.2}, "angle limit"),
         ({"theta": -1.1}, "angle limit"),
-        ({"theta": "zero"}, "must be a number"),
+        ({"theta": "zero"}, "must be a real number"),
         ({"theta": [0.1, 0.2]}, "scalar"),
         ([0.0] * 6, "must be a dict"),
     ],
 )
 def test_bad_initial_state_raises(env: gym.Env[Any, Any], spec: Any, message: str) -> None:
+    full = {**EQUILIBRIUM, **spec} if isinstance(spec, dict) else spec
     with pytest.raises(ValueError, match=message):
-        env.reset(options={"initial_state": spec})
+        env.reset(options={"initial_state": full})
 
 
 def test_bad_options_raise(env: gym.Env[Any, Any]) -> None:
@@ -278,7 +290,7 @@ def test_random_initial_states_lie_in_the_scenario(scenario: str) -> None:
 )
 def test_length_accel_follows_the_documented_action_map(env: gym.Env[Any, Any], action: float, expected: str) -> None:
     length = 1100.0
-    env.reset(options={"initial_state": {"length": length}})
+    env.reset(options={"initial_state": {**EQUILIBRIUM, "length": length}})
     _, _, terminated, _, info = env.step(act(action))
     assert not terminated
     deploy_limit = PARAMS.deploy_accel_coeff * OMEGA**2 * length
@@ -315,6 +327,13 @@ def test_bad_actions_raise(action: Any) -> None:
     with pytest.raises(ValueError, match="action"):
         env.step(action)
     env.step(act(0.0))  # the env is still usable after a rejected action
+
+
+def test_none_action_is_named_as_such() -> None:
+    env = TetherLibrationEnv()
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="action must be a real number or an array of them, got None"):
+        env.step(None)
 
 
 def test_scalar_action_is_accepted() -> None:
@@ -358,13 +377,13 @@ def test_full_brake_ends_at_the_lower_length_stop(env: gym.Env[Any, Any]) -> Non
 
 def test_full_deployment_against_a_backward_pitch_rate_slackens_the_tether(env: gym.Env[Any, Any]) -> None:
     """theta_dot = -omega on the vertical: T/m = L (0 + 2 omega^2) - c omega^2 L < 0 at full deployment."""
-    env.reset(options={"initial_state": {"theta_dot": -OMEGA}})
+    env.reset(options={"initial_state": {**EQUILIBRIUM, "theta_dot": -OMEGA}})
     _, _reward, terminated, truncated, info = env.step(act(1.0))
     assert terminated and not truncated and info["termination_reason"] == "tension"
     assert info["tension"] < 0
     assert info["tension"] == pytest.approx((2.0 - PARAMS.deploy_accel_coeff) * OMEGA**2 * 1000.0, rel=1e-9)
     # the same state with no command keeps the tether taut (2 omega^2 L > 0)
-    env.reset(options={"initial_state": {"theta_dot": -OMEGA}})
+    env.reset(options={"initial_state": {**EQUILIBRIUM, "theta_dot": -OMEGA}})
     _, _, terminated, _, info = env.step(act(0.0))
     assert not terminated and info["tension"] > 0
 
@@ -382,12 +401,12 @@ def test_continued_full_deployment_goes_slack() -> None:
 
 def test_angle_limit_ends_the_episode(env: gym.Env[Any, Any]) -> None:
     phi0, phi_dot0 = 1.0, 0.01  # 0.047 rad from the limit, moving out at 0.01 rad/s
-    env.reset(options={"initial_state": {"phi": phi0, "phi_dot": phi_dot0}})
+    env.reset(options={"initial_state": {**EQUILIBRIUM, "phi": phi0, "phi_dot": phi_dot0}})
     _, _, terminated, truncated, info = env.step(act(0.0))
     assert terminated and not truncated and info["termination_reason"] == "angle"
     assert abs(env.unwrapped.state.phi) > PARAMS.angle_limit  # type: ignore[attr-defined]
     assert info["time"] == pytest.approx(math.ceil((PARAMS.angle_limit - phi0) / phi_dot0), abs=1.0)
-    env.reset(options={"initial_state": {"theta": -1.04, "theta_dot": -0.01}})
+    env.reset(options={"initial_state": {**EQUILIBRIUM, "theta": -1.04, "theta_dot": -0.01}})
     _, _, terminated, _, info = env.step(act(0.0))
     assert terminated and info["termination_reason"] == "angle"
 
@@ -409,7 +428,7 @@ def test_termination_on_the_last_step_is_terminated_not_truncated(short_params: 
     env = TetherLibrationEnv(params=short_params)
     n = short_params.max_episode_steps
     crossing = (n - 0.5) * short_params.control_interval  # the middle of the last step
-    env.reset(options={"initial_state": {"length": 600.0, "length_dot": -100.0 / crossing}})
+    env.reset(options={"initial_state": {**EQUILIBRIUM, "length": 600.0, "length_dot": -100.0 / crossing}})
     steps = 0
     while True:
         _, reward, terminated, truncated, info = env.step(act(0.0))
@@ -446,7 +465,7 @@ def test_terminating_on_purpose_scores_worse_than_doing_nothing(name: str) -> No
 
 def test_slackening_on_purpose_scores_worse_than_doing_nothing() -> None:
     env = TetherLibrationEnv()
-    options = {"initial_state": {"theta_dot": -OMEGA}}
+    options = {"initial_state": {**EQUILIBRIUM, "theta_dot": -OMEGA}}
     zero_return, _, _, terminated, _ = rollout(env, lambda k, o: 0.0, options=options)  # type: ignore[arg-type]
     assert not terminated
     quit_return, k, info, terminated, _ = rollout(env, lambda k, o: 1.0, options=options)  # type: ignore[arg-type]
@@ -460,7 +479,7 @@ def test_per_step_reward_is_bounded_and_zero_at_capture(env: gym.Env[Any, Any]) 
     assert reward == 0.0 and info["captured"]
     # the equilibrium is an equilibrium: nothing moved
     assert env.unwrapped.state._asdict() == EQUILIBRIUM  # type: ignore[attr-defined]
-    env.reset(seed=0, options={"initial_state": {"phi": 0.5, "theta": 0.5, "length": 1400.0}})
+    env.reset(seed=0, options={"initial_state": {**EQUILIBRIUM, "phi": 0.5, "theta": 0.5, "length": 1400.0}})
     _, reward, *_ = env.step(act(0.0))
     assert -1.0 <= float(reward) < 0.0
 
@@ -469,7 +488,7 @@ def test_reward_falls_as_the_libration_grows() -> None:
     env = TetherLibrationEnv()
     rewards = []
     for amplitude in (0.0, 0.02, 0.05, 0.1, 0.2):
-        env.reset(options={"initial_state": {"phi": amplitude}})
+        env.reset(options={"initial_state": {**EQUILIBRIUM, "phi": amplitude}})
         rewards.append(float(env.step(act(0.0))[1]))
     assert all(a > b for a, b in itertools.pairwise(rewards))
 
@@ -518,7 +537,7 @@ def test_tension_is_the_minimum_over_the_substeps() -> None:
     from tether_env.dynamics import tension_per_mass
 
     env = TetherLibrationEnv()
-    env.reset(options={"initial_state": {"theta": 0.1, "phi": 0.1, "theta_dot": -0.5 * OMEGA}})
+    env.reset(options={"initial_state": {**EQUILIBRIUM, "theta": 0.1, "phi": 0.1, "theta_dot": -0.5 * OMEGA}})
     for _ in range(30):
         s0 = env.state
         _, _, _, _, info = env.step(act(0.8))

@@ -28,6 +28,8 @@ INFO_KEYS = (
     "termination_reason",
 )
 
+EQUILIBRIUM = {"theta": 0.0, "theta_dot": 0.0, "phi": 0.0, "phi_dot": 0.0, "length": 1000.0, "length_dot": 0.0}
+
 
 def mixed_actions(rng: np.random.Generator) -> np.ndarray:
     """Per sub-env: random bang-bang (frequent length stops), full brake (terminates within ~10 steps),
@@ -206,19 +208,19 @@ def test_vector_reset_seed_list_and_unseeded_resets() -> None:
 
 def test_vector_initial_state_scalars_broadcast_and_validation() -> None:
     venv = TetherLibrationVectorEnv(3, params=PARAMS)
-    venv.reset(options={"initial_state": {"phi": 0.1, "length": [950.0, 1000.0, 1050.0]}})
+    venv.reset(options={"initial_state": {**EQUILIBRIUM, "phi": 0.1, "length": [950.0, 1000.0, 1050.0]}})
     s = venv.state
     np.testing.assert_array_equal(s.phi, [0.1, 0.1, 0.1])
     np.testing.assert_array_equal(s.length, [950.0, 1000.0, 1050.0])
     np.testing.assert_array_equal(s.theta, 0.0)
     with pytest.raises(ValueError, match="3 values"):
-        venv.reset(options={"initial_state": {"phi": [0.1, 0.2]}})
+        venv.reset(options={"initial_state": {**EQUILIBRIUM, "phi": [0.1, 0.2]}})
     with pytest.raises(ValueError, match="finite"):
-        venv.reset(options={"initial_state": {"phi": [0.1, np.nan, 0.0]}})
+        venv.reset(options={"initial_state": {**EQUILIBRIUM, "phi": [0.1, np.nan, 0.0]}})
     with pytest.raises(ValueError, match="inside the stops"):
-        venv.reset(options={"initial_state": {"length": [1000.0, 1000.0, 400.0]}})
+        venv.reset(options={"initial_state": {**EQUILIBRIUM, "length": [1000.0, 1000.0, 400.0]}})
     with pytest.raises(ValueError, match="unknown initial_state keys"):
-        venv.reset(options={"initial_state": {"L": 1000.0}})
+        venv.reset(options={"initial_state": {**EQUILIBRIUM, "L": 1000.0}})
 
 
 @pytest.mark.parametrize(
@@ -228,11 +230,13 @@ def test_vector_initial_state_scalars_broadcast_and_validation() -> None:
         np.zeros((N + 1, 1)),
         np.zeros((1,)),
         np.zeros((N, 1, 1)),
+        np.zeros(N),
         np.array([[0.0]] * (N - 1) + [[np.nan]]),
         np.array([[np.inf]] * N),
         "zeros",
+        None,
     ],
-    ids=["(N,2)", "(N+1,1)", "(1,)", "(N,1,1)", "nan", "inf", "str"],
+    ids=["(N,2)", "(N+1,1)", "(1,)", "(N,1,1)", "(N,)", "nan", "inf", "str", "None"],
 )
 def test_bad_actions_raise(actions: Any) -> None:
     venv = TetherLibrationVectorEnv(N, params=PARAMS)
@@ -240,7 +244,6 @@ def test_bad_actions_raise(actions: Any) -> None:
     with pytest.raises(ValueError, match="action"):
         venv.step(actions)
     venv.step(np.zeros((N, 1)))  # still usable
-    venv.step(np.zeros(N))  # a flat (N,) batch is accepted
 
 
 def test_step_before_reset_and_bad_construction() -> None:
@@ -312,4 +315,4 @@ def test_reset_mask_errors() -> None:
     with pytest.raises(ValueError, match="reset_mask"):
         env.reset(options={"reset_mask": np.array([True])})
     with pytest.raises(ValueError, match="both"):
-        env.reset(options={"reset_mask": np.array([True, False]), "initial_state": {"length": 1000.0}})
+        env.reset(options={"reset_mask": np.array([True, False]), "initial_state": {**EQUILIBRIUM, "length": 1000.0}})
