@@ -6,7 +6,9 @@ env (or its vector env) and offer SB3's ``predict(obs, state, episode_start, det
 
 from __future__ import annotations
 
-from baselines.yoyo import LengthStrokePolicy, YoYoParams, YoYoPolicy, env_params
+from baselines.law_params import LawParams, YoYoParams
+from baselines.yoyo import LengthStrokePolicy, YoYoPolicy
+from baselines.yoyo_kernel import new_memory, yoyo_batch
 from baselines.zero import ZeroPolicy
 
-__all__ = ["LengthStrokePolicy", "YoYoParams", "YoYoPolicy", "ZeroPolicy", "env_params"]
+__all__ = ["LawParams", "LengthStrokePolicy", "YoYoParams", "YoYoPolicy", "ZeroPolicy", "new_memory", "yoyo_batch"]

@@ -7,10 +7,10 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from baselines.yoyo import _BatchedPolicy
+from baselines.policy import BatchedPolicy
 
 
-class ZeroPolicy(_BatchedPolicy):
+class ZeroPolicy(BatchedPolicy):
     """No reeling: always the action 0 (Lddot = 0).  Same ``predict`` interface as :class:`YoYoPolicy`.
 
     ``ZeroPolicy(env)`` accepts the same envs (or a :class:`~tether_env.TetherParams`).

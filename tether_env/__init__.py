@@ -36,9 +36,9 @@ if ENV_ID not in registry:
 
 __all__ = [
     "DEFAULT_MAX_EPISODE_STEPS",
-    "CaptureTracker",
     "ENV_ID",
     "SCENARIOS",
+    "CaptureTracker",
     "RewardConfig",
     "Scenario",
     "TetherLibrationEnv",

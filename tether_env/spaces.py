@@ -14,7 +14,6 @@ from tether_env.params import TetherParams, as_real_array
 from tether_env.task import OBS_ANGLE_SCALE, OBS_LENGTH_RATE_SCALE, OBS_LENGTH_SCALE
 
 
-
 def observation_space(params: TetherParams) -> spaces.Box:
     """The (single-env) observation space.
 

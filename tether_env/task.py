@@ -36,6 +36,7 @@ OBS_LENGTH_RATE_SCALE = 1.0
 """Length rate that maps to 1 in the observation (m/s)."""
 OBS_NAMES = ("theta", "theta_dot", "phi", "phi_dot", "length_error", "length_dot")
 
+
 class KernelParams(NamedTuple):
     """Everything the task kernels need, built once from the env's parameters (like gymnax's
     ``EnvParams``): one struct that numba accepts, handed to :func:`step_batch` and

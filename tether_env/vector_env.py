@@ -228,7 +228,9 @@ class TetherLibrationVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np
         b = self._buf
         observe_batch(self._state, mask, self._kernel, b)
         s = self._state[mask]
-        b.integration.min_tension[mask] = tension_per_mass(s[:, 0], s[:, 1], s[:, 2], s[:, 3], s[:, 4], 0.0, self.params.orbit_rate)
+        b.integration.min_tension[mask] = tension_per_mass(
+            s[:, 0], s[:, 1], s[:, 2], s[:, 3], s[:, 4], 0.0, self.params.orbit_rate
+        )
 
     def _info(self) -> dict[str, Any]:
         b = self._buf

@@ -16,7 +16,7 @@ import pytest
 
 import tether_env
 from baselines import LengthStrokePolicy, YoYoParams, YoYoPolicy, ZeroPolicy
-from baselines.reproduce import (
+from baselines.reproduce.runs import (
     FIG4_CASE,
     FIG5_CASE,
     pitch_stroke_residuals,
@@ -129,7 +129,8 @@ def test_strokes_end_at_target_at_rest(interval):
     start = rng.uniform(900.0, 1150.0, n)
     target = start + rng.choice([-1.0, 1.0], n) * rng.uniform(1.0, 120.0, n)
     env = TetherLibrationVectorEnv(n, params=params)
-    obs, _ = env.reset(options={"initial_state": {"length": start}})
+    rest = {"theta": 0.0, "theta_dot": 0.0, "phi": 0.0, "phi_dot": 0.0, "length": start, "length_dot": 0.0}
+    obs, _ = env.reset(options={"initial_state": rest})
     policy = LengthStrokePolicy(env, target)
     for _ in range(params.max_episode_steps):
         action, _ = policy.predict(obs)

@@ -1,0 +1,183 @@
+"""Parameters of the yo-yo law: the user-facing :class:`YoYoParams` and the compiled :class:`LawParams`."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+from typing import NamedTuple
+
+from tether_env import TetherParams
+
+
+@dataclass(frozen=True)
+class YoYoParams:
+    """Parameters of the yo-yo law, with the note's defaults.
+
+    The environment supplies the rest (orbit rate, deployment limit
+    coefficient c, brake limit, control interval, nominal length, length stops).
+    """
+
+    lower_length: float = 950.0
+    """Roll yo-yo lower length limit, the target of the retraction at maximum roll angle (m)."""
+    upper_length: float = 1050.0
+    """Roll yo-yo upper length limit, the target of the deployment at the local vertical (m)."""
+    roll_angle_threshold: float = 0.001
+    """Deployment is invoked when |phi| falls below this (rad); "passing the local vertical"."""
+    roll_rate_threshold: float = 0.001
+    """Retraction is invoked when |phi_dot| falls below this multiple of the orbit rate (-);
+    "maximum roll angle"."""
+    residual_angle: float = 0.01
+    """phi_m, the maximum desired residual roll angle (rad): sets the barrier E_b = 4 omega^2 phi_m^2
+    (Eq. 12b) and the maximum desired roll rate 2 omega phi_m of the retraction inhibits."""
+    deploy_rate_factor: float = 1.5
+    """f in the commanded deployment acceleration Lddot = (f omega)^2 L (-); 1.5 is the reading of the
+    missing Eq. 8 ("the coefficient 2.25").  Must not exceed sqrt(c) of the environment."""
+    pitch_start_coeff: float = 0.222
+    """Coefficient of Eq. 13, theta_start = coeff * (|theta_dot| / omega)^(3/2) (rad), for pitch
+    retractions."""
+    pitch_start_coeff_deploy: float = 0.222
+    """Coefficient of Eq. 13 for pitch deployments (rad).  The note gives one coefficient (0.222);
+    a first-order analysis of the cosh deployment profile gives 0.444 (see the module docs)."""
+    exact_momentum: bool = True
+    """True: size strokes by the exact angular momentum of Eq. 6, L_f^2 omega = L^2 (omega + theta_dot),
+    and take the first length step to sqrt((L^2 + L_nom^2) / 2), the half step in L^2 after which the
+    pitch stroke lands on L_nom exactly.  False: Eq. 7, dL = L theta_dot / (2 omega), and the
+    arithmetic half step (L + L_nom) / 2."""
+    pitch_tolerance: float = 0.002
+    """Pitch equivalent amplitude below which pitch control is not called for and the final length
+    control may start (rad).  Not in the note ("acceptably small"); 1/5 of phi_m."""
+    length_tolerance: float = 1.0
+    """Length error below which no further length control is started (m).  Not in the note; half the
+    environment's default 2-m capture band."""
+    min_stroke: float = 0.25
+    """Strokes shorter than this are not started (m)."""
+    robust_events: bool = True
+    """Also take roll events at the sample nearest to them, or late after a missed sign change, and
+    start the pitch stroke at the sample nearest to theta_start (see the module docs).  False: the
+    note's thresholds only."""
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, bool):
+                continue
+            if not (isinstance(value, (int, float)) and math.isfinite(value)):
+                raise ValueError(f"YoYoParams.{f.name} must be a finite number, got {value!r}")
+        if not 0 < self.lower_length < self.upper_length:
+            raise ValueError(
+                f"YoYoParams needs 0 < lower_length < upper_length, got {self.lower_length}, {self.upper_length}"
+            )
+        for name in (
+            "roll_angle_threshold",
+            "roll_rate_threshold",
+            "residual_angle",
+            "deploy_rate_factor",
+            "pitch_tolerance",
+            "length_tolerance",
+            "min_stroke",
+        ):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"YoYoParams.{name} must be > 0, got {getattr(self, name)}")
+        for name in ("pitch_start_coeff", "pitch_start_coeff_deploy"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"YoYoParams.{name} must be >= 0, got {getattr(self, name)}")
+
+
+class StrokeParams(NamedTuple):
+    """What one tension-safe length stroke needs (one struct for the numba kernels)."""
+
+    interval: float
+    """Control interval h: each action is held this long (s)."""
+    deploy_gain: float
+    """c omega^2 of the env: action +1 is Lddot = deploy_gain * L (1/s^2)."""
+    brake: float
+    """The env's brake limit: action -1 is Lddot = -brake (m/s^2)."""
+    deploy_action: float
+    """The normalized action of the commanded deployment (f omega)^2 L (-)."""
+    deploy_rate: float
+    """f omega: the commanded deployment is Lddot = deploy_rate^2 L (rad/s)."""
+
+
+class LawParams(NamedTuple):
+    """The yo-yo law's kernel parameters: the env's constants and :class:`YoYoParams`, resolved."""
+
+    stroke: StrokeParams
+    """Stroke profiles."""
+    orbit_rate: float
+    """omega (rad/s)."""
+    nominal_length: float
+    """L_nom (m)."""
+    safe_min: float
+    """Shortest stroke target: 1 % of the stop range above the lower stop (m)."""
+    safe_max: float
+    """Longest stroke target: 1 % of the stop range below the upper stop (m)."""
+    lower_length: float
+    upper_length: float
+    roll_angle_threshold: float
+    """(rad)"""
+    roll_rate_threshold: float
+    """In rad/s (YoYoParams gives it in units of omega)."""
+    residual_angle: float
+    pitch_start_coeff: float
+    pitch_start_coeff_deploy: float
+    exact_momentum: bool
+    pitch_tolerance: float
+    length_tolerance: float
+    min_stroke: float
+    robust_events: bool
+
+
+def deploy_action(law: YoYoParams, env: TetherParams) -> float:
+    """The normalized action of the law's commanded deployment (f omega)^2 L; ValueError if it
+    exceeds the env's deployment limit."""
+    commanded_gain = (law.deploy_rate_factor * env.orbit_rate) ** 2
+    action = commanded_gain / env.deploy_accel_gain  # fraction of the deployment limit c omega^2 L
+    if action > 1.0 + 1e-12:
+        raise ValueError(
+            f"deploy_rate_factor {law.deploy_rate_factor} asks for (f omega)^2 L = {action:.3f} x the "
+            f"environment's deployment limit c omega^2 L (c = {env.deploy_accel_coeff})"
+        )
+    return float(min(action, 1.0))
+
+
+def stroke_params(env: TetherParams, action: float) -> StrokeParams:
+    """:class:`StrokeParams` of strokes commanded at the normalized deployment ``action``."""
+    return StrokeParams(
+        interval=env.control_interval,
+        deploy_gain=env.deploy_accel_gain,
+        brake=env.brake_accel_limit,
+        deploy_action=action,
+        deploy_rate=math.sqrt(action * env.deploy_accel_gain),
+    )
+
+
+def law_params(law: YoYoParams, env: TetherParams) -> LawParams:
+    """Resolve :class:`YoYoParams` against the env's :class:`~tether_env.TetherParams` (ValueError if
+    they do not fit: a deployment above the env's limit, yo-yo limits outside the stops)."""
+    action = deploy_action(law, env)
+    margin = 1.0
+    if not (env.min_length + margin < law.lower_length and law.upper_length < env.max_length - margin):
+        raise ValueError(
+            f"roll yo-yo limits [{law.lower_length}, {law.upper_length}] m must lie inside the length stops "
+            f"({env.min_length}, {env.max_length}) m"
+        )
+    span = env.max_length - env.min_length
+    return LawParams(
+        stroke=stroke_params(env, action),
+        orbit_rate=env.orbit_rate,
+        nominal_length=env.nominal_length,
+        safe_min=env.min_length + 0.01 * span,
+        safe_max=env.max_length - 0.01 * span,
+        lower_length=law.lower_length,
+        upper_length=law.upper_length,
+        roll_angle_threshold=law.roll_angle_threshold,
+        roll_rate_threshold=law.roll_rate_threshold * env.orbit_rate,
+        residual_angle=law.residual_angle,
+        pitch_start_coeff=law.pitch_start_coeff,
+        pitch_start_coeff_deploy=law.pitch_start_coeff_deploy,
+        exact_momentum=bool(law.exact_momentum),
+        pitch_tolerance=law.pitch_tolerance,
+        length_tolerance=law.length_tolerance,
+        min_stroke=law.min_stroke,
+        robust_events=bool(law.robust_events),
+    )
