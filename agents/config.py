@@ -1,7 +1,8 @@
 """Training configuration: one documented dataclass, read from YAML.
 
-The shipped defaults live in ``agents/configs/ppo_default.yaml``; ``tether-rl
-train`` with no options trains with exactly that file.  A user's YAML file
+The defaults of :class:`TrainConfig` are the shipped run; ``agents/configs/ppo_default.yaml``
+lists the same values, key by key (a test pins the two equal), and ``tether-rl train`` with no
+options trains with it.  A user's YAML file
 (``--config``) is laid over those defaults: keys it leaves out keep the
 shipped values, and the ``env`` and ``reward`` tables are merged key by key.
 Unknown keys and impossible values raise ``ValueError`` with a message that
@@ -11,7 +12,6 @@ names the key.
 from __future__ import annotations
 
 import dataclasses
-import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
 from pathlib import Path
@@ -19,23 +19,31 @@ from typing import Any
 
 import yaml
 
-from agents.sb3_vec_env import ACTION_MAPS, BASE_POLICIES, OBS_FEATURES
+from agents.values import as_float, as_int
 from tether_env import SCENARIOS, RewardConfig, Scenario, TetherParams, get_scenario
 
 DEFAULT_CONFIG_PATH = Path(__file__).resolve().parent / "configs" / "ppo_default.yaml"
-"""The shipped configuration (the one that trains the shipped model)."""
+"""The shipped configuration (the one that trains the shipped model), every key listed; a test pins it
+equal to ``TrainConfig()``."""
+
+BASE_POLICIES = ("none", "yoyo_finish")
+"""``TrainConfig.base_policy`` values."""
+
+#: RewardConfig overrides of the shipped run (they score its validation runs).
+SHIPPED_REWARD = {"roll_weight": 0.35, "pitch_weight": 0.15, "length_weight": 0.1, "uncaptured_weight": 0.4}
 
 
 @dataclass(frozen=True)
 class TrainConfig:
-    """Everything that determines a PPO training run.
+    """Everything that determines a PPO training run; the defaults are the shipped run.
 
     Frozen: change a field with :meth:`replace` (which validates again).
     """
 
     # -- run ---------------------------------------------------------------------------------
-    total_timesteps: int = 3_000_000
-    """Environment steps (summed over the parallel sub-envs) to train for."""
+    total_timesteps: int = 30_000_000
+    """Environment steps (summed over the parallel sub-envs) to train for.  SB3 trains whole
+    rollouts, so a run stops at the first multiple of ``n_steps * n_envs`` at or above this."""
     seed: int = 0
     """Seed of PPO (torch, numpy) and of the training envs: sub-env ``i`` draws its
     initial librations from a generator seeded with ``seed + i``."""
@@ -43,50 +51,17 @@ class TrainConfig:
     """Parallel sub-environments of the batched env (all stepped in one compiled call)."""
     scenario: str = "paper"
     """Named scenario of initial librations to train on (``tether_env.SCENARIOS``)."""
-    action_map: str = "symmetric"
-    """Agent-side map from the policy's output to the env's normalized command:
-    ``"direct"`` (unchanged), ``"symmetric"`` (-1 commands the same magnitude as
-    the deployment limit at nominal length instead of the full brake),
-    ``"safe_symmetric"`` (also caps deployment at 75% of the static tension) or
-    ``"safe_cubic"`` (-|u|^3 of the full brake, the same cap) or ``"target_length"``
-    (the output asks for a length within +-200 m of nominal, tracked by a PD law,
-    the same cap); see ``agents.sb3_vec_env.map_action``."""
-    obs_features: str = "raw"
-    """What the agent sees, computed from the env's observation
-    (``agents.sb3_vec_env.observation_features``): ``"raw"`` (the 6 values) or
-    ``"phase"`` (plus the roll and pitch phases, log amplitudes and a log length
-    error: 13 values)."""
-    base_policy: str = "none"
-    """``"none"``: the agent commands the env alone; ``"yoyo"``: a residual policy,
-    the env command is the yo-yo law's action plus ``residual_scale`` times the
-    agent's output (clipped to [-1, 1], the "safe_" maps' deployment cap on the
-    sum), and the agent also sees the yo-yo's action; ``"yoyo_finish"``: a hybrid,
-    the agent pumps roll down and the yo-yo law takes over at its roll barrier
-    (0.01 rad) to finish pitch and length (``agents.hybrid``); the agent then
-    learns the capture time itself (in orbits, see ``violation_penalty``) instead
-    of the env's reward."""
-    action_repeat: int = 1
-    """Env control steps (10 s each by default) that one agent decision is held for; the
-    action map is applied at every env step.  The env's own control interval and limits
-    are unchanged; a longer agent step shortens the credit-assignment horizon."""
-    roll_cost: float = 0.0
+    base_policy: str = "yoyo_finish"
+    """``"yoyo_finish"``: the hybrid: the agent pumps roll down and the yo-yo law takes over at its
+    roll barrier (0.01 rad) to finish pitch and length; the agent learns the capture time
+    (``agents.hybrid.HandoverObjective``).  ``"none"``: the agent commands the env alone and learns
+    the env's own reward."""
+    roll_cost: float = 3.0
     """``"yoyo_finish"`` only: weight k of an extra per-step charge ``k dt ln(A_roll / 0.01 rad)``
     (orbits) while the agent acts; a dense signal toward the capture-time objective."""
-    pitch_cost: float = 0.0
-    """``"yoyo_finish"`` only: the same per-step charge on the log pitch amplitude,
-    ``k dt ln(A_pitch / 0.01 rad)``: pitch the agent pumps up is slow for the law to remove."""
     violation_penalty: float = 12.0
     """``"yoyo_finish"`` only: extra cost (orbits) of an episode that ends early (slack
     tether, length stop, angle limit), on top of the remaining horizon it then loses."""
-    residual_scale: float = 0.2
-    """Largest change (normalized action units) a residual policy may make to the
-    base policy's action."""
-    shaping: float = 0.0
-    """Weight k of the potential-based reward shaping added to the training reward,
-    ``gamma Phi(s') - Phi(s)`` with ``Phi = -k * (weighted libration amplitudes and
-    length error)`` (``agents.sb3_vec_env.TetherSB3VecEnv``), or with ``"yoyo_finish"``
-    ``Phi = -k ln(A_roll / 0.01 rad)`` (orbits per e-fold of roll); 0 turns it off.  It
-    leaves the optimal policy unchanged and the logged returns are the env's own."""
     torch_threads: int = 1
     """torch intra-op threads; 1 is fastest for this small MLP on a 2-core machine."""
 
@@ -113,35 +88,35 @@ class TrainConfig:
     """Gradient-norm clipping."""
     net_arch: tuple[int, ...] = (64, 64)
     """Hidden layer sizes of the policy and value MLPs (separate networks)."""
-    log_std_init: float = -1.0
-    """Initial log standard deviation of the Gaussian policy."""
+    log_std_init: float = -2.0
+    """Initial log standard deviation of the Gaussian policy (-2: exploration moves the target
+    length by about 27 m)."""
 
     # -- normalization -------------------------------------------------------------------------
-    normalize_obs: bool = False
-    """Running observation normalization (VecNormalize); off by default because the
-    env's observations are already O(1)."""
     normalize_reward: bool = True
-    """Scale rewards by a running estimate of the discounted return's std (VecNormalize)."""
-    clip_reward: float = 10.0
+    """Scale rewards by a running estimate of the discounted return's std (SB3's VecNormalize;
+    the features are O(1) and are not normalized)."""
+    clip_reward: float = 100.0
     """VecNormalize's clip of the normalized reward; it also caps the termination
     penalty (in units of the return's std), so keep it large enough for that."""
 
     # -- evaluation and checkpoints --------------------------------------------------------------
-    eval_every: int = 250_000
+    eval_every: int = 1_000_000
     """Evaluate on the validation set every this many timesteps (0: never)."""
     eval_episodes: int = 100
     """Size of the fixed validation set of initial conditions."""
     eval_seed: int = 900_000
     """Seed of the validation set: episode ``i`` starts from the state a single env
     draws with ``seed=eval_seed + i``.  Must not overlap the training seeds."""
-    checkpoint_every: int = 500_000
+    checkpoint_every: int = 5_000_000
     """Save a checkpoint every this many timesteps (0: only at the end or on Ctrl-C)."""
 
     # -- environment -----------------------------------------------------------------------------
     env: Mapping[str, Any] = field(default_factory=dict)
     """Overrides of :class:`tether_env.TetherParams` fields (e.g. ``control_interval``)."""
-    reward: Mapping[str, Any] = field(default_factory=dict)
-    """Overrides of :class:`tether_env.RewardConfig` fields (weights and scales)."""
+    reward: Mapping[str, Any] = field(default_factory=lambda: dict(SHIPPED_REWARD))
+    """Overrides of :class:`tether_env.RewardConfig` fields (weights and scales).  The hybrid learns
+    its own objective; the env's reward then only scores the validation runs (``mean_return``)."""
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -154,28 +129,11 @@ class TrainConfig:
             f"unknown scenario {self.scenario!r}; choose one of {sorted(SCENARIOS)}",
         )
         _check(
-            self.action_map in ACTION_MAPS,
-            f"unknown action_map {self.action_map!r}; choose one of {list(ACTION_MAPS)}",
-        )
-        _check(
-            self.obs_features in OBS_FEATURES,
-            f"unknown obs_features {self.obs_features!r}; choose one of {list(OBS_FEATURES)}",
-        )
-        _check(
             self.base_policy in BASE_POLICIES,
             f"unknown base_policy {self.base_policy!r}; choose one of {list(BASE_POLICIES)}",
         )
-        _check(0 < self.residual_scale <= 2, f"residual_scale must be in (0, 2], got {self.residual_scale}")
-        _check(self.action_repeat >= 1, f"action_repeat must be >= 1, got {self.action_repeat}")
-        _check(self.roll_cost >= 0 and math.isfinite(self.roll_cost), f"roll_cost must be >= 0, got {self.roll_cost}")
-        _check(
-            self.pitch_cost >= 0 and math.isfinite(self.pitch_cost), f"pitch_cost must be >= 0, got {self.pitch_cost}"
-        )
-        _check(
-            self.violation_penalty >= 0 and math.isfinite(self.violation_penalty),
-            f"violation_penalty must be a finite number >= 0, got {self.violation_penalty}",
-        )
-        _check(self.shaping >= 0 and math.isfinite(self.shaping), f"shaping must be >= 0, got {self.shaping}")
+        _check(self.roll_cost >= 0, f"roll_cost must be >= 0, got {self.roll_cost}")
+        _check(self.violation_penalty >= 0, f"violation_penalty must be >= 0, got {self.violation_penalty}")
         _check(self.torch_threads >= 1, f"torch_threads must be >= 1, got {self.torch_threads}")
         _check(self.n_steps >= 1, f"n_steps must be >= 1, got {self.n_steps}")
         _check(self.batch_size >= 2, f"batch_size must be >= 2, got {self.batch_size}")
@@ -327,7 +285,6 @@ _INT_FIELDS = {
     "n_epochs",
     "eval_every",
     "eval_episodes",
-    "action_repeat",
     "eval_seed",
     "checkpoint_every",
 }
@@ -341,14 +298,11 @@ _FLOAT_FIELDS = {
     "max_grad_norm",
     "log_std_init",
     "clip_reward",
-    "shaping",
-    "residual_scale",
     "violation_penalty",
     "roll_cost",
-    "pitch_cost",
 }
-_BOOL_FIELDS = {"normalize_obs", "normalize_reward"}
-_STR_FIELDS = {"scenario", "action_map", "obs_features", "base_policy"}
+_BOOL_FIELDS = {"normalize_reward"}
+_STR_FIELDS = {"scenario", "base_policy"}
 
 
 def _check(condition: bool, message: str) -> None:
@@ -356,37 +310,11 @@ def _check(condition: bool, message: str) -> None:
         raise ValueError(message)
 
 
-def _as_float(name: str, value: Any) -> float:
-    raw = value
-    if isinstance(value, bool):
-        raise ValueError(f"{name} must be a number, got {raw!r}")
-    if isinstance(value, str):
-        try:
-            value = float(value.replace("_", ""))
-        except ValueError:
-            raise ValueError(f"{name} must be a number, got {raw!r}") from None
-    if not isinstance(value, (int, float)):
-        raise ValueError(f"{name} must be a number, got {raw!r}")
-    result = float(value)
-    if not math.isfinite(result):
-        raise ValueError(f"{name} must be finite, got {raw!r}")
-    return result
-
-
-def _as_int(name: str, value: Any) -> int:
-    if isinstance(value, int) and not isinstance(value, bool):
-        return value
-    number = _as_float(name, value)  # accepts 2e6, "2e6", 2_000_000.0
-    if not number.is_integer():
-        raise ValueError(f"{name} must be an integer, got {value!r}")
-    return int(number)
-
-
 def _coerce(name: str, value: Any) -> Any:
     if name in _INT_FIELDS:
-        return _as_int(name, value)
+        return as_int(name, value)
     if name in _FLOAT_FIELDS:
-        return _as_float(name, value)
+        return as_float(name, value)
     if name in _BOOL_FIELDS:
         if not isinstance(value, bool):
             raise ValueError(f"{name} must be true or false, got {value!r}")
@@ -398,7 +326,7 @@ def _coerce(name: str, value: Any) -> Any:
     if name == "net_arch":
         if isinstance(value, (str, bytes)) or not isinstance(value, (list, tuple)):
             raise ValueError(f"net_arch must be a list of layer sizes, got {value!r}")
-        return tuple(_as_int("net_arch entry", v) for v in value)
+        return tuple(as_int("net_arch entry", v) for v in value)
     if name in ("env", "reward"):
         if value is None:
             return {}
@@ -421,7 +349,7 @@ def _build(cls: Any, overrides: Mapping[str, Any], label: str) -> Any:
                 raise ValueError(f"{label}.{key} must be a string, got {value!r}")
             kwargs[key] = value
         else:
-            kwargs[key] = _as_float(f"{label}.{key}", value)
+            kwargs[key] = as_float(f"{label}.{key}", value)
     try:
         return cls(**kwargs)
     except ValueError as exc:

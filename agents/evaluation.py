@@ -36,7 +36,7 @@ from typing import Any, Protocol
 import numpy as np
 import numpy.typing as npt
 
-from tether_env import RewardConfig, Scenario, TetherLibrationVectorEnv, TetherParams, get_scenario
+from tether_env import CaptureTracker, RewardConfig, Scenario, TetherLibrationVectorEnv, TetherParams, get_scenario
 from tether_env.dynamics import pitch_amplitude, roll_amplitude
 
 
@@ -111,7 +111,7 @@ class EvaluationResult:
         }
 
 
-def _stats(values: list[float]) -> dict[str, float | None]:
+def _quantiles(values: list[float]) -> dict[str, float | None]:
     # "inverted_cdf" picks an observed value, so an infinite (failed) episode never
     # enters an interpolation: the statistic is either a real capture time or None.
     arr = np.asarray(values, dtype=np.float64)
@@ -134,7 +134,7 @@ def summarize(episodes: list[EpisodeRecord]) -> dict[str, Any]:
         e.capture_time_orbits if e.success and e.capture_time_orbits is not None else math.inf for e in episodes
     ]
     successes = [c for c in captures if math.isfinite(c)]
-    stats = _stats(captures)
+    stats = _quantiles(captures)
     reasons: dict[str, int] = {}
     for e in episodes:
         if e.termination_reason:
@@ -230,87 +230,95 @@ def _run_batch(
 ) -> tuple[list[EpisodeRecord], dict[str, npt.NDArray[np.float64]]]:
     env = TetherLibrationVectorEnv(num_envs=count, params=params, scenario=scenario, reward=reward)
     obs, info = env.reset(seed=seed)
-    omega = params.orbit_rate
     initial = env.state
-    horizon = env.max_episode_steps
-    running = np.ones(count, dtype=np.bool_)
-    steps = np.zeros(count, dtype=np.int64)
-    # Index of the last step at which the capture bounds did NOT hold (-1: held from the start).
-    last_outside = np.where(info["captured"], -1, 0).astype(np.int64)
-    min_tension = info["tension"].copy()
-    travel = np.zeros(count)
-    returns = np.zeros(count)
-    reasons = np.full(count, "", dtype=object)
-    final_roll = info["roll_amplitude"].copy()
-    final_pitch = info["pitch_amplitude"].copy()
-    final_len = info["length_error"].copy()
-    length_prev = initial.length.copy()
+    tracker = CaptureTracker(info["captured"])
+    outcome = _Outcome(count, info, initial.length)
     trace_rows: list[list[float]] = []
     if trace_at is not None:
-        s = env.state
-        trace_rows.append(
-            [0.0, s.theta[trace_at], s.phi[trace_at], s.length[trace_at], info["tension"][trace_at], 0.0, 0.0]
-        )
+        trace_rows.append([0.0, initial.theta[trace_at], initial.phi[trace_at], initial.length[trace_at],
+                           info["tension"][trace_at], 0.0, 0.0])  # fmt: skip
     episode_start = np.ones(count, dtype=np.bool_)
     state: Any = None
-    for k in range(1, horizon + 1):
+    for k in range(1, env.max_episode_steps + 1):
         actions, state = policy.predict(obs, state=state, episode_start=episode_start, deterministic=True)
         episode_start = np.zeros(count, dtype=np.bool_)
         actions = np.asarray(actions, dtype=np.float64).reshape(count, 1)
         obs, reward_k, terminated, truncated, info = env.step(actions)
-        live = running
-        returns[live] += reward_k[live]
+        live = tracker.update(k, info["captured"], terminated, truncated)
         s = env.state
-        steps[live] = k
-        min_tension[live] = np.minimum(min_tension[live], info["tension"][live])
-        travel[live] += np.abs(s.length[live] - length_prev[live])
-        length_prev = s.length.copy()
-        outside = live & ~info["captured"]
-        last_outside[outside] = k
-        final_roll[live] = info["roll_amplitude"][live]
-        final_pitch[live] = info["pitch_amplitude"][live]
-        final_len[live] = info["length_error"][live]
-        reasons[live & terminated] = info["termination_reason"][live & terminated]
-        if trace_at is not None and running[trace_at]:
+        outcome.record(live, reward_k, terminated, info, s.length)
+        if trace_at is not None and live[trace_at]:
             i = trace_at
-            trace_rows.append(
-                [info["time"][i], s.theta[i], s.phi[i], s.length[i], info["tension"][i], float(actions[i, 0]),
-                 info["length_accel"][i]]
-            )  # fmt: skip
-        running = running & ~(terminated | truncated)
+            trace_rows.append([info["time"][i], s.theta[i], s.phi[i], s.length[i], info["tension"][i],
+                               float(actions[i, 0]), info["length_accel"][i]])  # fmt: skip
         if progress is not None:
             progress(int(live.sum()))
-        if not running.any():
+        if not tracker.running.any():
             break
-
-    dt_orbits = params.control_interval / params.orbit_period
-    records = []
-    for i in range(count):
-        terminated_i = bool(reasons[i])
-        captured_at_end = last_outside[i] < steps[i]
-        success = (not terminated_i) and captured_at_end
-        capture = float((last_outside[i] + 1) * dt_orbits) if success else None
-        state0 = {name: float(getattr(initial, name)[i]) for name in initial._fields}
-        records.append(
-            EpisodeRecord(
-                index=index_offset + i,
-                initial_state=state0,
-                initial_roll_amplitude=float(roll_amplitude(state0["phi"], state0["phi_dot"], omega)),
-                initial_pitch_amplitude=float(pitch_amplitude(state0["theta"], state0["theta_dot"], omega)),
-                success=bool(success),
-                capture_time_orbits=capture,
-                termination_reason=str(reasons[i]),
-                steps=int(steps[i]),
-                min_tension=float(min_tension[i]),
-                final_roll_amplitude=float(final_roll[i]),
-                final_pitch_amplitude=float(final_pitch[i]),
-                final_length_error=float(final_len[i]),
-                tether_travel_m=float(travel[i]),
-                episode_return=float(returns[i]),
-            )
-        )
+    records = outcome.records(tracker, initial, index_offset, params)
     trace: dict[str, npt.NDArray[np.float64]] = {}
     if trace_rows:
         arr = np.asarray(trace_rows, dtype=np.float64)
         trace = {key: arr[:, j] for j, key in enumerate(TRACE_KEYS)}
     return records, trace
+
+
+class _Outcome:
+    """Per-episode tallies of a batch run: return, lowest tension, tether travel, final amplitudes."""
+
+    def __init__(self, count: int, info: dict[str, Any], length: npt.NDArray[np.float64]) -> None:
+        self.returns = np.zeros(count)
+        self.min_tension = info["tension"].copy()
+        self.travel = np.zeros(count)
+        self.reasons = np.full(count, "", dtype=object)
+        self.final_roll = info["roll_amplitude"].copy()
+        self.final_pitch = info["pitch_amplitude"].copy()
+        self.final_length = info["length_error"].copy()
+        self.length_prev = length.copy()
+
+    def record(
+        self,
+        live: npt.NDArray[np.bool_],
+        reward: npt.NDArray[np.float64],
+        terminated: npt.NDArray[np.bool_],
+        info: dict[str, Any],
+        length: npt.NDArray[np.float64],
+    ) -> None:
+        self.returns[live] += reward[live]
+        self.min_tension[live] = np.minimum(self.min_tension[live], info["tension"][live])
+        self.travel[live] += np.abs(length[live] - self.length_prev[live])
+        self.length_prev = length.copy()
+        self.final_roll[live] = info["roll_amplitude"][live]
+        self.final_pitch[live] = info["pitch_amplitude"][live]
+        self.final_length[live] = info["length_error"][live]
+        self.reasons[live & terminated] = info["termination_reason"][live & terminated]
+
+    def records(
+        self, tracker: CaptureTracker, initial: Any, index_offset: int, params: TetherParams
+    ) -> list[EpisodeRecord]:
+        omega = params.orbit_rate
+        dt_orbits = params.control_interval / params.orbit_period
+        capture = tracker.capture_steps() * dt_orbits
+        success = tracker.success
+        out = []
+        for i in range(len(self.returns)):
+            state0 = {name: float(getattr(initial, name)[i]) for name in initial._fields}
+            out.append(
+                EpisodeRecord(
+                    index=index_offset + i,
+                    initial_state=state0,
+                    initial_roll_amplitude=float(roll_amplitude(state0["phi"], state0["phi_dot"], omega)),
+                    initial_pitch_amplitude=float(pitch_amplitude(state0["theta"], state0["theta_dot"], omega)),
+                    success=bool(success[i]),
+                    capture_time_orbits=float(capture[i]) if success[i] else None,
+                    termination_reason=str(self.reasons[i]),
+                    steps=int(tracker.steps[i]),
+                    min_tension=float(self.min_tension[i]),
+                    final_roll_amplitude=float(self.final_roll[i]),
+                    final_pitch_amplitude=float(self.final_pitch[i]),
+                    final_length_error=float(self.final_length[i]),
+                    tether_travel_m=float(self.travel[i]),
+                    episode_return=float(self.returns[i]),
+                )
+            )
+        return out

@@ -1,24 +1,20 @@
-"""The "yoyo_finish" hybrid: a learned roll pump-down, finished by the yo-yo law.
+"""The "yoyo_finish" hybrid: a learned roll pump-down, finished by the yo-yo law.  All of it, here.
 
-The note's law spends most of an episode pumping roll down (about 5 of its
-6.5 orbits on the "paper" scenario); its one-stroke pitch control and
-two-step length control then finish in about one orbit.  In the hybrid, the
-agent commands the tether while the roll metric is above the law's barrier
-(Eq. 12a above Eq. 12b, i.e. the roll equivalent amplitude above
-``phi_m = 0.01`` rad).  The first time it falls to the barrier, control
-passes for the rest of the episode to the yo-yo law, started fresh from that
-state (so it goes straight to pitch and length control, and pumps roll down
-itself should roll grow again).  Every command, the agent's and the law's,
-passes the ``safe_`` deployment cap of :func:`agents.sb3_vec_env.map_action`,
-and the environment enforces its limits as always.
+The note's law spends most of an episode pumping roll down (about 5 of its 6.5 orbits on the
+"paper" scenario); its one-stroke pitch control and two-step length control then finish in about
+one orbit.  In the hybrid, the agent commands the tether while the roll metric is above the law's
+barrier (Eq. 12a above Eq. 12b, i.e. the roll equivalent amplitude above ``phi_m = 0.01`` rad,
+:func:`handover_due`).  The first time it falls to the barrier, control passes for the rest of the
+episode to the yo-yo law, started fresh from that state (so it goes straight to pitch and length
+control, and pumps roll down itself should roll grow again).  Every command, the agent's and the
+law's, passes the interface's deployment cap (:class:`~tether_env.interface.AgentInterface`), and
+the env enforces its limits as always.
 
-Training sees the hand-over as the end of the agent's episode: the
-terminal reward is the law's measured time to capture from the hand-over
-state, simulated here to the horizon (:func:`finish_with_yoyo`, one numba
-loop over the environment's and the law's kernels, about 1 us per control
-step).  The evaluation runs the same hybrid step by step
-(:class:`YoYoFinisher`), so the time the agent is trained to minimize is the
-capture time the benchmark measures.
+* Acting: :class:`YoYoFinisher` combines the agent's commands with the law's, per sub-env.
+* Training: :class:`HandoverObjective` is the learning problem, a vector-env wrapper: the
+  hand-over ends the agent's episode, and its reward is the capture time, with the law's finish
+  from the hand-over state simulated to the horizon by :func:`finish_with_yoyo` (one numba loop
+  over the env's and the law's kernels, exactly what :class:`YoYoFinisher` does in the env).
 """
 
 from __future__ import annotations
@@ -28,23 +24,28 @@ from typing import Any
 
 import numpy as np
 import numpy.typing as npt
+from gymnasium.vector import AutoresetMode, VectorEnv, VectorWrapper
 
-from agents.sb3_vec_env import deployment_cap
-from baselines.yoyo import _NF, _NI, YoYoParams, YoYoPolicy, _yoyo_batch
-from tether_env import RewardConfig, TetherParams, observation_to_state
-from tether_env.dynamics import _njit, _tension_jit
+from baselines import FLOAT_MEMORY, INT_MEMORY, LawParams, YoYoParams, YoYoPolicy, yoyo_batch
+from tether_env import RewardConfig, TetherParams, observation_to_state, params_of
+from tether_env.dynamics import tension_jit
+from tether_env.interface import AgentInterface
+from tether_env.jit import njit
 from tether_env.task import (
     OBS_ANGLE_SCALE,
     OBS_LENGTH_RATE_SCALE,
     OBS_LENGTH_SCALE,
-    KernelArgs,
-    _step_batch,
+    KernelParams,
+    StepBuffers,
+    kernel_params,
+    step_batch,
+    step_buffers,
 )
 
 
-def finish_threshold() -> float:
-    """Roll equivalent amplitude at which control passes to the yo-yo law (rad): the ``phi_m`` of
-    the law the hybrid uses (default :class:`~baselines.yoyo.YoYoParams`)."""
+def handover_threshold() -> float:
+    """Roll equivalent amplitude at which control passes to the yo-yo law (rad): the ``phi_m`` of the law
+    the hybrid uses (default :class:`~baselines.YoYoParams`)."""
     return float(YoYoParams().residual_angle)
 
 
@@ -53,7 +54,7 @@ def handover_due(observation: npt.ArrayLike, params: TetherParams) -> npt.NDArra
     ``phi_dot^2 + 4 omega^2 phi^2 <= 4 omega^2 phi_m^2`` (the law then stops pumping roll)."""
     state = observation_to_state(np.asarray(observation, dtype=np.float32).reshape(-1, 6), params)
     w2 = params.orbit_rate**2
-    phi_m = finish_threshold()
+    phi_m = handover_threshold()
     # Written as the law's kernel writes it, so that both agree to the last bit at the barrier.
     e_roll = state.phi_dot * state.phi_dot + 4.0 * w2 * state.phi * state.phi
     return np.asarray(e_roll <= 4.0 * w2 * phi_m * phi_m)
@@ -62,16 +63,15 @@ def handover_due(observation: npt.ArrayLike, params: TetherParams) -> npt.NDArra
 class YoYoFinisher:
     """Per-sub-env hand-over to the yo-yo law, for acting step by step.
 
-    :meth:`combine` takes the raw observations and the agent's env commands
-    (already through its action map) and returns the commands to apply: the
-    agent's until a sub-env's roll first reaches the barrier, the capped
-    yo-yo law's from then on (the law's memory starts at the hand-over).
+    :meth:`combine` takes the env's observations and the agent's env commands (already through the
+    interface) and returns the commands to apply: the agent's until a sub-env's roll first reaches the
+    barrier, the capped yo-yo law's from then on (the law's memory starts at the hand-over).
     """
 
-    def __init__(self, params: TetherParams, safe_share: float) -> None:
-        self.params = params
-        self.safe_share = float(safe_share)
-        self.law = YoYoPolicy(params)
+    def __init__(self, interface: AgentInterface) -> None:
+        self.interface = interface
+        self.params = interface.params
+        self.law = YoYoPolicy(self.params)
         self.handed_over = np.zeros(0, dtype=np.bool_)
 
     def combine(
@@ -91,31 +91,25 @@ class YoYoFinisher:
         new = ~self.handed_over & handover_due(obs, self.params)
         self.handed_over |= new
         law_action, _ = self.law.predict(obs, episode_start=new, deterministic=True)
-        capped = np.minimum(np.asarray(law_action, dtype=np.float64).reshape(n), self._cap(obs))
+        capped = np.minimum(np.asarray(law_action, dtype=np.float64).reshape(n), self.interface.deployment_cap(obs))
         law_command = capped.astype(np.float32).astype(np.float64)
         agent = np.asarray(agent_command, dtype=np.float64).reshape(n)
         return np.where(self.handed_over, law_command, agent).reshape(n, 1)
-
-    def _cap(self, obs: npt.NDArray[np.float32]) -> npt.NDArray[np.float64]:
-        return deployment_cap(obs, self.params, share=self.safe_share).reshape(-1)
 
 
 def finish_with_yoyo(
     state: npt.NDArray[np.float64],
     observation: npt.NDArray[np.float32],
     steps_left: npt.NDArray[np.int64],
-    params: TetherParams,
-    safe_share: float,
+    interface: AgentInterface,
 ) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64]]:
     """Run the capped yo-yo law from hand-over states to the end of their episodes.
 
-    ``state`` (n, 6) is the physical state at the hand-over, ``observation``
-    (n, 6) its observation (what the law sees), ``steps_left`` the control
-    steps left before the horizon.  Returns per row ``last_outside``, the
-    last step after the hand-over (1-based) at which the capture bounds did
-    not hold (0: held from the hand-over on), and ``terminated_at``, the step
-    at which the episode ended early (0: it ran to the horizon).  Exactly what
-    :class:`YoYoFinisher` does in the environment.
+    ``state`` (n, 6) is the physical state at the hand-over, ``observation`` (n, 6) its observation
+    (what the law sees), ``steps_left`` the control steps left before the horizon.  Returns per row
+    ``last_outside``, the last step after the hand-over (1-based) at which the capture bounds did not
+    hold (0: held from the hand-over on), and ``terminated_at``, the step at which the episode ended
+    early (0: it ran to the horizon).  Exactly what :class:`YoYoFinisher` does in the environment.
     """
     states = np.ascontiguousarray(state, dtype=np.float64).reshape(-1, 6).copy()
     obs = np.ascontiguousarray(observation, dtype=np.float32).reshape(-1, 6).copy()
@@ -125,103 +119,64 @@ def finish_with_yoyo(
     terminated_at = np.zeros(n, dtype=np.int64)
     if n == 0:
         return last_outside, terminated_at
-    law = YoYoPolicy(params)
-    kernel = KernelArgs.build(params, RewardConfig())
-    _finish_batch(
-        states,
-        obs,
-        left,
-        kernel.step_args(),
-        law._consts,
-        params.orbit_rate,
-        params.deploy_accel_gain,
-        params.nominal_length,
-        float(safe_share),
-        OBS_ANGLE_SCALE,
-        OBS_LENGTH_SCALE,
-        OBS_LENGTH_RATE_SCALE,
-        np.zeros(n, dtype=np.bool_),
-        last_outside,
-        terminated_at,
-    )
+    params = interface.params
+    law = YoYoPolicy(params).kernel_params
+    kernel = kernel_params(params, RewardConfig())
+    buf = step_buffers(n)
+    _finish_batch(states, obs, left, kernel, law, float(interface.cap_share), buf, last_outside, terminated_at)
     return last_outside, terminated_at
 
 
-@_njit
+@njit
 def _finish_batch(
     state: npt.NDArray[np.float64],
     obs: npt.NDArray[np.float32],
     steps_left: npt.NDArray[np.int64],
-    step_args: Any,
-    law_consts: Any,
-    omega: float,
-    deploy_gain: float,
-    nominal_length: float,
-    safe_share: float,
-    angle_scale: float,
-    length_scale: float,
-    rate_scale: float,
-    captured: npt.NDArray[np.bool_],
+    kernel: KernelParams,
+    law: LawParams,
+    cap_share: float,
+    buf: StepBuffers,
     last_outside: npt.NDArray[np.int64],
     terminated_at: npt.NDArray[np.int64],
 ) -> None:
     n = state.shape[0]
-    fmem = np.zeros((n, _NF))
-    imem = np.zeros((n, _NI), dtype=np.int64)
+    fmem, imem = np.zeros((n, FLOAT_MEMORY)), np.zeros((n, INT_MEMORY), dtype=np.int64)
     out = np.zeros(n, dtype=np.float32)
     action = np.zeros(n)
+    seen = np.zeros((n, 6))
     active = steps_left > 0
-    theta = np.zeros(n)
-    theta_dot = np.zeros(n)
-    phi = np.zeros(n)
-    phi_dot = np.zeros(n)
-    length = np.zeros(n)
-    length_dot = np.zeros(n)
-    gain = np.zeros(n)
-    offset = np.zeros(n)
-    cost = np.zeros(n)
-    min_tension = np.zeros(n)
-    length_accel = np.zeros(n)
-    event = np.zeros(n, dtype=np.int8)
-    elapsed = np.zeros(n)
-    roll_energy = np.zeros(n)
-    pitch_energy = np.zeros(n)
-    roll_amp = np.zeros(n)
-    pitch_amp = np.zeros(n)
-    length_error = np.zeros(n)
+    omega = kernel.integrator.orbit_rate
     sqrt3 = math.sqrt(3.0)
     max_steps = 0
     for i in range(n):
         max_steps = max(max_steps, steps_left[i])
     for k in range(1, max_steps + 1):
-        # What the law sees: the float32 observation scaled back (observation_to_state).
+        # What the law sees: the float32 observation scaled back (the numba twin of observation_to_state).
         for i in range(n):
-            theta[i] = np.float64(obs[i, 0]) * angle_scale
-            theta_dot[i] = np.float64(obs[i, 1]) * sqrt3 * omega * angle_scale
-            phi[i] = np.float64(obs[i, 2]) * angle_scale
-            phi_dot[i] = np.float64(obs[i, 3]) * 2.0 * omega * angle_scale
-            length[i] = nominal_length + np.float64(obs[i, 4]) * length_scale
-            length_dot[i] = np.float64(obs[i, 5]) * rate_scale
-        _yoyo_batch(theta, theta_dot, phi, phi_dot, length, length_dot, fmem, imem, out, *law_consts)
+            seen[i, 0] = np.float64(obs[i, 0]) * OBS_ANGLE_SCALE
+            seen[i, 1] = np.float64(obs[i, 1]) * sqrt3 * omega * OBS_ANGLE_SCALE
+            seen[i, 2] = np.float64(obs[i, 2]) * OBS_ANGLE_SCALE
+            seen[i, 3] = np.float64(obs[i, 3]) * 2.0 * omega * OBS_ANGLE_SCALE
+            seen[i, 4] = kernel.nominal_length + np.float64(obs[i, 4]) * OBS_LENGTH_SCALE
+            seen[i, 5] = np.float64(obs[i, 5]) * OBS_LENGTH_RATE_SCALE
+        yoyo_batch(seen, fmem, imem, out, law)
         for i in range(n):
-            static = _tension_jit(theta[i], theta_dot[i], phi[i], phi_dot[i], length[i], 0.0, omega)
-            cap = min(1.0, max(0.0, safe_share * static / (deploy_gain * length[i])))
+            # The numba twin of AgentInterface.deployment_cap.
+            static = tension_jit(seen[i, 0], seen[i, 1], seen[i, 2], seen[i, 3], seen[i, 4], 0.0, omega)
+            cap = min(1.0, max(0.0, cap_share * static / (kernel.deploy_gain * seen[i, 4])))
             action[i] = np.float64(np.float32(min(np.float64(out[i]), cap)))
-        _step_batch(
-            state, action, active, *step_args,
-            gain, offset, obs, cost, min_tension, length_accel, event, elapsed,
-            roll_energy, pitch_energy, roll_amp, pitch_amp, length_error, captured,
-        )  # fmt: skip
+        step_batch(state, action, active, kernel, buf)
+        obs[:, :] = buf.obs
         any_active = False
         for i in range(n):
             if not active[i]:
                 continue
-            if event[i] != 0:
+            if buf.integration.event[i] != 0:
                 terminated_at[i] = k
                 last_outside[i] = k
                 active[i] = False
                 continue
-            if not captured[i]:
+            if not buf.captured[i]:
                 last_outside[i] = k
             if k >= steps_left[i]:
                 active[i] = False
@@ -229,3 +184,106 @@ def _finish_batch(
                 any_active = True
         if not any_active:
             break
+
+
+class HandoverObjective(VectorWrapper):
+    """The hybrid's learning problem, over a ``SAME_STEP`` :class:`~tether_env.TetherLibrationVectorEnv`.
+
+    The reward is the capture-time objective in orbits: ``-dt`` per control step (dt = one control
+    interval in orbits); at the hand-over, minus the law's simulated time from there to capture (the
+    whole remaining horizon if it does not capture, plus ``violation_penalty`` if the episode ends
+    early); a termination while the agent acts costs the remaining horizon plus ``violation_penalty``.
+    Time paid in a lump at the end of the agent's episode is paid as the discounted sum of the
+    per-step costs it stands for (discount ``gamma``), so that the discounted return is a monotone
+    function of the total capture time (a plain sum would make a late hand-over look cheaper under
+    discounting); the violation penalty is a lump sum.  ``roll_cost`` k > 0 adds
+    ``-k dt ln(A_roll / 0.01 rad)`` per step (a dense signal toward the objective).
+
+    A hand-over ends the sub-env's episode as a termination (the tail is in the reward, nothing is left
+    to bootstrap): its last observation is in ``info["final_obs"]``, and it starts a new episode in the
+    same step, as a ``SAME_STEP`` autoreset does.  New episodes that start at or below the barrier are
+    redrawn: the law alone would fly them, and the agent has nothing to learn there.
+    ``info["handover"]`` and ``info["tail_reward"]`` (orbits) report the hand-overs.
+    """
+
+    def __init__(
+        self, env: VectorEnv, interface: AgentInterface, gamma: float, roll_cost: float, violation_penalty: float
+    ) -> None:
+        if env.metadata.get("autoreset_mode") != AutoresetMode.SAME_STEP:
+            raise ValueError("HandoverObjective needs a vector env in AutoresetMode.SAME_STEP")
+        super().__init__(env)
+        self.interface = interface
+        self.params = params_of(env)
+        self.gamma = float(gamma)
+        self.roll_cost = float(roll_cost)
+        self.violation_penalty = float(violation_penalty)
+        self._dt = self.params.control_interval / self.params.orbit_period
+        self._threshold = handover_threshold()
+
+    def reset(self, *, seed: Any = None, options: dict[str, Any] | None = None) -> tuple[Any, dict[str, Any]]:
+        obs, info = self.env.reset(seed=seed, options=options)
+        return self._redraw(obs, info, np.ones(self.num_envs, dtype=np.bool_))
+
+    def _redraw(self, obs: Any, info: dict[str, Any], new: npt.NDArray[np.bool_]) -> tuple[Any, dict[str, Any]]:
+        redraw = new & handover_due(obs, self.params)
+        while redraw.any():
+            obs, info = self.env.reset(options={"reset_mask": redraw})
+            redraw = redraw & handover_due(obs, self.params)
+        return obs, info
+
+    def _discounted(self, steps: npt.ArrayLike) -> npt.NDArray[np.float64]:
+        m = np.asarray(steps, dtype=np.float64)
+        g = self.gamma
+        return m if g == 1.0 else (1.0 - g**m) / (1.0 - g)
+
+    def step(self, actions: Any) -> tuple[Any, Any, Any, Any, dict[str, Any]]:
+        obs, env_reward, terminated, truncated, info = self.env.step(actions)
+        dones = terminated | truncated
+        step_info = info["final_info"] if dones.any() else info
+        dt = self._dt
+        reward = np.full(self.num_envs, -dt)
+        if self.roll_cost > 0.0:
+            ratio = np.maximum(np.asarray(step_info["roll_amplitude"]) / self._threshold, 1.0)
+            reward -= dt * self.roll_cost * np.log(ratio)
+        # The env pays -(1 + steps left) at a termination: this step and every remaining one.
+        lost = -env_reward[terminated]
+        reward[terminated] = -dt * self._discounted(lost) - self.violation_penalty
+        handover = ~dones & handover_due(obs, self.params)
+        tail = np.zeros(self.num_envs)
+        if handover.any():
+            tail, finish_reward = self._finish(obs, handover)
+            reward += finish_reward
+        ended = dones | handover
+        final_obs = np.full(self.num_envs, None, dtype=object)
+        for i in np.flatnonzero(ended):
+            final_obs[i] = info["final_obs"][i] if dones[i] else obs[i].copy()
+        if handover.any():
+            obs, info = self.env.reset(options={"reset_mask": handover})
+        if ended.any():
+            obs, info = self._redraw(obs, info, ended)
+        info = {
+            **{k: v for k, v in info.items() if k not in ("final_obs", "_final_obs", "final_info", "_final_info")},
+            "handover": handover,
+            "tail_reward": tail,
+        }
+        if ended.any():
+            info.update(final_obs=final_obs, _final_obs=ended, final_info=step_info, _final_info=ended)
+        return obs, reward, terminated | handover, truncated, info
+
+    def _finish(
+        self, obs: npt.NDArray[np.float32], handover: npt.NDArray[np.bool_]
+    ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+        """The simulated finish of the handed-over sub-envs: (tail in orbits, its learning reward)."""
+        venv = self.env.unwrapped
+        idx = np.flatnonzero(handover)
+        steps_left = venv.max_episode_steps - venv.elapsed_steps[idx]  # type: ignore[attr-defined]
+        state = np.column_stack(venv.state)[idx]  # type: ignore[attr-defined]
+        last_outside, terminated_at = finish_with_yoyo(state, obs[idx], steps_left, self.interface)
+        failed = terminated_at > 0
+        tail_steps = np.where(failed, steps_left, last_outside)
+        penalty = np.where(failed, self.violation_penalty, 0.0)
+        tail = np.zeros(self.num_envs)
+        reward = np.zeros(self.num_envs)
+        tail[idx] = -tail_steps * self._dt - penalty
+        reward[idx] = -self._dt * self.gamma * self._discounted(tail_steps) - penalty
+        return tail, reward

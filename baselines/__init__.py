@@ -8,7 +8,17 @@ from __future__ import annotations
 
 from baselines.law_params import LawParams, YoYoParams
 from baselines.yoyo import LengthStrokePolicy, YoYoPolicy
-from baselines.yoyo_kernel import new_memory, yoyo_batch
+from baselines.yoyo_kernel import FLOAT_MEMORY, INT_MEMORY, new_memory, yoyo_batch
 from baselines.zero import ZeroPolicy
 
-__all__ = ["LawParams", "LengthStrokePolicy", "YoYoParams", "YoYoPolicy", "ZeroPolicy", "new_memory", "yoyo_batch"]
+__all__ = [
+    "FLOAT_MEMORY",
+    "INT_MEMORY",
+    "LawParams",
+    "LengthStrokePolicy",
+    "YoYoParams",
+    "YoYoPolicy",
+    "ZeroPolicy",
+    "new_memory",
+    "yoyo_batch",
+]

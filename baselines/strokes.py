@@ -60,10 +60,10 @@ def _can_land(u: float, d: float, h: float, brake: float) -> bool:
 
 @njit
 def deploy_step(
-    length: float, length_dot: float, target: float, phase: int, p: StrokeParams
+    length: float, length_dot: float, target: float, phase: int, sp: StrokeParams
 ) -> tuple[float, int, bool]:
     """One interval of a deployment toward ``target`` > length: (action, phase, finished)."""
-    h, gain, brake, a_dep, k = p
+    h, gain, brake, a_dep, k = sp
     u = length_dot
     d = target - length
     k2 = k * k
@@ -110,10 +110,10 @@ def deploy_step(
 
 @njit
 def retract_step(
-    length: float, length_dot: float, target: float, phase: int, p: StrokeParams
+    length: float, length_dot: float, target: float, phase: int, sp: StrokeParams
 ) -> tuple[float, int, bool]:
     """One interval of a retraction toward ``target`` < length: (action, phase, finished)."""
-    h, gain, brake, a_dep, k = p
+    h, gain, brake, a_dep, k = sp
     u = -length_dot  # speed toward the target
     k2 = k * k
     if phase == PHASE_CURVE and u <= REST_RATE and length - target > RESTROKE:
@@ -153,7 +153,7 @@ def stroke_batch(
     target_a: npt.NDArray[np.float64],
     imem: npt.NDArray[np.int64],
     out: npt.NDArray[np.float32],
-    p: StrokeParams,
+    sp: StrokeParams,
 ) -> None:
     """A single length stroke per env toward ``target_a`` (imem: started, phase, done)."""
     for i in range(length_a.shape[0]):
@@ -166,9 +166,9 @@ def stroke_batch(
             imem[i, 0] = 1 if target > length else -1
             imem[i, 1] = 0
         if imem[i, 0] > 0:
-            action, phase, done = deploy_step(length, length_dot_a[i], target, imem[i, 1], p)
+            action, phase, done = deploy_step(length, length_dot_a[i], target, imem[i, 1], sp)
         else:
-            action, phase, done = retract_step(length, length_dot_a[i], target, imem[i, 1], p)
+            action, phase, done = retract_step(length, length_dot_a[i], target, imem[i, 1], sp)
         imem[i, 1] = phase
         if done:
             imem[i, 2] = 1

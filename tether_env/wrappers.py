@@ -71,7 +71,7 @@ class VectorAgentInterface(VectorWrapper):
     def reset(
         self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None
     ) -> tuple[npt.NDArray[np.float32], dict[str, Any]]:
-        obs, info = self.env.reset(seed=seed, options=options)
+        obs, info = self.env.reset(seed=seed, options=options)  # type: ignore[arg-type]
         self._last_obs = np.asarray(obs, dtype=np.float32)
         return self.interface.features(obs), info
 

@@ -1,6 +1,7 @@
 # Shipped PPO configuration: `tether-rl train` with no options trains with this file,
-# and it is the one that produced agents/models/ppo_default/.
-# Every key is a field of agents.config.TrainConfig (see its docstrings).
+# and it is the one that produced agents/models/ppo_default/. Every key is a field of
+# agents.config.TrainConfig (see its docstrings); these values are TrainConfig's defaults
+# (tests/agents/test_config.py pins the two equal).
 # A file given with `--config` is laid over this one: keys it leaves out keep these values.
 
 # -- run
@@ -8,15 +9,9 @@ total_timesteps: 30_000_000
 seed: 0
 n_envs: 32
 scenario: paper
-action_map: target_length  # "direct", "symmetric", "safe_symmetric", "safe_cubic" or "target_length"
-obs_features: phase        # "raw" or "phase"
-base_policy: yoyo_finish   # "none", "yoyo" (residual on the yo-yo law) or "yoyo_finish" (hybrid)
-residual_scale: 0.2        # largest residual change of the normalized action
-action_repeat: 1           # env steps (10 s) each agent decision is held for
+base_policy: yoyo_finish   # "yoyo_finish" (hybrid: the yo-yo law finishes) or "none" (the env's reward)
 roll_cost: 3.0             # "yoyo_finish" only: per-step charge on the log roll amplitude
-pitch_cost: 0.0            # "yoyo_finish" only: the same on the log pitch amplitude
 violation_penalty: 12.0    # "yoyo_finish" only: extra cost (orbits) of an episode ended early
-shaping: 0.0               # potential-based reward shaping weight (0: off)
 torch_threads: 1
 
 # -- PPO (Stable-Baselines3)
@@ -33,10 +28,9 @@ max_grad_norm: 0.5
 net_arch: [64, 64]
 log_std_init: -2.0
 
-# -- normalization (VecNormalize, saved with the model)
-normalize_obs: false       # observations are already O(1)
+# -- reward normalization (SB3 VecNormalize; its statistics are saved with the model)
 normalize_reward: true
-clip_reward: 100.0          # clip of the normalized reward (also caps the termination penalty)
+clip_reward: 100.0         # clip of the normalized reward (also caps the termination penalty)
 
 # -- evaluation on the fixed validation set, and checkpoints
 eval_every: 1_000_000
@@ -46,7 +40,7 @@ checkpoint_every: 5_000_000
 
 # -- overrides of tether_env.TetherParams fields (e.g. control_interval: 10.0)
 env: {}
-# -- overrides of tether_env.RewardConfig fields (e.g. effort_weight: 0.01)
+# -- overrides of tether_env.RewardConfig fields (the hybrid learns its own objective; these score validation)
 reward:
   roll_weight: 0.35
   pitch_weight: 0.15

@@ -16,20 +16,15 @@ from agents.cli import main
 
 #: A short horizon keeps evaluation episodes cheap (0.5 orbit = 323 steps of 10 s).
 SHORT_HORIZON = 0.5
-# The plain agent (no hybrid), so that the tests below can check its actions by hand; the shipped
-# hybrid config is smoke-trained through the CLI in test_cli_agents.py.
+# The plain agent (no hybrid: the env's own reward), so that the tests below can check its actions by
+# hand; the shipped hybrid config is smoke-trained through the CLI in test_cli_agents.py.
 SMOKE_CONFIG = f"""
-action_map: symmetric
-obs_features: raw
 base_policy: none
-log_std_init: -1.0
-clip_reward: 10.0
 total_timesteps: 4096
 n_envs: 8
 n_steps: 64
 batch_size: 256
 n_epochs: 2
-normalize_obs: true
 eval_every: 2048
 eval_episodes: 3
 checkpoint_every: 2048
@@ -99,3 +94,9 @@ def smoke_run(tmp_path_factory: pytest.TempPathFactory, smoke_config_file: Path)
 @pytest.fixture(scope="session")
 def smoke_model(smoke_run: Path) -> Path:
     return smoke_run / "model"
+
+
+@pytest.fixture(autouse=True)
+def _sb3_log_dir(tmp_path_factory: pytest.TempPathFactory, monkeypatch: pytest.MonkeyPatch) -> None:
+    """SB3 makes a log folder (SB3-<timestamp> in $TMPDIR) for runs without one: keep it in pytest's tmp."""
+    monkeypatch.setenv("SB3_LOGDIR", str(tmp_path_factory.mktemp("sb3-logs")))

@@ -7,16 +7,26 @@ from typing import Any
 
 import numpy as np
 import pytest
+from gymnasium.vector import AutoresetMode
 
 from agents.evaluation import evaluate_policy
-from agents.hybrid import YoYoFinisher, finish_threshold, finish_with_yoyo, handover_due
-from agents.sb3_vec_env import SAFE_TENSION_SHARE, TetherSB3VecEnv, deployment_cap
+from agents.hybrid import HandoverObjective, YoYoFinisher, finish_with_yoyo, handover_due, handover_threshold
+from agents.sb3_adapter import SB3VecEnvAdapter
 from baselines import YoYoPolicy
 from tether_env import TetherLibrationVectorEnv, TetherParams, observation_to_state
-from tether_env.dynamics import roll_amplitude
+from tether_env.dynamics import STATE_FIELDS, roll_amplitude
+from tether_env.interface import AgentInterface
 
 PARAMS = TetherParams()
+INTERFACE = AgentInterface(PARAMS)
 DT_ORBITS = PARAMS.control_interval / PARAMS.orbit_period
+GAMMA = 0.999
+
+
+def objective_env(n: int, roll_cost: float = 0.0, violation_penalty: float = 12.0) -> SB3VecEnvAdapter:
+    """The hybrid's learning problem without the interface (the tests send env commands)."""
+    venv = TetherLibrationVectorEnv(n, autoreset_mode=AutoresetMode.SAME_STEP)
+    return SB3VecEnvAdapter(HandoverObjective(venv, INTERFACE, GAMMA, roll_cost, violation_penalty))
 
 
 class ScriptedHybrid:
@@ -25,11 +35,11 @@ class ScriptedHybrid:
     def __init__(self, params: TetherParams = PARAMS) -> None:
         self.params = params
         self.agent = YoYoPolicy(params, lower_length=900.0, upper_length=1100.0)
-        self.finisher = YoYoFinisher(params, SAFE_TENSION_SHARE)
+        self.finisher = YoYoFinisher(AgentInterface(params))
 
     def agent_command(self, obs: np.ndarray, episode_start: np.ndarray | None) -> np.ndarray:
         action, _ = self.agent.predict(obs, episode_start=episode_start)
-        cap = deployment_cap(obs, self.params).reshape(-1, 1)
+        cap = INTERFACE.deployment_cap(obs).reshape(-1, 1)
         return np.minimum(np.asarray(action, dtype=np.float64).reshape(-1, 1), cap)
 
     def predict(
@@ -45,7 +55,7 @@ def test_handover_due_is_the_roll_barrier() -> None:
     state = observation_to_state(obs, PARAMS)
     amplitude = roll_amplitude(state.phi, state.phi_dot, PARAMS.orbit_rate)
     due = handover_due(obs, PARAMS)
-    assert finish_threshold() == 0.01
+    assert handover_threshold() == 0.01
     assert due.any() and not due.all()
     clear = np.abs(amplitude - 0.01) > 1e-9
     assert np.array_equal(due[clear], amplitude[clear] <= 0.01)
@@ -81,9 +91,7 @@ def test_simulated_finish_equals_the_hybrid_stepped_in_the_env() -> None:
         if not (running & (hand_step < 0)).any():
             break
     assert np.all(hand_step >= 0)
-    last_outside, terminated_at = finish_with_yoyo(
-        hand_state, hand_obs, env.max_episode_steps - hand_step, PARAMS, SAFE_TENSION_SHARE
-    )
+    last_outside, terminated_at = finish_with_yoyo(hand_state, hand_obs, env.max_episode_steps - hand_step, INTERFACE)
     captures = [e.capture_time_orbits for e in result.episodes]
     assert sum(c is not None for c in captures) >= n - 1
     for i, capture in enumerate(captures):
@@ -97,22 +105,19 @@ def test_simulated_finish_reports_a_termination() -> None:
     # Running out at 5 m/s, 9 m short of the upper stop: the brake (0.1 m/s^2) cannot stop it.
     state = np.array([[0.0, 0.0, 0.0, 0.0, 1491.0, 5.0], [0.0, 0.0, 0.0, 0.0, 1000.0, 0.0]])
     env = TetherLibrationVectorEnv(num_envs=2)
-    names = ("theta", "theta_dot", "phi", "phi_dot", "length", "length_dot")
-    obs, _ = env.reset(options={"initial_state": dict(zip(names, state.T, strict=True))})
-    last_outside, terminated_at = finish_with_yoyo(
-        np.column_stack(env.state), obs, np.array([100, 100]), PARAMS, SAFE_TENSION_SHARE
-    )
+    obs, _ = env.reset(options={"initial_state": dict(zip(STATE_FIELDS, state.T, strict=True))})
+    last_outside, terminated_at = finish_with_yoyo(np.column_stack(env.state), obs, np.array([100, 100]), INTERFACE)
     assert terminated_at[0] >= 1 and last_outside[0] == terminated_at[0]
     # At rest on the nominal length the bounds hold from the start.
     assert terminated_at[1] == 0 and last_outside[1] == 0
     # Zero steps left: nothing runs.
-    lo, ta = finish_with_yoyo(np.column_stack(env.state), obs, np.array([0, 0]), PARAMS, SAFE_TENSION_SHARE)
+    lo, ta = finish_with_yoyo(np.column_stack(env.state), obs, np.array([0, 0]), INTERFACE)
     assert list(lo) == [0, 0] and list(ta) == [0, 0]
 
 
-def test_adapter_ends_the_agent_episode_at_the_handover() -> None:
+def test_objective_ends_the_agent_episode_at_the_handover() -> None:
     n, seed = 8, 77
-    adapter = TetherSB3VecEnv(n, action_map="direct", base_policy="yoyo_finish")
+    adapter = objective_env(n)
     assert adapter.observation_space.shape == (6,)
     adapter.seed(seed)
     obs = adapter.reset()
@@ -120,93 +125,82 @@ def test_adapter_ends_the_agent_episode_at_the_handover() -> None:
     reference = evaluate_policy(ScriptedHybrid(), n_episodes=n, seed=seed)
     hybrid = ScriptedHybrid()
     start = np.ones(n, dtype=np.bool_)
-    first_return: dict[int, float] = {}
+    first_objective: dict[int, float] = {}
     discounted_return = np.zeros(n)
-    gamma = adapter.gamma
     for k in range(PARAMS.max_episode_steps):
         command = hybrid.agent_command(obs, start)
         start[:] = False
         obs, reward, dones, infos = adapter.step(command)
-        discounted_return += np.where([i in first_return for i in range(n)], 0.0, gamma**k * reward)
+        discounted_return += np.where([i in first_objective for i in range(n)], 0.0, GAMMA**k * reward)
         for i in np.flatnonzero(dones):
             info = infos[i]
             assert "terminal_observation" in info
-            if info["handover"] and i not in first_return:
+            if info["handover"] and i not in first_objective:
                 assert not info["TimeLimit.truncated"]
                 # The discounted return is that of paying one step's cost through the whole
                 # capture time: -dt (1 - gamma^T) / (1 - gamma), T = agent steps + finish steps.
                 total_steps = (k + 1) + round(-info["tail_reward"] / DT_ORBITS)
-                expected = -DT_ORBITS * (1 - gamma**total_steps) / (1 - gamma)
+                expected = -DT_ORBITS * (1 - GAMMA**total_steps) / (1 - GAMMA)
                 assert discounted_return[i] == pytest.approx(expected, rel=1e-4)
-            first_return.setdefault(int(i), info["episode"]["r"])
+                first_objective[int(i)] = -(k + 1) * DT_ORBITS + info["tail_reward"]
             start[i] = True
         # New episodes never start at the barrier (the law alone would fly them).
         assert not handover_due(obs[dones], PARAMS).any()
-        if len(first_return) == n:
+        if len(first_objective) == n:
             break
-    assert len(first_return) == n
-    # The agent's return is minus the capture time (less one step) of the same episode run whole.
+    assert len(first_objective) == n
+    # The objective is minus the capture time (less one step) of the same episode run whole.
     for i, episode in enumerate(reference.episodes):
         assert episode.capture_time_orbits is not None
-        assert first_return[i] == pytest.approx(-(episode.capture_time_orbits - DT_ORBITS), rel=1e-5)
+        assert first_objective[i] == pytest.approx(-(episode.capture_time_orbits - DT_ORBITS), rel=1e-5)
 
 
-def test_adapter_termination_costs_the_horizon_and_the_penalty() -> None:
-    adapter = TetherSB3VecEnv(2, action_map="direct", base_policy="yoyo_finish", violation_penalty=5.0)
+def test_termination_costs_the_horizon_and_the_penalty() -> None:
+    adapter = objective_env(2, violation_penalty=5.0)
     adapter.seed(3)
     adapter.reset()
-    horizon = adapter.venv.max_episode_steps
+    horizon = PARAMS.max_episode_steps
     for k in range(1, 200):
         _, reward, dones, infos = adapter.step(np.full((2, 1), -1.0))  # full brake: reaches the lower stop
         if dones[0]:
             assert not infos[0]["handover"] and not infos[0]["TimeLimit.truncated"]
             lost = horizon - k + 1  # this step and every remaining one, paid discounted
-            gamma = adapter.gamma
-            assert reward[0] == pytest.approx(-DT_ORBITS * (1 - gamma**lost) / (1 - gamma) - 5.0, rel=1e-5)
-            assert infos[0]["episode"]["r"] == pytest.approx(-(k - 1) * DT_ORBITS - lost * DT_ORBITS - 5.0)
+            assert reward[0] == pytest.approx(-DT_ORBITS * (1 - GAMMA**lost) / (1 - GAMMA) - 5.0, rel=1e-5)
             break
         assert reward[0] == pytest.approx(-DT_ORBITS)
     else:
         pytest.fail("full brake never ended the episode")
-    with pytest.raises(ValueError, match="violation_penalty"):
-        TetherSB3VecEnv(1, base_policy="yoyo_finish", violation_penalty=-1.0)
-
-
-def test_log_roll_shaping_potential() -> None:
-    adapter = TetherSB3VecEnv(3, base_policy="yoyo_finish", shaping=2.0)
-    phi = adapter.potential({"roll_amplitude": np.array([0.005, 0.01, 0.01 * np.e])})
-    assert phi == pytest.approx([0.0, 0.0, -2.0])
 
 
 def test_hybrid_model_saves_loads_and_hands_over(tmp_path: Path) -> None:
     from agents.config import TrainConfig
     from agents.policies import LearnedPolicy, load_policy
-    from agents.train import train
+    from agents.training import train
 
     params = TetherParams(horizon_orbits=0.5)
     config = TrainConfig(
         total_timesteps=1024, n_envs=4, n_steps=128, batch_size=256, n_epochs=1, eval_every=0,
-        checkpoint_every=0, env={"horizon_orbits": 0.5}, base_policy="yoyo_finish", shaping=1.0,
-        action_map="safe_symmetric",
+        checkpoint_every=0, env={"horizon_orbits": 0.5},
     )  # fmt: skip
     result = train(config, tmp_path / "run", progress=False)
     loaded = load_policy(result.model_dir, params)
     assert isinstance(loaded, LearnedPolicy) and loaded.base_policy == "yoyo_finish"
-    in_memory = LearnedPolicy(result.model, params, "safe_symmetric", result.vecnormalize, base_policy="yoyo_finish")
+    in_memory = LearnedPolicy(result.model.policy, AgentInterface(params), base_policy="yoyo_finish")  # type: ignore[arg-type]
     a = evaluate_policy(in_memory, n_episodes=3, seed=4, params=params)
     b = evaluate_policy(loaded, n_episodes=3, seed=4, params=params)
     assert [e.to_dict() for e in a.episodes] == [e.to_dict() for e in b.episodes]
     # Below the barrier the command is the capped law's, whatever the network says.
     env = TetherLibrationVectorEnv(num_envs=1, params=params)
-    obs, _ = env.reset(options={"initial_state": {"phi": 0.005, "theta": 0.05, "length": 1050.0}})
+    below = {name: 0.0 for name in STATE_FIELDS} | {"phi": 0.005, "theta": 0.05, "length": 1050.0}
+    obs, _ = env.reset(options={"initial_state": below})
     action, _ = loaded.predict(obs, episode_start=np.ones(1, dtype=np.bool_))
     law, _ = YoYoPolicy(params).predict(obs)
-    expected = np.minimum(np.asarray(law, dtype=np.float64).reshape(-1), deployment_cap(obs, params))
+    expected = np.minimum(np.asarray(law, dtype=np.float64).reshape(-1), AgentInterface(params).deployment_cap(obs))
     assert np.asarray(action).reshape(-1) == pytest.approx(expected)
 
 
 def test_roll_cost_charges_the_log_roll_amplitude() -> None:
-    adapter = TetherSB3VecEnv(2, base_policy="yoyo_finish", roll_cost=2.0)
+    adapter = objective_env(2, roll_cost=2.0)
     adapter.seed(11)
     adapter.reset()
     _, reward, dones, infos = adapter.step(np.zeros((2, 1)))
@@ -214,5 +208,3 @@ def test_roll_cost_charges_the_log_roll_amplitude() -> None:
     amplitude = np.array([info["roll_amplitude"] for info in infos])
     expected = -DT_ORBITS * (1.0 + 2.0 * np.log(np.maximum(amplitude / 0.01, 1.0)))
     assert reward == pytest.approx(expected, rel=1e-5)
-    with pytest.raises(ValueError, match="roll_cost"):
-        TetherSB3VecEnv(1, base_policy="yoyo_finish", roll_cost=-1.0)

@@ -4,18 +4,23 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from gymnasium.vector import AutoresetMode
 
-from agents.sb3_vec_env import TetherSB3VecEnv, map_action
-from tether_env import TetherLibrationEnv, TetherParams
+from agents.sb3_adapter import SB3VecEnvAdapter
+from tether_env import TetherLibrationEnv, TetherLibrationVectorEnv, TetherParams
 
 # 0.02 orbits = 13 control steps of 10 s: horizon truncations come quickly.
 SHORT = TetherParams(horizon_orbits=0.02)
-# Long enough that a full brake (-1, direct map: Lddot = -0.1 m/s^2) hits the 500 m stop first.
+# Long enough that a full brake (-1: Lddot = -0.1 m/s^2) hits the 500 m stop first.
 BRAKE = TetherParams(horizon_orbits=0.1)
 
 
+def adapter(n: int, params: TetherParams) -> SB3VecEnvAdapter:
+    return SB3VecEnvAdapter(TetherLibrationVectorEnv(n, params=params, autoreset_mode=AutoresetMode.SAME_STEP))
+
+
 def test_horizon_truncation_is_flagged_and_carries_the_terminal_observation() -> None:
-    env = TetherSB3VecEnv(4, params=SHORT, action_map="direct")
+    env = adapter(4, SHORT)
     env.seed(0)
     env.reset()
     horizon = SHORT.max_episode_steps
@@ -37,7 +42,7 @@ def test_horizon_truncation_is_flagged_and_carries_the_terminal_observation() ->
 
 
 def test_termination_is_not_flagged_as_truncation() -> None:
-    env = TetherSB3VecEnv(2, params=BRAKE, action_map="direct")
+    env = adapter(2, BRAKE)
     env.seed(1)
     env.reset()
     actions = np.array([[-1.0], [0.0]], dtype=np.float32)  # env 0 reels in at full brake
@@ -55,12 +60,11 @@ def test_termination_is_not_flagged_as_truncation() -> None:
     assert infos[1]["TimeLimit.truncated"] is False
 
 
-@pytest.mark.parametrize("action_map", ["direct", "symmetric"])
-def test_adapter_rollout_equals_single_envs(action_map: str) -> None:
+def test_adapter_rollout_equals_single_envs() -> None:
     """Same seeds and actions: the adapter steps exactly like N single envs reset on done."""
     n, seed = 3, 11
     params = TetherParams(horizon_orbits=0.05)  # 33 steps: several episodes each
-    env = TetherSB3VecEnv(n, params=params, action_map=action_map)
+    env = adapter(n, params)
     env.seed(seed)
     obs = env.reset()
     singles = [TetherLibrationEnv(params=params) for _ in range(n)]
@@ -69,12 +73,11 @@ def test_adapter_rollout_equals_single_envs(action_map: str) -> None:
     rng = np.random.default_rng(0)
     terminations = truncations = 0
     for _ in range(120):
-        policy_actions = rng.uniform(-1, 1, size=(n, 1)).astype(np.float32)
-        policy_actions[0] = -1.0  # env 0 brakes hard and terminates now and then
-        obs, rewards, dones, infos = env.step(policy_actions)
-        env_actions = map_action(policy_actions, action_map, params, np.stack(single_obs))
+        actions = rng.uniform(-1, 1, size=(n, 1)).astype(np.float32)
+        actions[0] = -1.0  # env 0 brakes hard and terminates now and then
+        obs, rewards, dones, infos = env.step(actions)
         for i, single in enumerate(singles):
-            o, r, term, trunc, info = single.step(env_actions[i])
+            o, r, term, trunc, info = single.step(actions[i])
             assert rewards[i] == np.float32(r)
             assert dones[i] == (term or trunc)
             if term or trunc:
@@ -84,15 +87,15 @@ def test_adapter_rollout_equals_single_envs(action_map: str) -> None:
                 terminations += term
                 truncations += trunc
                 o, _ = single.reset()
+            else:
+                assert infos[i]["time"] == info["time"]
             single_obs[i] = o
             np.testing.assert_array_equal(obs[i], o)
-    assert truncations > 0
-    if action_map == "direct":  # under "symmetric" -1 is a gentle pull that cannot reach the stop in time
-        assert terminations > 0
+    assert truncations > 0 and terminations > 0
 
 
 def test_seeded_resets_repeat() -> None:
-    env = TetherSB3VecEnv(5)
+    env = adapter(5, TetherParams())
     env.seed(42)
     first = env.reset()
     env.seed(42)
@@ -101,10 +104,15 @@ def test_seeded_resets_repeat() -> None:
     assert not np.array_equal(env.reset(), first)
 
 
+def test_next_step_autoreset_is_refused() -> None:
+    with pytest.raises(ValueError, match="SAME_STEP"):
+        SB3VecEnvAdapter(TetherLibrationVectorEnv(2))
+
+
 def test_sb3_ppo_runs_on_the_adapter() -> None:
     from stable_baselines3 import PPO
 
-    env = TetherSB3VecEnv(4, params=SHORT)
+    env = adapter(4, SHORT)
     model = PPO("MlpPolicy", env, n_steps=16, batch_size=32, n_epochs=1, seed=0, device="cpu")
     model.learn(64)
     assert model.num_timesteps == 64

@@ -147,7 +147,7 @@ def test_strokes_end_at_target_at_rest(interval):
 
 
 def test_100_m_deployment_takes_the_cosh_time():
-    from baselines.reproduce import stroke_time
+    from baselines.reproduce.runs import stroke_time
 
     cosh = math.acosh(1.1) / (1.5 * PARAMS.orbit_rate)
     for interval in (10.0, 1.0):

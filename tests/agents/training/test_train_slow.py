@@ -12,9 +12,9 @@ from agents.config import default_config
 from agents.evaluation import evaluate_policy
 from agents.hybrid import YoYoFinisher
 from agents.policies import load_policy
-from agents.sb3_vec_env import SAFE_TENSION_SHARE
-from agents.train import train
+from agents.training import train
 from tether_env import TetherParams
+from tether_env.interface import AgentInterface
 
 
 class _IdleAgentHybrid:
@@ -22,7 +22,7 @@ class _IdleAgentHybrid:
     the episodes that start at or below its roll barrier."""
 
     def __init__(self, params: TetherParams) -> None:
-        self.finisher = YoYoFinisher(params, SAFE_TENSION_SHARE)
+        self.finisher = YoYoFinisher(AgentInterface(params))
 
     def predict(
         self, obs: np.ndarray, state: Any = None, episode_start: np.ndarray | None = None, deterministic: bool = True

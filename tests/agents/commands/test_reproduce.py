@@ -7,7 +7,7 @@ import json
 from agents.cli import main
 
 
-def test_reproduce_cli_writes_its_files(tmp_path, capsys):
+def test_reproduce_cli_writes_its_files(tmp_path, capsys):  # type: ignore[no-untyped-def]
     out = tmp_path / "rep"
     assert main(["reproduce", "--out", str(out), "--phases", "8", "--orbits", "1.5", "--no-fine"]) == 0
     for name in ("fig4.png", "fig5.png", "phase_sweep.png", "results.md", "results.json"):
@@ -24,6 +24,13 @@ def test_reproduce_cli_writes_its_files(tmp_path, capsys):
     assert "results.md" in capsys.readouterr().out
 
 
-def test_reproduce_cli_rejects_bad_numbers(tmp_path, capsys):
-    assert main(["reproduce", "--out", str(tmp_path), "--phases", "0"]) == 2
-    assert "--phases" in capsys.readouterr().err
+def test_reproduce_reports_progress_and_defaults(tmp_path, capsys):  # type: ignore[no-untyped-def]
+    import pytest
+
+    with pytest.raises(SystemExit):
+        main(["reproduce", "--help"])
+    assert "(default: 16)" in " ".join(capsys.readouterr().out.split())
+    out = tmp_path / "rep"
+    assert main(["reproduce", "--out", str(out), "--phases", "2", "--orbits", "0.3", "--no-fine"]) == 0
+    err = capsys.readouterr().err
+    assert "main batch" in err and "figures and report" in err

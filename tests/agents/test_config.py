@@ -26,6 +26,10 @@ def test_shipped_yaml_sets_every_field_and_validates() -> None:
     assert isinstance(config.reward_config(), RewardConfig)
 
 
+def test_defaults_are_the_shipped_run() -> None:
+    assert TrainConfig() == default_config()
+
+
 def test_every_field_has_a_docstring() -> None:
     tree = ast.parse(inspect.getsource(config_module.TrainConfig))
     body = tree.body[0].body  # type: ignore[attr-defined]
@@ -72,9 +76,10 @@ def test_replace_validates_again() -> None:
         ("batch_size: 100000\n", "batch_size (100000) exceeds the rollout size"),
         ("net_arch: 64\n", "net_arch must be a list"),
         ("net_arch: [64, 0]\n", "net_arch sizes must be >= 1"),
-        ("normalize_obs: maybe\n", "normalize_obs must be true or false"),
+        ("normalize_reward: maybe\n", "normalize_reward must be true or false"),
         ("scenario: moon\n", "unknown scenario 'moon'"),
-        ("action_map: reverse\n", "unknown action_map 'reverse'"),
+        ("base_policy: yoyo\n", "unknown base_policy 'yoyo'"),
+        ("action_map: target_length\n", "unknown config key(s) ['action_map']"),
         ("eval_seed: 0\n", "overlap the training seeds"),
         ("env: {bogus: 1}\n", "unknown env key(s) ['bogus']"),
         ("env: {control_interval: -1}\n", "env: control_interval must be > 0"),

@@ -16,10 +16,11 @@ import pytest
 from stable_baselines3.common.callbacks import BaseCallback
 
 from agents.config import TrainConfig
-from agents.train import policy_params_snapshot, train
+from agents.errors import UserError
+from agents.training.train import policy_params_snapshot, train
 
 TINY = TrainConfig(
-    total_timesteps=2048, n_envs=4, n_steps=128, batch_size=256, n_epochs=2, normalize_obs=True,
+    total_timesteps=2048, n_envs=4, n_steps=128, batch_size=256, n_epochs=2,
     eval_every=1024, eval_episodes=2, checkpoint_every=1024, env={"horizon_orbits": 0.3},
 )  # fmt: skip
 
@@ -135,12 +136,12 @@ def test_resume_refuses_config_changes(tmp_path: Path, smoke_run: Path) -> None:
     from agents.config import load_config
 
     config = load_config(smoke_run / "config.yaml").replace(learning_rate=1e-3, total_timesteps=8192)
-    with pytest.raises(ValueError, match=r"cannot change \['learning_rate'\]"):
+    with pytest.raises(UserError, match=r"cannot change \['learning_rate'\]"):
         train(config, tmp_path / "x", resume=smoke_run / "model", progress=False)
 
 
 def test_existing_run_directory_is_not_overwritten(smoke_run: Path) -> None:
-    with pytest.raises(ValueError, match="already holds a run"):
+    with pytest.raises(UserError, match="already holds a run"):
         train(TINY, smoke_run, progress=False)
 
 

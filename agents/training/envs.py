@@ -1,0 +1,73 @@
+"""The training env stack and the PPO model of a :class:`~agents.config.TrainConfig`.
+
+The stack, from the physics out: :class:`~tether_env.TetherLibrationVectorEnv` (``SAME_STEP``
+autoreset) -> the hybrid's :class:`~agents.hybrid.HandoverObjective` (``base_policy:
+yoyo_finish``) -> :class:`~tether_env.wrappers.VectorAgentInterface` (features in, target-length
+output out) -> :class:`~agents.sb3_adapter.SB3VecEnvAdapter` -> SB3's ``VecNormalize`` (rewards).
+"""
+
+from __future__ import annotations
+
+from gymnasium.vector import AutoresetMode, VectorEnv
+from stable_baselines3 import PPO
+from stable_baselines3.common.vec_env import VecEnv, VecNormalize
+
+from agents.config import TrainConfig
+from agents.hybrid import HandoverObjective
+from agents.sb3_adapter import SB3VecEnvAdapter
+from tether_env import TetherLibrationVectorEnv
+from tether_env.interface import AgentInterface
+from tether_env.wrappers import VectorAgentInterface
+
+
+def make_interface(config: TrainConfig) -> AgentInterface:
+    """The agent interface of a run (the target-length action and the phase features)."""
+    return AgentInterface(config.params())
+
+
+def make_training_env(config: TrainConfig) -> VecEnv:
+    """The batched SB3 env of the config (see the module docs)."""
+    interface = make_interface(config)
+    venv: VectorEnv = TetherLibrationVectorEnv(
+        config.n_envs,
+        params=config.params(),
+        scenario=config.scenario,
+        reward=config.reward_config(),
+        autoreset_mode=AutoresetMode.SAME_STEP,
+    )
+    if config.base_policy == "yoyo_finish":
+        venv = HandoverObjective(venv, interface, config.gamma, config.roll_cost, config.violation_penalty)
+    return wrap_normalization(SB3VecEnvAdapter(VectorAgentInterface(venv, interface)), config)
+
+
+def wrap_normalization(venv: VecEnv, config: TrainConfig) -> VecEnv:
+    """SB3's VecNormalize on the rewards as the config asks (or ``venv`` itself)."""
+    if not config.normalize_reward:
+        return venv
+    return VecNormalize(
+        venv, norm_obs=False, norm_reward=True, gamma=config.gamma, clip_obs=10.0, clip_reward=config.clip_reward
+    )
+
+
+def make_model(config: TrainConfig, env: VecEnv, tensorboard_log: str | None) -> PPO:
+    """A fresh PPO model with the config's hyperparameters, on the CPU."""
+    arch = list(config.net_arch)
+    return PPO(
+        "MlpPolicy",
+        env,
+        learning_rate=config.learning_rate,
+        n_steps=config.n_steps,
+        batch_size=config.batch_size,
+        n_epochs=config.n_epochs,
+        gamma=config.gamma,
+        gae_lambda=config.gae_lambda,
+        clip_range=config.clip_range,
+        ent_coef=config.ent_coef,
+        vf_coef=config.vf_coef,
+        max_grad_norm=config.max_grad_norm,
+        policy_kwargs={"net_arch": {"pi": arch, "vf": arch}, "log_std_init": config.log_std_init},
+        tensorboard_log=tensorboard_log,
+        seed=config.seed,
+        device="cpu",
+        verbose=0,
+    )

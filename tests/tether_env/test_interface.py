@@ -1,0 +1,96 @@
+"""The agent interface: the target-length command, the deployment cap and the phase features."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from tether_env import TetherLibrationVectorEnv, TetherParams
+from tether_env.dynamics import STATE_FIELDS, linear_mode_state, tension_per_mass
+from tether_env.interface import FEATURE_COUNT, AgentInterface
+
+PARAMS = TetherParams()
+OMEGA = PARAMS.orbit_rate
+INTERFACE = AgentInterface(PARAMS)
+
+
+def _obs_of(states: np.ndarray) -> np.ndarray:
+    env = TetherLibrationVectorEnv(num_envs=len(states))
+    obs, _ = env.reset(options={"initial_state": {n: states[:, i] for i, n in enumerate(STATE_FIELDS)}})
+    return obs
+
+
+def test_cap_is_a_share_of_the_static_tension() -> None:
+    # At rest the cap is 0.75 * 3 omega^2 L / (2.25 omega^2 L) = 1: no cap.
+    rest = linear_mode_state(0.0, 0.0, 0.0, 0.0, 1000.0, OMEGA).reshape(1, 6)
+    # A pitch rate against the orbit lowers the static tension.
+    low = linear_mode_state(0.0, 0.0, 0.3, -math.pi / 2, 1000.0, OMEGA).reshape(1, 6)
+    low[0, 1] = -0.4 * OMEGA
+    states = np.concatenate([rest, low])
+    cap = INTERFACE.deployment_cap(_obs_of(states))
+    assert cap[0] == pytest.approx(1.0)
+    static = tension_per_mass(*[states[1, i] for i in range(5)], 0.0, OMEGA)
+    assert 0.0 <= cap[1] < 1.0
+    assert cap[1] * PARAMS.deploy_accel_gain * states[1, 4] == pytest.approx(0.75 * static, rel=1e-5)
+
+
+def test_command_is_the_pd_law_in_env_units() -> None:
+    states = np.array([[0.0, 0.0, 0.0, 0.0, 950.0, 0.1], [0.0, 0.0, 0.0, 0.0, 1050.0, 0.0]])
+    obs = _obs_of(states)
+    u = np.array([[0.25], [0.0]])
+    command = INTERFACE.command(u, obs)
+    w = INTERFACE.tracking_rate
+    deploy = w * w * (1050.0 - 950.0) - 2 * w * 0.1  # > 0: a share of c omega^2 L
+    retract = w * w * (1000.0 - 1050.0)  # < 0: a share of the brake
+    assert command[0, 0] == pytest.approx(deploy / (PARAMS.deploy_accel_gain * 950.0), rel=1e-6)
+    assert command[1, 0] == pytest.approx(retract / PARAMS.brake_accel_limit, rel=1e-6)
+    assert command.shape == u.shape
+
+
+def test_target_length_command_tracks_the_asked_length() -> None:
+    env = TetherLibrationVectorEnv(num_envs=3)
+    lengths = [1000.0, 1000.0, 900.0]
+    at_rest = {name: [0.0] * 3 for name in STATE_FIELDS} | {"length": lengths}
+    obs, _ = env.reset(options={"initial_state": at_rest})
+    # At the nominal length and at rest, u = 0 asks for nothing.
+    zero = INTERFACE.command(np.zeros((3, 1)), obs)
+    assert zero[0, 0] == 0.0 and zero[1, 0] == 0.0
+    # Holding u: the length settles on L_nom + u * range without overshooting past it, and
+    # never more than the deployment cap is asked.
+    u = np.array([[0.5], [-0.5], [0.0]])
+    targets = PARAMS.nominal_length + u[:, 0] * INTERFACE.target_range
+    start = env.state.length.copy()
+    for _ in range(400):
+        command = INTERFACE.command(u, obs)
+        assert np.all(command <= INTERFACE.deployment_cap(obs).reshape(-1, 1) + 1e-12)
+        obs, _, terminated, _, _ = env.step(command)
+        assert not terminated.any()
+        assert np.all((env.state.length - targets) * np.sign(start - targets) >= -0.5)
+    assert env.state.length == pytest.approx(targets, abs=1.0)
+
+
+def test_phase_features_read_phase_and_amplitude() -> None:
+    roll_phase, pitch_phase = 1.1, -2.0
+    state = linear_mode_state(0.2, roll_phase, 0.01, pitch_phase, 1100.0, OMEGA).reshape(1, 6)
+    obs = _obs_of(state)
+    feats = INTERFACE.features(obs)
+    assert feats.shape == (1, FEATURE_COUNT)
+    assert np.array_equal(feats[:, :6], obs)
+    # On the linear mode phi = A cos(psi), phi_dot = -2 omega A sin(psi): (cos psi, -sin psi).
+    assert feats[0, 6:8] == pytest.approx([math.cos(roll_phase), -math.sin(roll_phase)], abs=1e-5)
+    assert feats[0, 8] == pytest.approx(1.0, abs=1e-5)  # 0.2 rad -> 1
+    assert feats[0, 9:11] == pytest.approx([math.cos(pitch_phase), -math.sin(pitch_phase)], abs=1e-4)
+    assert feats[0, 11] == pytest.approx(0.0, abs=1e-4)  # the capture bound -> 0
+    assert feats[0, 12] == pytest.approx(1.0, abs=1e-5)  # 100 m -> 1
+    assert INTERFACE.feature_space.contains(feats[0])
+    assert np.array_equal(INTERFACE.features(obs[0]), feats[0])
+
+
+@pytest.mark.parametrize(
+    ("field", "value"), [("target_range", 0.0), ("tracking_rate", math.nan), ("cap_share", 1.5), ("cap_share", 0.0)]
+)
+def test_bad_settings_are_refused(field: str, value: float) -> None:
+    with pytest.raises(ValueError, match=field):
+        AgentInterface(PARAMS, **{field: value})
