@@ -58,7 +58,8 @@ def plot_trajectories(results: Mapping[str, EvaluationResult], path: Path, title
         ax.grid(alpha=0.3)
     axes[3].axhline(0.0, color="k", lw=0.6)
     axes[-1].set_xlabel("time (orbits)")
-    axes[0].legend(loc="upper right")
+    # Above the plots, where no curve runs.
+    axes[0].legend(loc="lower left", bbox_to_anchor=(0.0, 1.0), ncol=max(1, len(results)), frameon=False)
     first = next(iter(results.values()), None)
     if title is None and first is not None:
         state = first.episodes[0].initial_state if first.episodes else None
@@ -70,7 +71,7 @@ def plot_trajectories(results: Mapping[str, EvaluationResult], path: Path, title
                 f"length {state['length']:.0f} m"
             )
     if title:
-        axes[0].set_title(title, fontsize=10)
+        axes[0].set_title(title, fontsize=10, pad=24)  # room for the legend below it
     return _save(fig, path)
 
 

@@ -34,8 +34,10 @@ import numpy as np  # noqa: E402
 
 import tether_env  # noqa: E402, F401  (registers TetherLibration-v0)
 from tether_env.dynamics import (  # noqa: E402
-    _integrate_batch,
+    IntegratorParams,
+    StepResult,
     integrate,
+    integrate_batch,
     libration_accelerations,
     linear_mode_state,
     tension_per_mass,
@@ -205,9 +207,10 @@ class IntegratorCase:
         self.substeps = params.substeps_per_step
         self.dt = params.control_interval / self.substeps
         self.active = np.ones(n, dtype=np.bool_)
-        self.min_tension = np.zeros(n)
-        self.event = np.zeros(n, dtype=np.int8)
-        self.elapsed = np.zeros(n)
+        self.out = StepResult(np.zeros(n), np.zeros(n, dtype=np.int8), np.zeros(n))
+        self.kernel_params = IntegratorParams(
+            self.omega, self.substeps, self.dt, params.min_length, params.max_length, params.angle_limit, 0.0
+        )
         self.state = self.initial.copy()
         self.events_seen = 0
 
@@ -215,13 +218,8 @@ class IntegratorCase:
         self.state[:] = self.initial
 
     def kernel(self) -> None:
-        p = self.params
-        _integrate_batch(
-            self.state, self.gain, self.offset, self.omega, self.substeps, self.dt,
-            p.min_length, p.max_length, p.angle_limit, 0.0,
-            self.active, self.min_tension, self.event, self.elapsed,
-        )  # fmt: skip
-        self.events_seen += int(np.count_nonzero(self.event))
+        integrate_batch(self.state, self.gain, self.offset, self.active, self.kernel_params, self.out)
+        self.events_seen += int(np.count_nonzero(self.out.event))
 
     def public(self) -> None:
         p = self.params

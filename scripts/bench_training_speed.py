@@ -4,7 +4,7 @@ Both run Stable-Baselines3's PPO with the hyperparameters of the shipped config
 (agents/configs/ppo_default.yaml, or --config), the same number of parallel
 envs, the same VecNormalize wrapping and the same torch thread count:
 
-* ours: the batched env through ``TetherSB3VecEnv`` (all sub-envs in one compiled call);
+* ours: the batched env stack of ``agents.training.make_training_env`` (all sub-envs in one compiled call);
 * Pendulum-v1: ``DummyVecEnv`` of ``gym.make("Pendulum-v1")`` (with SB3's Monitor), the
   standard way to train on it.
 
@@ -28,7 +28,7 @@ from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv
 
 from agents.config import TrainConfig, default_config, load_config
-from agents.train import make_model, make_training_env, wrap_normalization
+from agents.training import make_model, make_training_env, wrap_normalization
 
 
 def pendulum_env(config: TrainConfig) -> VecEnv:

@@ -22,7 +22,7 @@ from tether_env.params import (
 from tether_env.spaces import observation_to_state
 from tether_env.vector_env import TetherLibrationVectorEnv
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
 ENV_ID = "TetherLibration-v0"
 

@@ -10,6 +10,7 @@ import numpy as np
 import numpy.typing as npt
 
 from tether_env.dynamics import TetherState, tension_per_mass
+from tether_env.jit import specialize
 from tether_env.params import RewardConfig, Scenario, TetherParams
 from tether_env.spaces import action_space, check_action, observation_space
 from tether_env.task import (
@@ -157,6 +158,8 @@ class TetherLibrationEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32
         self._buf = step_buffers(1)
         self._active = np.ones(1, dtype=np.bool_)
         self._state = np.zeros((1, 6))
+        self._step_kernel = specialize(step_batch, self._state, np.zeros(1), self._active, self._kernel, self._buf)
+        self._observe_kernel = specialize(observe_batch, self._state, self._active, self._kernel, self._buf)
         self._state[0, 4] = self.params.nominal_length
         self._steps = 0
         self._time = 0.0
@@ -181,7 +184,7 @@ class TetherLibrationEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32
         self._time = 0.0
         self._needs_reset = False
         b = self._buf
-        observe_batch(self._state, self._active, self._kernel, b)
+        self._observe_kernel(self._state, self._active, self._kernel, b)
         b.integration.min_tension[0] = self._tension_at_rest()
         b.length_accel[0] = 0.0
         b.integration.event[0] = 0
@@ -194,7 +197,7 @@ class TetherLibrationEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32
             raise RuntimeError("call reset() before step() (and after an episode ends)")
         act = check_action(action)
         b = self._buf
-        step_batch(self._state, act, self._active, self._kernel, b)
+        self._step_kernel(self._state, act, self._active, self._kernel, b)
         self._steps += 1
         event = int(b.integration.event[0])
         self._time += float(b.integration.elapsed[0]) if event else self.params.control_interval

@@ -27,4 +27,18 @@ except ImportError:  # pragma: no cover - exercised only without numba
         return func
 
 
-__all__ = ["HAVE_NUMBA", "jitable", "njit"]
+def specialize(kernel: Any, *args: Any) -> Any:
+    """The compiled entry point of numba ``kernel`` for the types of ``args`` (compiled if needed).
+
+    Calling it skips numba's per-call type dispatch, which costs several microseconds for
+    NamedTuple arguments (a third of a single env's step); the caller must keep passing
+    arguments of exactly these types (C-contiguous arrays of the same dtypes and ranks).
+    """
+    if not HAVE_NUMBA:
+        return kernel
+    signature = tuple(numba.typeof(a) for a in args)
+    kernel.compile(signature)
+    return kernel.overloads[signature].entry_point
+
+
+__all__ = ["HAVE_NUMBA", "jitable", "njit", "specialize"]

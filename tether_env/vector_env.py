@@ -11,6 +11,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from tether_env.dynamics import EVENT_NAMES, TetherState, tension_per_mass
+from tether_env.jit import specialize
 from tether_env.params import RewardConfig, Scenario, TetherParams
 from tether_env.spaces import action_space, check_action, observation_space
 from tether_env.task import (
@@ -94,6 +95,9 @@ class TetherLibrationVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np
         self._kernel = kernel_params(self.params, self.reward_config)
         self._buf = step_buffers(n)
         self._state = np.zeros((n, 6))
+        mask = np.ones(n, dtype=np.bool_)
+        self._step_kernel = specialize(step_batch, self._state, np.zeros(n), mask, self._kernel, self._buf)
+        self._observe_kernel = specialize(observe_batch, self._state, mask, self._kernel, self._buf)
         self._state[:, 4] = self.params.nominal_length
         self._steps = np.zeros(n, dtype=np.int64)
         self._time = np.zeros(n)
@@ -148,7 +152,7 @@ class TetherLibrationVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np
         b = self._buf
         resetting = self._prev_done.copy()
         stepping = ~resetting
-        step_batch(self._state, act, stepping, self._kernel, b)
+        self._step_kernel(self._state, act, stepping, self._kernel, b)
         self._steps[stepping] += 1
         terminated = (b.integration.event != 0) & stepping
         elapsed = b.integration.elapsed[stepping]
@@ -226,7 +230,8 @@ class TetherLibrationVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np
 
     def _observe(self, mask: npt.NDArray[np.bool_]) -> None:
         b = self._buf
-        observe_batch(self._state, mask, self._kernel, b)
+        mask = np.ascontiguousarray(mask, dtype=np.bool_)  # the specialized kernel takes C-contiguous arrays
+        self._observe_kernel(self._state, mask, self._kernel, b)
         s = self._state[mask]
         b.integration.min_tension[mask] = tension_per_mass(
             s[:, 0], s[:, 1], s[:, 2], s[:, 3], s[:, 4], 0.0, self.params.orbit_rate
