@@ -1,0 +1,80 @@
+"""The minimum-time solution as a policy: re-solved from the current state every ``replan_every_s``."""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from baselines.optimal.options import OptimalParams
+from baselines.optimal.solver import OptimalSolution, solve_min_time
+from tether_env import TetherParams, observation_to_state
+
+
+class MPCPolicy:
+    """Model-predictive control with the minimum-time capture problem, for one env.
+
+    ``predict(obs, state=None, episode_start=None, deterministic=True)`` (SB3's
+    interface, a single observation (6,) or a batch of one (1, 6)) re-solves
+    from the observed state every ``replan_every_s`` seconds of episode time
+    (and at an episode start), and acts from the latest plan in between; after
+    the plan's last action, or when no solve succeeded, it holds (action 0).
+    The observation is float32, so the state it solves from is rounded to
+    about 1e-7 of each scale; the replanning corrects that.  ``decision_times_s``
+    records the wall-clock cost of every re-solve.
+    """
+
+    def __init__(
+        self,
+        params: TetherParams | None = None,
+        options: OptimalParams | None = None,
+        replan_every_s: float = 1800.0,
+    ) -> None:
+        self.params = params if params is not None else TetherParams()
+        self.options = options if options is not None else OptimalParams()
+        if not replan_every_s >= self.params.control_interval:
+            raise ValueError(f"replan_every_s must be at least one control interval, got {replan_every_s!r}")
+        self.replan_steps = int(round(replan_every_s / self.params.control_interval))
+        self.plan = np.zeros(0)
+        self.step = 0
+        self.plan_start = 0
+        self.decision_times_s: list[float] = []
+        self.solutions: list[OptimalSolution] = []
+
+    def predict(
+        self,
+        observation: npt.ArrayLike,
+        state: Any = None,
+        episode_start: npt.ArrayLike | None = None,
+        deterministic: bool = True,
+    ) -> tuple[npt.NDArray[np.float32], Any]:
+        obs = np.asarray(observation, dtype=np.float64)
+        single = obs.shape == (6,)
+        if obs.reshape(-1, 6).shape[0] != 1:
+            raise ValueError(f"MPCPolicy acts on one env: observation must have shape (6,) or (1, 6), got {obs.shape}")
+        if episode_start is not None and bool(np.asarray(episode_start).reshape(-1)[0]):
+            self.step = 0
+            self.plan = np.zeros(0)
+            self.plan_start = 0
+        if self.step == 0 or self.step - self.plan_start >= self.replan_steps:
+            self._replan(obs.reshape(6))
+        offset = self.step - self.plan_start
+        action = float(self.plan[offset]) if offset < self.plan.size else 0.0
+        self.step += 1
+        out = np.array([action], dtype=np.float32)
+        return (out if single else out.reshape(1, 1)), state
+
+    def _replan(self, obs: npt.NDArray[np.float64]) -> None:
+        physical = np.asarray(observation_to_state(obs, self.params), dtype=np.float64)
+        started = time.perf_counter()
+        solution = solve_min_time(physical, self.params, options=self.options)
+        self.decision_times_s.append(time.perf_counter() - started)
+        self.solutions.append(solution)
+        if solution.success:
+            self.plan = solution.actions
+            self.plan_start = self.step
+        elif self.step - self.plan_start >= self.plan.size:
+            self.plan = np.zeros(0)
+            self.plan_start = self.step
