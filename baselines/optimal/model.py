@@ -82,7 +82,9 @@ def tension_unit(params: TetherParams) -> float:
     return params.orbit_rate**2 * params.nominal_length
 
 
-def _rk4_substep(ca: Any, x: list[Any], deploy: Any, brake: Any, consts: tuple[float, float, float, float]) -> list[Any]:
+def _rk4_substep(
+    ca: Any, x: list[Any], deploy: Any, brake: Any, consts: tuple[float, float, float, float]
+) -> list[Any]:
     """One RK4 substep of Eqs. (1)-(2) with Lddot = deploy * g * L - brake * B, as the env's kernel."""
     omega, gain, brake_limit, dt = consts
 
@@ -96,9 +98,7 @@ def _rk4_substep(ca: Any, x: list[Any], deploy: Any, brake: Any, consts: tuple[f
     k2 = rates([xi + 0.5 * dt * ki for xi, ki in zip(x, k1, strict=True)])
     k3 = rates([xi + 0.5 * dt * ki for xi, ki in zip(x, k2, strict=True)])
     k4 = rates([xi + dt * ki for xi, ki in zip(x, k3, strict=True)])
-    return [
-        xi + dt / 6.0 * (a + 2.0 * b + 2.0 * c + d) for xi, a, b, c, d in zip(x, k1, k2, k3, k4, strict=True)
-    ]
+    return [xi + dt / 6.0 * (a + 2.0 * b + 2.0 * c + d) for xi, a, b, c, d in zip(x, k1, k2, k3, k4, strict=True)]
 
 
 def interval_function(params: TetherParams, steps: int, substeps: int | None = None) -> Any:

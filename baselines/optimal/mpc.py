@@ -36,7 +36,7 @@ class MPCPolicy:
         self.options = options if options is not None else OptimalParams()
         if not replan_every_s >= self.params.control_interval:
             raise ValueError(f"replan_every_s must be at least one control interval, got {replan_every_s!r}")
-        self.replan_steps = int(round(replan_every_s / self.params.control_interval))
+        self.replan_steps = round(replan_every_s / self.params.control_interval)
         self.plan = np.zeros(0)
         self.step = 0
         self.plan_start = 0

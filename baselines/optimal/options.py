@@ -61,10 +61,11 @@ class OptimalParams:
     (scaled units; 1e-8 of a 100-m length unit is 1 um)."""
     max_searches: int = 14
     """Most solves in the search over the capture node."""
-    jit: bool = True
-    """Compile the NLP's functions to C with the system compiler (about ten
-    times faster evaluations; compiled once per problem size and process).
-    Without a C compiler set it to False."""
+    jit: bool = False
+    """Compile the NLP's functions to C with the system compiler (CasADi's
+    ``shell`` compiler).  Off by default: measured, it made the interval's
+    derivatives only about 2x faster and took 35-200 s to compile per
+    problem size, and the search builds one size per capture node."""
     threads: int = 1
     """Threads for the mapped interval function (CasADi ``map(..., 'thread', n)``)."""
 

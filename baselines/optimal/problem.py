@@ -190,7 +190,10 @@ class CaptureProblem:
     def solve(
         self, z0: npt.NDArray[np.float64], z_guess: npt.NDArray[np.float64], u_guess: npt.NDArray[np.float64]
     ) -> SolveResult:
-        """Best capture margin at the capture node from ``z0``, warm-started from ``z_guess`` (6, N + 1), ``u_guess`` (2, N)."""
+        """Best capture margin at the capture node from ``z0``.
+
+        Warm-started from ``z_guess`` (6, N + 1) scaled states and ``u_guess`` (2, N) shares.
+        """
         capture_node = self.capture_node
         if z_guess.shape != (6, self.n_intervals + 1) or u_guess.shape != (2, self.n_intervals):
             raise ValueError(f"warm start must have shapes (6, {self.n_intervals + 1}) and (2, {self.n_intervals})")
@@ -208,9 +211,7 @@ class CaptureProblem:
         stats = self.solver.stats()
         x = np.asarray(out["x"]).ravel()
         g = np.asarray(out["g"]).ravel()
-        violation = float(
-            max(np.max(np.maximum(b["lbg"] - g, 0.0)), np.max(np.maximum(g - b["ubg"], 0.0)), 0.0)
-        )
+        violation = float(max(np.max(np.maximum(b["lbg"] - g, 0.0)), np.max(np.maximum(g - b["ubg"], 0.0)), 0.0))
         z, u, s = self.split(x)
         status = str(stats.get("return_status", "unknown"))
         converged = status in ("Solve_Succeeded", "Solved_To_Acceptable_Level")

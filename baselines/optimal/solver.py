@@ -53,6 +53,7 @@ class OptimalSolution:
     status: str
     """``"optimal"`` (search closed to one decision interval), ``"search_incomplete"`` (time or
     solve budget ran out with a feasible capture found), ``"not_captured_in_horizon"``,
+    ``"infeasible"`` (IPOPT finds the limits themselves cannot be kept from this state),
     ``"time_limit"`` (no feasible capture found before the time limit) or ``"solver_failed"``."""
     success: bool
     """A feasible capture was found (the actions below reach it in the solver's model)."""
@@ -218,6 +219,11 @@ class _Search:
             res = self._solve(node, self._guess_for(node, lo, hi, policy))
             if res.feasible:
                 hi = node
+            elif res.status == "Infeasible_Problem_Detected":
+                # The slack absorbs any capture shortfall, so this is the start itself (a stop or the tension
+                # cannot be kept from it): no capture node can help.
+                self.status = "infeasible"
+                return None
             else:
                 lo = node
                 if hi is None and node >= self.top:

@@ -1,0 +1,120 @@
+"""The minimum-time capture reference (issue 11) on a small case, judged by the env.
+
+Small case: a 0.015-rad roll, no pitch, at rest at 1,000 m, 2-minute decision intervals,
+half an orbit of horizon (one search is about 10 s here).
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+
+import numpy as np
+import pytest
+
+pytest.importorskip("casadi")
+
+from baselines import YoYoPolicy, ZeroPolicy
+from baselines.optimal import OptimalParams, replay, rollout, solve_min_time
+from baselines.optimal.model import StateScale, env_action, import_casadi, interval_function
+from tether_env import TetherLibrationEnv, TetherParams
+from tether_env.dynamics import STATE_FIELDS, linear_mode_state
+
+PARAMS = TetherParams()
+OPTIONS = OptimalParams(decision_steps=12, horizon_orbits=0.5, hold_orbits=0.05, jit=False)
+STATE = linear_mode_state(0.015, 0.5, 0.0, 0.0, 1000.0, PARAMS.orbit_rate)
+#: Replay against the solver's node states, in units of the observation scales (0.2 rad, the 0.2-rad
+#: libration's rates, 100 m, 1 m/s): 1e-3 is 0.2 mrad, 10 cm, 1 mm/s.
+REPLAY_TOLERANCE = 1e-3
+
+
+@pytest.fixture(scope="module")
+def solved():
+    solution = solve_min_time(STATE, PARAMS, options=OPTIONS)
+    return solution, replay(solution, STATE, PARAMS)
+
+
+def test_interval_function_is_the_env_step():
+    """With the env's 1-s substeps the CasADi interval equals the env's own RK4 to round-off."""
+    scale = StateScale.of(PARAMS)
+    interval = interval_function(PARAMS, 2)
+    state = np.array([0.05, 1e-5, 0.15, -2e-4, 980.0, 0.3])
+    env = TetherLibrationEnv(params=PARAMS)
+    env.reset(options={"initial_state": dict(zip(STATE_FIELDS, state, strict=True))})
+    z = scale.to_scaled(state)
+    for action in (1.0, -0.05, 0.4, 0.0):
+        z = np.asarray(interval(z, [max(action, 0.0), max(-action, 0.0)])[0]).ravel()
+        for _ in range(2):
+            env.step(np.array([action]))
+        np.testing.assert_allclose(scale.to_scaled(np.asarray(env.state)), z, atol=1e-12)
+
+
+def test_env_action_inverts_the_shares():
+    assert env_action(0.7, 0.0, 1000.0, PARAMS) == pytest.approx(0.7)
+    assert env_action(0.0, 0.3, 1000.0, PARAMS) == pytest.approx(-0.3)
+
+
+def test_optimum_is_no_later_than_the_scripted_policies(solved):
+    solution, run = solved
+    assert solution.success and solution.status == "optimal"
+    assert run.termination_reason == "" and run.min_tension > 0.0
+    assert run.capture_step is not None and run.capture_step <= solution.capture_step
+    for policy in (YoYoPolicy(PARAMS), ZeroPolicy(PARAMS)):
+        theirs = rollout(STATE, PARAMS, policy=policy)
+        if theirs.capture_step is not None:
+            assert run.capture_step <= theirs.capture_step
+    # The yo-yo law does capture this state, so the comparison above was made.
+    assert rollout(STATE, PARAMS, policy=YoYoPolicy(PARAMS)).capture_step is not None
+
+
+def test_replay_reproduces_the_solver_trajectory(solved):
+    solution, run = solved
+    k = solution.decision_steps
+    scale = StateScale.of(PARAMS)
+    nodes = run.states[: solution.capture_step + 1 : k]
+    error = np.abs(scale.to_scaled(nodes) - scale.to_scaled(solution.node_states))
+    assert error.max() <= REPLAY_TOLERANCE
+    # After the capture step the env holds (action 0) and the capture bounds hold to the horizon.
+    assert run.states.shape[0] == PARAMS.max_episode_steps + 1
+    assert run.captured[solution.capture_step :].all()
+
+
+def test_infeasible_start_gives_a_clear_status_quickly():
+    """Reeling in at 5 m/s one metre above the lower stop: the brake cannot stop it in time."""
+    started = time.perf_counter()
+    solution = solve_min_time([0.0, 0.0, 0.0, 0.0, 501.0, -5.0], PARAMS, options=OPTIONS)
+    assert not solution.success
+    assert solution.status == "infeasible"
+    assert solution.actions.size == 0
+    assert time.perf_counter() - started < OPTIONS.max_total_time_s
+
+
+def test_time_limit_stops_a_solve():
+    options = OptimalParams(
+        decision_steps=12, horizon_orbits=0.5, hold_orbits=0.05, jit=False, max_solve_time_s=0.2, max_total_time_s=0.5
+    )
+    solution = solve_min_time(linear_mode_state(0.1, 0.0, 0.0, 0.0, 1000.0, PARAMS.orbit_rate), PARAMS, options=options)
+    assert all(r["solve_time_s"] < 5.0 for r in solution.solves)
+    assert len(solution.solves) <= 2
+    assert solution.status in ("time_limit", "search_incomplete", "not_captured_in_horizon", "solver_failed")
+
+
+@pytest.mark.parametrize(
+    "kwargs", [{"decision_steps": 0}, {"terminal_margin": 1.0}, {"max_solve_time_s": -1.0}, {"jit": 1}]
+)
+def test_bad_options_are_one_value_error(kwargs):
+    with pytest.raises(ValueError, match="OptimalParams"):
+        OptimalParams(**kwargs)
+
+
+def test_bad_state_is_one_value_error():
+    with pytest.raises(ValueError, match="initial_state"):
+        solve_min_time([0.0, 1.0], PARAMS, options=OPTIONS)
+    with pytest.raises(ValueError, match="initial_state"):
+        solve_min_time({"theta": 0.0}, PARAMS, options=OPTIONS)
+
+
+def test_missing_casadi_names_the_extra(monkeypatch):
+    monkeypatch.setitem(sys.modules, "casadi", None)
+    with pytest.raises(ImportError, match=r"tether-rl\[optimal\]"):
+        import_casadi()
