@@ -1,0 +1,122 @@
+#!/usr/bin/env python
+"""Speed of the elastic integrator against the rigid one, per simulated second (issue 12).
+
+Both integrate the same N = 1,000 librating paper-scenario systems (the elastic ones in static axial
+equilibrium) over 10-s control intervals with the same mix of reel commands, at the env's settings
+(1-s substeps; the elastic split checks the tension at 40 nodes per axial period).  Trials of each
+are interleaved in one process on one core; the medians and their ratio are printed.
+Target: elastic <= 5x rigid.  A run with the reel slew limit on is shown too.
+
+Run: ``python scripts/bench_elastic_speed.py`` (about 20 s; ``--trials 5`` for a quicker run).
+"""
+
+from __future__ import annotations
+
+import os
+
+for _var in ("NUMBA_NUM_THREADS", "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import argparse  # noqa: E402
+import math  # noqa: E402
+import statistics  # noqa: E402
+import time  # noqa: E402
+from collections.abc import Callable  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+from tether_env.dynamics import IntegratorParams, StepResult, integrate_batch, linear_mode_state  # noqa: E402
+from tether_env.elastic import ElasticParams, elastic_state_from_rigid, reel_law_from_action  # noqa: E402
+from tether_env.elastic_integrator import env_integrator_params, integrate_split_batch  # noqa: E402
+from tether_env.params import TetherParams  # noqa: E402
+from tether_env.stretch_limits import stretch_safe_limits  # noqa: E402
+
+TARGET_RATIO = 5.0
+INTERVALS = 5  # control intervals per timed block
+
+
+def systems(n: int, params: TetherParams, elastic: ElasticParams) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(rigid (n, 6), elastic (n, 8)) starts and gentle actions that keep both taut and inside the stops."""
+    rng = np.random.default_rng(0)
+    rigid = linear_mode_state(
+        rng.uniform(0, 0.2, n), rng.uniform(0, 2 * math.pi, n),
+        rng.uniform(0, 0.1, n), rng.uniform(0, 2 * math.pi, n), rng.uniform(900, 1100, n), params.orbit_rate,
+    )  # fmt: skip
+    return (
+        rigid,
+        elastic_state_from_rigid(rigid, params.orbit_rate, elastic.axial_stiffness),
+        rng.uniform(-0.01, 0.5, n),
+    )
+
+
+def timer(run: Callable[[], None], n: int, seconds: float) -> Callable[[], float]:
+    def trial() -> float:
+        start = time.perf_counter_ns()
+        run()
+        return (time.perf_counter_ns() - start) / (n * seconds)
+
+    return trial
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--n", type=int, default=1000)
+    parser.add_argument("--trials", type=int, default=15)
+    args = parser.parse_args()
+    if hasattr(os, "sched_setaffinity"):
+        os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[-1]})
+    params, elastic = TetherParams(), ElasticParams()
+    n = args.n
+    rigid0, elastic0, action = systems(n, params, elastic)
+    gain, offset = reel_law_from_action(action, params.deploy_accel_gain, params.brake_accel_limit)
+    active = np.ones(n, dtype=np.bool_)
+    out = StepResult(np.zeros(n), np.zeros(n, dtype=np.int8), np.zeros(n))
+    rigid_p = IntegratorParams(
+        params.orbit_rate, params.substeps_per_step, params.control_interval / params.substeps_per_step,
+        params.min_length, params.max_length, params.angle_limit, 0.0,
+    )  # fmt: skip
+    jerk = stretch_safe_limits(elastic, params.orbit_rate, 1000.0, params.deploy_accel_coeff).max_jerk
+    split_p = env_integrator_params(params, elastic)
+    slew_p = env_integrator_params(params, elastic, max_jerk=jerk)
+
+    def rigid_run() -> None:
+        s = rigid0.copy()
+        for _ in range(INTERVALS):
+            integrate_batch(s, gain, offset, active, rigid_p, out)
+
+    def elastic_run(p: object) -> Callable[[], None]:
+        def run() -> None:
+            s = elastic0.copy()
+            reel_accel = np.zeros(n)
+            for _ in range(INTERVALS):
+                integrate_split_batch(s, gain, offset, reel_accel, active, p, out)
+                if out.event.any():
+                    raise RuntimeError("a system ended inside a timed block")
+
+        return run
+
+    seconds = INTERVALS * params.control_interval
+    methods = {
+        "rigid": timer(rigid_run, n, seconds),
+        "elastic": timer(elastic_run(split_p), n, seconds),
+        "elastic, slew on": timer(elastic_run(slew_p), n, seconds),
+    }
+    for trial in methods.values():  # compile / load the cache
+        trial()
+    samples: dict[str, list[float]] = {name: [] for name in methods}
+    names = list(methods)
+    for t in range(args.trials):
+        for name in names[t % len(names) :] + names[: t % len(names)]:
+            samples[name].append(methods[name]())
+    median = {name: statistics.median(v) for name, v in samples.items()}
+    print(f"N = {n}, {args.trials} interleaved trials of {INTERVALS} control intervals (10 s each), one core")
+    print("| integrator | ns per system per simulated second | ratio to rigid |")
+    print("|---|---|---|")
+    for name in names:
+        print(f"| {name} | {median[name]:.0f} | {median[name] / median['rigid']:.2f} |")
+    ratio = median["elastic"] / median["rigid"]
+    print(f"elastic / rigid = {ratio:.2f} (target <= {TARGET_RATIO}): {'met' if ratio <= TARGET_RATIO else 'NOT met'}")
+
+
+if __name__ == "__main__":
+    main()
