@@ -127,27 +127,31 @@ def test_equilibrium_start_carries_the_eq3_tension_at_rest() -> None:
 def test_equilibrium_start_does_not_ring() -> None:
     """From the equilibrium start with a fixed reel, the stretch follows its quasi-static value.
 
-    The forcing changes at libration frequencies (about 2 omega), 1,300 times below the axial
-    rate, so the ringing it leaves is of order (2 omega / w)^2 ~ 1e-6 of the stretch; we allow
-    1e-3 of it.  A start 0.5 mm off equilibrium rings by 0.5 mm (a third of the stretch), which
-    the same check rejects.
+    The start is static (xdot = 0) while the quasi-static stretch x_qs = l F / (k/l - F) drifts
+    as the libration changes F (by tens of percent at the pitch frequency).  That mismatch rings
+    with amplitude |x_qs'| / w, and the damper makes the stretch lag by 2 zeta |x_qs'| / w: the
+    deviation stays below (1 + 2 zeta) max|x_qs'| / w, and we allow twice that.  A start 0.5 mm
+    off equilibrium rings by 0.5 mm (a third of the stretch), which the same check rejects.
     """
     elastic = ElasticParams()
     start = elastic_state_from_rigid(librating(), OMEGA, elastic.axial_stiffness)
+    rate = float(elastic.axial_rate(1000.0))
 
-    def ringing(state0: np.ndarray) -> float:
+    def deviation_and_bound(state0: np.ndarray) -> tuple[float, float]:
         (states,) = trajectory(elastic, state0, [(0.0, 0.0, 5000)])  # 100 s
         s = ElasticTetherState.from_array(states)
         # Quasi-static stretch: (k/l) x = (l + x) F with F the bracket of Eq. (3).
         bracket = tension_per_mass(s.theta, s.theta_dot, s.phi, s.phi_dot, 1.0, 0.0, OMEGA)
         quasi_static = s.reel_length * bracket / (elastic.axial_stiffness / s.reel_length - bracket)
-        return float(np.max(np.abs(stretch_of_state(states) - quasi_static)))
+        drift = np.max(np.abs(np.gradient(quasi_static, DT)))
+        return float(np.max(np.abs(stretch_of_state(states) - quasi_static))), 2 * (1 + 0.1) * drift / rate
 
     static_stretch = float(stretch_of_state(start))
-    assert ringing(start) < 1e-3 * static_stretch
+    deviation, bound = deviation_and_bound(start)
+    assert deviation < bound < 2e-3 * static_stretch
     off = start.copy()
     off[6] += 0.5e-3
-    assert ringing(off) > 0.3 * static_stretch
+    assert deviation_and_bound(off)[0] > 0.3 * static_stretch
     # With no libration the equilibrium is an exact fixed point.
     still = elastic_state_from_rigid(np.array([0, 0, 0, 0, 1000.0, 0]), OMEGA, elastic.axial_stiffness)
     (states,) = trajectory(elastic, still, [(0.0, 0.0, 500)])
