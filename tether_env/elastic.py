@@ -47,6 +47,7 @@ functions.  No gymnasium import.
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass
 from typing import Any, NamedTuple
 
@@ -140,7 +141,7 @@ class ElasticParams:
     def __post_init__(self) -> None:
         for name in ("axial_stiffness", "axial_damping_ratio"):
             value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value):
                 raise ValueError(f"ElasticParams.{name} must be a finite real number, got {value!r}")
         if self.axial_stiffness <= 0:
             raise ValueError(f"axial_stiffness must be > 0 m/s^2, got {self.axial_stiffness}")

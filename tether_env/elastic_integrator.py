@@ -4,18 +4,19 @@ The axial mode (period about 5 s at 1 km) is stiff next to the libration
 (about 3,500 s).  Two integrators share one interface:
 
 * ``"split"`` (the default, chosen by measurement: ``scripts/elastic_accuracy_study.py``):
-  Strang splitting A(h/2) B(h) A(h/2) of the vector field into
-  A, the axial spring: d/dt (x, xdot) = (xdot, -(k/l - F) x - 2 zeta sqrt(k/l) xdot + l F - l_ddot)
-  with the slow variables frozen, a linear oscillator with constant
-  coefficients solved exactly (F is the bracket of Eq. 3, l_ddot the reel's
-  acceleration at the boundary), and B, the libration and the reel, Eqs. (1)-(2)
-  in L = l + x, Ldot = l_dot + xdot with the stretch frozen, by RK4 (as the
-  rigid model).  The B step sees the stretch at the substep's midpoint in the
-  fast clock, which keeps the coupling second order with a small constant.
-  The tension is checked at ``nodes_per_half`` points of each half A flow
-  (the exact spring solution gives them for a 2x2 product each).  The split
-  holds while the tether is taut, so it stops at slack (``tension_floor`` must
-  be finite).
+  Strang splitting A(h/2) B(h) A(h/2) of the vector field.  A is the axial
+  spring with the slow variables frozen,
+  x'' = -(k/l - F) x - 2 zeta sqrt(k/l) x' + (l F - l_ddot(t)) (F the bracket of
+  Eq. 3), a linear oscillator solved exactly, with the forcing taken affine in
+  time between tension nodes so that the slew limit's ramps are followed
+  exactly.  B is Eqs. (1)-(2) by RK4 (as the rigid model) in L = l + x,
+  Ldot = l_dot + x' with the stretch frozen at its value half-way through the
+  substep in the fast clock (which keeps the coupling second order with a
+  small constant), and the reel by its exact motion
+  (:func:`tether_env.elastic.reel_advance`: the reel is an input).  The
+  tension is checked at ``nodes_per_half`` points of each half A flow (a 2x2
+  product each).  The split holds while the tether is taut, so it stops at
+  slack (``tension_floor`` must be finite).
 * ``"rk4"``: classical RK4 on all eight components with the exact max(0, .),
   the tension checked at the substep ends.  With a short substep it is the
   reference, and it integrates through slack (``tension_floor = -inf``).
