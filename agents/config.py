@@ -20,7 +20,11 @@ from typing import Any
 import yaml
 
 from agents.values import as_float, as_int
-from tether_env import SCENARIOS, RewardConfig, Scenario, TetherParams, get_scenario
+from tether_env import ENV_ID, ENV_ID_V1, SCENARIOS, RewardConfig, Scenario, TetherParams, get_scenario
+from tether_env.env_v1 import V1_REWARD, v1_params
+
+ENV_IDS = (ENV_ID, ENV_ID_V1)
+"""``TrainConfig.env_id`` values."""
 
 DEFAULT_CONFIG_PATH = Path(__file__).resolve().parent / "configs" / "ppo_default.yaml"
 """The shipped configuration (the one that trains the shipped model), every key listed; a test pins it
@@ -51,6 +55,11 @@ class TrainConfig:
     """Parallel sub-environments of the batched env (all stepped in one compiled call)."""
     scenario: str = "paper"
     """Named scenario of initial librations to train on (``tether_env.SCENARIOS``)."""
+    env_id: str = "TetherLibration-v0"
+    """The registered env to train on: ``TetherLibration-v0`` (the hybrid: its objective is the
+    ``yoyo_finish`` wrapper) or ``TetherLibration-v1`` (the end-to-end problem: the env's own capture-time
+    reward and held-capture episode end; ``base_policy`` must be ``"none"``).  ``env`` and ``reward`` are
+    overrides of that env's own defaults."""
     base_policy: str = "yoyo_finish"
     """``"yoyo_finish"``: the hybrid: the agent pumps roll down and the yo-yo law takes over at its
     roll barrier (0.01 rad) to finish pitch and length; the agent learns the capture time
@@ -132,6 +141,11 @@ class TrainConfig:
             self.base_policy in BASE_POLICIES,
             f"unknown base_policy {self.base_policy!r}; choose one of {list(BASE_POLICIES)}",
         )
+        _check(self.env_id in ENV_IDS, f"unknown env_id {self.env_id!r}; choose one of {list(ENV_IDS)}")
+        _check(
+            not (self.env_id == ENV_ID_V1 and self.base_policy != "none"),
+            f"{ENV_ID_V1} carries its own learning signal: base_policy must be 'none', got {self.base_policy!r}",
+        )
         _check(self.roll_cost >= 0, f"roll_cost must be >= 0, got {self.roll_cost}")
         _check(self.violation_penalty >= 0, f"violation_penalty must be >= 0, got {self.violation_penalty}")
         _check(self.torch_threads >= 1, f"torch_threads must be >= 1, got {self.torch_threads}")
@@ -179,12 +193,14 @@ class TrainConfig:
     # -- derived objects -----------------------------------------------------------------------
 
     def params(self) -> TetherParams:
-        """The environment parameters: defaults with ``env`` overrides."""
-        return _build(TetherParams, self.env, "env")
+        """The environment parameters: the env id's defaults with ``env`` overrides."""
+        params = _build(TetherParams, self.env, "env")
+        return v1_params(params) if self.env_id == ENV_ID_V1 else params
 
     def reward_config(self) -> RewardConfig:
-        """The reward weights: defaults with ``reward`` overrides."""
-        return _build(RewardConfig, self.reward, "reward")
+        """The reward: the env id's default with ``reward`` overrides."""
+        base = V1_REWARD if self.env_id == ENV_ID_V1 else RewardConfig()
+        return _build(RewardConfig, self.reward, "reward", base=base)
 
     def scenario_obj(self) -> Scenario:
         """The training scenario."""
@@ -302,7 +318,7 @@ _FLOAT_FIELDS = {
     "roll_cost",
 }
 _BOOL_FIELDS = {"normalize_reward"}
-_STR_FIELDS = {"scenario", "base_policy"}
+_STR_FIELDS = {"scenario", "base_policy", "env_id"}
 
 
 def _check(condition: bool, message: str) -> None:
@@ -336,7 +352,7 @@ def _coerce(name: str, value: Any) -> Any:
     return value  # pragma: no cover - every field is listed above
 
 
-def _build(cls: Any, overrides: Mapping[str, Any], label: str) -> Any:
+def _build(cls: Any, overrides: Mapping[str, Any], label: str, base: Any = None) -> Any:
     allowed = [f.name for f in fields(cls)]
     unknown = sorted(str(k) for k in overrides if k not in allowed)
     if unknown:
@@ -351,6 +367,6 @@ def _build(cls: Any, overrides: Mapping[str, Any], label: str) -> Any:
         else:
             kwargs[key] = as_float(f"{label}.{key}", value)
     try:
-        return cls(**kwargs)
+        return dataclasses.replace(base, **kwargs) if base is not None else cls(**kwargs)
     except ValueError as exc:
         raise ValueError(f"{label}: {exc}") from None

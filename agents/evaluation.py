@@ -244,9 +244,11 @@ def _run_batch(
         episode_start = np.zeros(count, dtype=np.bool_)
         actions = np.asarray(actions, dtype=np.float64).reshape(count, 1)
         obs, reward_k, terminated, truncated, info = env.step(actions)
-        live = tracker.update(k, info["captured"], terminated, truncated)
+        # A held capture (TetherParams.capture_hold_orbits) ends an episode as a success, not a failure.
+        limit = terminated & (info["termination_reason"] != "captured")
+        live = tracker.update(k, info["captured"], limit, truncated | (terminated & ~limit))
         s = env.state
-        outcome.record(live, reward_k, terminated, info, s.length)
+        outcome.record(live, reward_k, limit, info, s.length)
         if trace_at is not None and live[trace_at]:
             i = trace_at
             trace_rows.append([info["time"][i], s.theta[i], s.phi[i], s.length[i], info["tension"][i],

@@ -53,8 +53,9 @@ BASE_POLICIES = ("none", "yoyo_finish")
 #: TetherParams fields that change only the episode length or the capture test, not what the policy
 #: sees or what its actions do: a model may be evaluated with other values of these.
 EVALUATION_ONLY_PARAMS = frozenset(
-    {"horizon_orbits", "capture_roll_amplitude", "capture_pitch_amplitude", "capture_length_error"}
-)
+    {"horizon_orbits", "capture_roll_amplitude", "capture_pitch_amplitude", "capture_length_error",
+     "capture_hold_orbits"}
+)  # fmt: skip
 
 
 def space_to_dict(space: spaces.Space[Any]) -> dict[str, Any]:
@@ -75,6 +76,7 @@ def space_to_dict(space: spaces.Space[Any]) -> dict[str, Any]:
 
 def model_metadata(
     *,
+    env_id: str,
     interface: AgentInterface,
     base_policy: str,
     net_arch: tuple[int, ...],
@@ -90,6 +92,7 @@ def model_metadata(
         "format": MODEL_FORMAT,
         "format_version": MODEL_FORMAT_VERSION,
         "algorithm": "PPO",
+        "env_id": env_id,
         "interface": interface.describe(),
         "base_policy": base_policy,
         "policy": {"net_arch": list(net_arch), "log_std_init": log_std_init, "activation": "tanh"},

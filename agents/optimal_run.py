@@ -339,9 +339,9 @@ def summary_markdown(results: dict[str, Any]) -> str:
 
 def plot_ratios(results: dict[str, Any], path: Path) -> None:
     """Each policy's capture time over the optimum, per episode (failures drawn at the top)."""
-    from agents.plots import _pyplot, _save
+    from agents.plots import pyplot, save_figure
 
-    plt = _pyplot()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(7, 4))
     for name in results["policies"]:
         xs, ys = [], []
@@ -356,4 +356,4 @@ def plot_ratios(results: dict[str, Any], path: Path) -> None:
     ax.set_ylabel("policy capture time / optimal")
     ax.set_title("Capture time against the optimal-control reference")
     ax.legend()
-    _save(fig, path)
+    save_figure(fig, path)

@@ -11,7 +11,8 @@ import numpy as np
 from agents.evaluation import EvaluationResult
 
 
-def _pyplot() -> Any:
+def pyplot() -> Any:
+    """matplotlib.pyplot on the Agg backend (no display needed)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -20,17 +21,18 @@ def _pyplot() -> Any:
     return plt
 
 
-def _save(fig: Any, path: Path) -> Path:
+def save_figure(fig: Any, path: Path) -> Path:
+    """Write ``fig`` as a PNG (folders created), close it, return the path."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110, bbox_inches="tight")
-    _pyplot().close(fig)
+    pyplot().close(fig)
     return path
 
 
 def plot_trajectories(results: Mapping[str, EvaluationResult], path: Path, title: str | None = None) -> Path:
     """Time history of each result's recorded episode, overlaid: roll, pitch, length, tension, action."""
-    plt = _pyplot()
+    plt = pyplot()
     fig, axes = plt.subplots(5, 1, figsize=(9, 11), sharex=True)
     rows = [
         ("phi", "roll (deg)", np.degrees),
@@ -72,12 +74,12 @@ def plot_trajectories(results: Mapping[str, EvaluationResult], path: Path, title
             )
     if title:
         axes[0].set_title(title, fontsize=10, pad=24)  # room for the legend below it
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def plot_capture_times(results: Mapping[str, EvaluationResult], path: Path) -> Path:
     """Capture-time distributions: fraction captured by time t (left), histogram of successes (right)."""
-    plt = _pyplot()
+    plt = pyplot()
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4))
     all_times = [
         np.array([e.capture_time_orbits for e in r.episodes if e.success and e.capture_time_orbits is not None])
@@ -108,12 +110,12 @@ def plot_capture_times(results: Mapping[str, EvaluationResult], path: Path) -> P
         ax2.legend(loc="upper right")
     else:
         ax2.text(0.5, 0.5, "no successful episode", ha="center", va="center", transform=ax2.transAxes)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def plot_success_vs_amplitude(results: Mapping[str, EvaluationResult], path: Path, bins: int = 8) -> Path:
     """Success rate against the initial roll amplitude (left) and pitch amplitude (right)."""
-    plt = _pyplot()
+    plt = pyplot()
     fig, axes = plt.subplots(1, 2, figsize=(11, 4), sharey=True)
     for ax, attr, name in (
         (axes[0], "initial_roll_amplitude", "initial roll amplitude (rad)"),
@@ -137,7 +139,7 @@ def plot_success_vs_amplitude(results: Mapping[str, EvaluationResult], path: Pat
     axes[0].set_ylabel("success rate")
     axes[0].set_ylim(-0.02, 1.02)
     axes[0].legend(loc="lower left")
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def plot_training_curve(evaluations_jsonl: Path, path: Path) -> Path | None:
@@ -158,7 +160,7 @@ def plot_training_curve(evaluations_jsonl: Path, path: Path) -> Path | None:
     def column(name: str) -> np.ndarray:
         return np.array([np.nan if r.get(name) is None else r[name] for r in rows], dtype=np.float64)
 
-    plt = _pyplot()
+    plt = pyplot()
     fig, axes = plt.subplots(4, 1, figsize=(8, 9), sharex=True)
     axes[0].plot(steps, column("mean_return"), marker=".")
     axes[0].set_ylabel("mean return")
@@ -177,4 +179,4 @@ def plot_training_curve(evaluations_jsonl: Path, path: Path) -> Path | None:
     for ax in axes:
         ax.grid(alpha=0.3)
     axes[0].set_title("validation set during training")
-    return _save(fig, path)
+    return save_figure(fig, path)

@@ -25,6 +25,7 @@ from tether_env.vector_env import TetherLibrationVectorEnv
 __version__ = "0.2.0"
 
 ENV_ID = "TetherLibration-v0"
+ENV_ID_V1 = "TetherLibration-v1"
 
 if ENV_ID not in registry:
     register(
@@ -33,10 +34,18 @@ if ENV_ID not in registry:
         vector_entry_point="tether_env.vector_env:TetherLibrationVectorEnv",
         max_episode_steps=DEFAULT_MAX_EPISODE_STEPS,
     )
+if ENV_ID_V1 not in registry:
+    register(
+        id=ENV_ID_V1,
+        entry_point="tether_env.env_v1:TetherLibrationV1Env",
+        vector_entry_point="tether_env.env_v1:TetherLibrationV1VectorEnv",
+        max_episode_steps=DEFAULT_MAX_EPISODE_STEPS,
+    )
 
 __all__ = [
     "DEFAULT_MAX_EPISODE_STEPS",
     "ENV_ID",
+    "ENV_ID_V1",
     "SCENARIOS",
     "CaptureTracker",
     "RewardConfig",

@@ -14,14 +14,17 @@ from tether_env.jit import specialize
 from tether_env.params import RewardConfig, Scenario, TetherParams
 from tether_env.spaces import action_space, check_action, observation_space
 from tether_env.task import (
+    EVENT_CAPTURED,
     check_reset_options,
     kernel_params,
     observe_batch,
     parse_initial_state,
     resolve_task,
+    safety_cost,
     sample_initial_state,
     step_batch,
     step_buffers,
+    termination_cost,
     termination_reason,
 )
 
@@ -162,6 +165,8 @@ class TetherLibrationEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32
         self._observe_kernel = specialize(observe_batch, self._state, self._active, self._kernel, self._buf)
         self._state[0, 4] = self.params.nominal_length
         self._steps = 0
+        self._held = 0
+        self._hold_steps = self.params.capture_hold_steps
         self._time = 0.0
         self._needs_reset = True
         self._history: deque[tuple[float, float, float, float]] = deque(maxlen=2000)
@@ -181,6 +186,7 @@ class TetherLibrationEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32
             initial = sample_initial_state(self.np_random, self.scenario, self.params)
         self._state[0] = initial
         self._steps = 0
+        self._held = 0
         self._time = 0.0
         self._needs_reset = False
         b = self._buf
@@ -202,11 +208,15 @@ class TetherLibrationEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32
         event = int(b.integration.event[0])
         self._time += float(b.integration.elapsed[0]) if event else self.params.control_interval
         terminated = event != 0
-        truncated = not terminated and self._steps >= self.max_episode_steps
         if terminated:
-            reward = -(1.0 + (self.max_episode_steps - self._steps))
+            reward = -float(termination_cost(self._kernel, self.reward_config, self.max_episode_steps - self._steps))
         else:
             reward = -float(b.cost[0])
+            self._held = self._held + 1 if b.captured[0] else 0
+            if self._hold_steps and self._held >= self._hold_steps:
+                terminated = True
+                b.integration.event[0] = EVENT_CAPTURED
+        truncated = not terminated and self._steps >= self.max_episode_steps
         self._needs_reset = terminated or truncated
         if self.render_mode is not None:
             self._record()
@@ -252,6 +262,7 @@ class TetherLibrationEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32
             "length_error": float(b.length_error[0]),
             "captured": bool(b.captured[0]),
             "termination_reason": termination_reason(b.integration.event[0]),
+            "cost": float(safety_cost(b.integration.min_tension[0], self.params, self.reward_config)),
         }
 
     def _record(self) -> None:

@@ -107,6 +107,10 @@ class TetherParams:
     """Capture bound on the pitch equivalent amplitude (rad)."""
     capture_length_error: float = 2.0
     """Capture bound on |L - nominal_length| (m)."""
+    capture_hold_orbits: float = 0.0
+    """0: an episode runs to the horizon.  > 0: it also ends (terminated, reason ``"captured"``) once
+    the capture bounds have held for this long (orbits): the episode definition of
+    ``TetherLibration-v1``, where there is nothing left to learn after a held capture."""
 
     def __post_init__(self) -> None:
         _require_finite(self)
@@ -137,6 +141,7 @@ class TetherParams:
         _require(self.capture_roll_amplitude > 0, "capture_roll_amplitude must be > 0 rad")
         _require(self.capture_pitch_amplitude > 0, "capture_pitch_amplitude must be > 0 rad")
         _require(self.capture_length_error > 0, "capture_length_error must be > 0 m")
+        _require(self.capture_hold_orbits >= 0, f"capture_hold_orbits must be >= 0, got {self.capture_hold_orbits}")
         _require(
             self.min_length < self.nominal_length - self.capture_length_error
             and self.nominal_length + self.capture_length_error < self.max_length,
@@ -171,6 +176,13 @@ class TetherParams:
     def max_episode_steps(self) -> int:
         """Number of control steps in the horizon."""
         return math.ceil(self.horizon_orbits * self.orbit_period / self.control_interval - 1e-9)
+
+    @property
+    def capture_hold_steps(self) -> int:
+        """Control steps of ``capture_hold_orbits`` (0: no early end on capture)."""
+        if self.capture_hold_orbits == 0:
+            return 0
+        return max(1, math.ceil(self.capture_hold_orbits * self.orbit_period / self.control_interval - 1e-9))
 
     @property
     def deploy_accel_gain(self) -> float:
@@ -257,6 +269,15 @@ class RewardConfig:
     near capture, so the last centimetres of amplitude still pay).
     A termination charges the largest per-step cost for every step left in the
     horizon, so ending an episode never pays better than staying in it.
+
+    ``objective="capture_time"`` replaces that cost (the weights above then do not apply): each step
+    costs its duration in orbits, ``dt``, while the capture bounds do not hold, plus
+    ``dt * (roll_cost * l(A_roll) + pitch_cost * l(A_pitch) + length_cost * l(|L - L_nom|))`` with
+    ``l(x) = ln(max(x, b) / b)`` the log excess over that quantity's capture bound b, capped at its value
+    at the angle limit (the length stops).  The return is then minus the time to capture in orbits, plus
+    log-amplitude charges that keep pointing toward capture when the time alone says little.  A
+    termination costs the largest per-step cost for this and every remaining step, plus
+    ``termination_penalty`` orbits.
     """
 
     roll_weight: float = 0.5
@@ -276,11 +297,32 @@ class RewardConfig:
     the time to capture."""
     shape: str = "linear"
     """"linear" or "log" (see above)."""
+    objective: str = "amplitude"
+    """"amplitude" (the cost above; ``TetherLibration-v0``) or "capture_time" (see above;
+    ``TetherLibration-v1``)."""
+    roll_cost: float = 0.0
+    """"capture_time": weight of the log excess of the roll equivalent amplitude (-)."""
+    pitch_cost: float = 0.0
+    """"capture_time": weight of the log excess of the pitch equivalent amplitude (-)."""
+    length_cost: float = 0.0
+    """"capture_time": weight of the log excess of the length error (-)."""
+    termination_penalty: float = 0.0
+    """"capture_time": extra cost of a termination (slack tether, length stop, angle limit) (orbits)."""
+    safety_tension_share: float = 0.25
+    """The safety margin of ``info["cost"]``, as a share of the static tension at rest at the nominal length,
+    3 omega^2 L_nom (-): the cost is the step's lowest tension's shortfall below the margin, over the margin
+    (0 while comfortably taut, 1 at slack).  Not part of the reward: for constrained RL."""
 
     def __post_init__(self) -> None:
         _require_finite(self)
-        for name in ("roll_weight", "pitch_weight", "length_weight", "effort_weight", "uncaptured_weight"):
+        for name in ("roll_weight", "pitch_weight", "length_weight", "effort_weight", "uncaptured_weight",
+                     "roll_cost", "pitch_cost", "length_cost", "termination_penalty"):  # fmt: skip
             _require(getattr(self, name) >= 0, f"RewardConfig.{name} must be >= 0")
+        _require(0 < self.safety_tension_share <= 1, "RewardConfig.safety_tension_share must be in (0, 1]")
+        _require(
+            self.objective in ("amplitude", "capture_time"),
+            f"RewardConfig.objective must be 'amplitude' or 'capture_time', got {self.objective!r}",
+        )
         _require(self.amplitude_scale > 0, "RewardConfig.amplitude_scale must be > 0 rad")
         _require(self.length_scale > 0, "RewardConfig.length_scale must be > 0 m")
         _require(self.shape in ("linear", "log"), f"RewardConfig.shape must be 'linear' or 'log', got {self.shape!r}")

@@ -65,6 +65,19 @@ class KernelParams(NamedTuple):
     amplitude_scale: float
     length_scale: float
     log_shape: bool
+    capture_time: bool
+    """``objective="capture_time"``: the step cost below replaces the weighted one."""
+    step_orbits: float
+    """One control interval in orbits (dt of the capture-time cost)."""
+    roll_cost: float
+    pitch_cost: float
+    length_cost: float
+    roll_log_cap: float
+    """ln(angle_limit / capture_roll): the largest roll log excess that is charged."""
+    pitch_log_cap: float
+    """ln(angle_limit / capture_pitch)."""
+    length_log_cap: float
+    """ln(largest distance to a stop / capture_length)."""
 
 
 def kernel_params(params: TetherParams, reward: RewardConfig) -> KernelParams:
@@ -95,7 +108,36 @@ def kernel_params(params: TetherParams, reward: RewardConfig) -> KernelParams:
         amplitude_scale=reward.amplitude_scale,
         length_scale=reward.length_scale,
         log_shape=reward.shape == "log",
+        capture_time=reward.objective == "capture_time",
+        step_orbits=params.control_interval / params.orbit_period,
+        roll_cost=reward.roll_cost,
+        pitch_cost=reward.pitch_cost,
+        length_cost=reward.length_cost,
+        roll_log_cap=math.log(params.angle_limit / params.capture_roll_amplitude),
+        pitch_log_cap=math.log(params.angle_limit / params.capture_pitch_amplitude),
+        length_log_cap=math.log(
+            max(params.max_length - params.nominal_length, params.nominal_length - params.min_length)
+            / params.capture_length_error
+        ),
     )
+
+
+def safety_cost(min_tension: npt.ArrayLike, params: TetherParams, reward: RewardConfig) -> npt.NDArray[np.float64]:
+    """``info["cost"]``: the shortfall of the step's lowest tension below the safety margin, over the margin
+    (see :attr:`RewardConfig.safety_tension_share`); 0 while comfortably taut, 1 at slack, more below."""
+    margin = reward.safety_tension_share * 3.0 * params.orbit_rate**2 * params.nominal_length
+    return np.maximum(0.0, margin - np.asarray(min_tension, dtype=np.float64)) / margin
+
+
+def termination_cost(p: KernelParams, reward: RewardConfig, steps_left: npt.ArrayLike) -> npt.NDArray[np.float64]:
+    """What a termination costs with ``steps_left`` control steps left after it: the largest step cost for
+    this step and every remaining one (plus the penalty, for "capture_time"), so that ending an episode
+    early never pays better than staying in it."""
+    steps = 1.0 + np.asarray(steps_left, dtype=np.float64)
+    if not p.capture_time:
+        return steps
+    largest = 1.0 + p.roll_cost * p.roll_log_cap + p.pitch_cost * p.pitch_log_cap + p.length_cost * p.length_log_cap
+    return p.step_orbits * largest * steps + reward.termination_penalty
 
 
 class StepBuffers(NamedTuple):
@@ -207,7 +249,19 @@ def step_batch(
 
 
 @njit
+def _log_excess(value: float, bound: float, cap: float) -> float:
+    """ln(max(value, bound) / bound), at most ``cap``."""
+    return min(cap, math.log(max(value, bound) / bound))
+
+
+@njit
 def _step_cost(i: int, action: float, p: KernelParams, buf: StepBuffers) -> float:
+    if p.capture_time:
+        c = 0.0 if buf.captured[i] else 1.0
+        c += p.roll_cost * _log_excess(buf.roll_amplitude[i], p.capture_roll, p.roll_log_cap)
+        c += p.pitch_cost * _log_excess(buf.pitch_amplitude[i], p.capture_pitch, p.pitch_log_cap)
+        c += p.length_cost * _log_excess(abs(buf.length_error[i]), p.capture_length, p.length_log_cap)
+        return p.step_orbits * c
     if p.log_shape:
         # log(1 + x / bound) / log(1 + scale / bound): 1 at the scale, steep near the capture bound.
         roll_term = math.log1p(buf.roll_amplitude[i] / p.capture_roll) / math.log1p(p.amplitude_scale / p.capture_roll)
@@ -309,6 +363,12 @@ def check_reset_options(options: Any, allowed: tuple[str, ...]) -> None:
         raise ValueError(f"unknown reset option(s) {unknown}; allowed: {list(allowed)}")
 
 
+#: Termination code of an episode ended by a held capture (``TetherParams.capture_hold_orbits``); the
+#: integrator's event codes are 0-3.
+EVENT_CAPTURED = 4
+TERMINATION_NAMES = {**EVENT_NAMES, EVENT_CAPTURED: "captured"}
+
+
 def termination_reason(code: int) -> str:
-    """Name of an integrator event code ('' for none)."""
-    return EVENT_NAMES[int(code)]
+    """Name of a termination code ('' for none)."""
+    return TERMINATION_NAMES[int(code)]

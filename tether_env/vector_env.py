@@ -10,22 +10,26 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from tether_env.dynamics import EVENT_NAMES, TetherState, tension_per_mass
+from tether_env.dynamics import TetherState, tension_per_mass
 from tether_env.jit import specialize
 from tether_env.params import RewardConfig, Scenario, TetherParams
 from tether_env.spaces import action_space, check_action, observation_space
 from tether_env.task import (
+    EVENT_CAPTURED,
+    TERMINATION_NAMES,
     check_reset_options,
     kernel_params,
     observe_batch,
     parse_initial_state,
     resolve_task,
+    safety_cost,
     sample_initial_state,
     step_batch,
     step_buffers,
+    termination_cost,
 )
 
-_REASONS = np.array([EVENT_NAMES[k] for k in sorted(EVENT_NAMES)], dtype=object)
+_REASONS = np.array([TERMINATION_NAMES[k] for k in sorted(TERMINATION_NAMES)], dtype=object)
 
 
 class TetherLibrationVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np.float32], npt.NDArray[Any]]):
@@ -100,6 +104,8 @@ class TetherLibrationVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np
         self._observe_kernel = specialize(observe_batch, self._state, mask, self._kernel, self._buf)
         self._state[:, 4] = self.params.nominal_length
         self._steps = np.zeros(n, dtype=np.int64)
+        self._held = np.zeros(n, dtype=np.int64)
+        self._hold_steps = self.params.capture_hold_steps
         self._time = np.zeros(n)
         self._prev_done = np.zeros(n, dtype=np.bool_)
         self._all = np.ones(n, dtype=np.bool_)
@@ -132,6 +138,7 @@ class TetherLibrationVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np
             for i in range(n):
                 self._state[i] = sample_initial_state(self._rngs[i], self.scenario, self.params)
         self._steps[:] = 0
+        self._held[:] = 0
         self._time[:] = 0.0
         self._prev_done[:] = False
         self._has_reset = True
@@ -157,8 +164,14 @@ class TetherLibrationVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np
         terminated = (b.integration.event != 0) & stepping
         elapsed = b.integration.elapsed[stepping]
         self._time[stepping] += np.where(terminated[stepping], elapsed, self.params.control_interval)
+        steps_left = self.max_episode_steps - self._steps
+        reward = np.where(terminated, -termination_cost(self._kernel, self.reward_config, steps_left), -b.cost)
+        if self._hold_steps:
+            self._held = np.where(stepping, np.where(b.captured & ~terminated, self._held + 1, 0), self._held)
+            held = stepping & ~terminated & (self._held >= self._hold_steps)
+            b.integration.event[held] = EVENT_CAPTURED
+            terminated = terminated | held
         truncated = stepping & ~terminated & (self._steps >= self.max_episode_steps)
-        reward = np.where(terminated, -(1.0 + (self.max_episode_steps - self._steps)), -b.cost)
 
         if resetting.any():
             self._start_episodes(resetting)
@@ -223,6 +236,7 @@ class TetherLibrationVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np
         for i in np.flatnonzero(mask):
             self._state[i] = sample_initial_state(self._rngs[i], self.scenario, self.params)
         self._steps[mask] = 0
+        self._held[mask] = 0
         self._time[mask] = 0.0
         self._buf.length_accel[mask] = 0.0
         self._buf.integration.event[mask] = 0
@@ -250,6 +264,7 @@ class TetherLibrationVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np
             "length_error": b.length_error.copy(),
             "captured": b.captured.copy(),
             "termination_reason": _REASONS[b.integration.event],
+            "cost": safety_cost(b.integration.min_tension, self.params, self.reward_config),
         }
         mask = np.ones(self.num_envs, dtype=np.bool_)
         for key in list(info):

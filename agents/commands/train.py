@@ -53,6 +53,8 @@ def cmd_train(args: argparse.Namespace) -> int:
     from agents.training import check_run, train
     from agents.training.train import rollout_size, timesteps_trained
 
+    if args.seeds is not None:
+        return _cmd_seeds(args)
     config, out = _config(args)
     check_output_dir(out)
     resume_dir = check_run(config, out, args.resume, force=args.force)
@@ -86,6 +88,44 @@ def cmd_train(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_seeds(args: argparse.Namespace) -> int:
+    """``train --seeds``: one run per seed on Ray Tune, then each on the benchmark and the rliable aggregate."""
+    from agents.runinfo import command_line
+    from agents.seeds_report import report_seeds
+    from agents.sweep import parse_seeds, run_seeds
+
+    if args.resume is not None or args.seed is not None:
+        raise UserError("--seeds cannot be combined with --seed or --resume (rerun the same command to resume)")
+    try:
+        seeds = parse_seeds(args.seeds)
+    except ValueError as exc:
+        raise UserError(f"--seeds: {exc}") from None
+    if args.out is None:
+        raise UserError("--seeds needs --out DIR (one run directory per seed goes below it)")
+    config, out = _config(args)
+    check_output_dir(out)
+
+    def say(line: str) -> None:
+        print(f"tether-rl: {line}", file=sys.stderr)
+
+    records = run_seeds(
+        config,
+        seeds,
+        out,
+        address=args.address,
+        max_concurrent=args.max_concurrent,
+        command=command_line(args.argv),
+        say=say,
+    )
+    say(f"trained seeds {', '.join(str(s) for s in records)}; benchmarking each seed's validation-best model")
+    data = report_seeds(out, seeds, episodes=args.benchmark_episodes, params=config.params(), say=say)
+    from agents.seeds_report import seeds_markdown
+
+    print(seeds_markdown(data))
+    print(f"wrote {out / 'seeds.json'}, {out / 'seeds.md'}, {out / 'learning_curves.png'}")
+    return 0
+
+
 def _done(resume_dir: Path) -> int:
     from agents.model_dir import read_model_meta
 
@@ -116,4 +156,21 @@ def register(sub: Any) -> None:
         help="continue from a checkpoint directory (RUN/checkpoints/step_N) or model directory",
     )  # fmt: skip
     tr.add_argument("--no-progress", action="store_true", help="no progress bar")
+    tr.add_argument(
+        "--seeds",
+        default=None,
+        metavar="LIST",
+        help="train once per seed (e.g. 0-4 or 0,3,7) on Ray Tune, then report each on the benchmark and the "
+        "aggregate over seeds (rliable); needs --out; the same command resumes an interrupted sweep",
+    )
+    tr.add_argument("--address", default=None, help="with --seeds: a Ray cluster address (default: this machine)")
+    tr.add_argument(
+        "--max-concurrent",
+        type=positive_int,
+        default=None,
+        help="with --seeds: seeds trained at a time (default: one per CPU)",
+    )
+    tr.add_argument(
+        "--benchmark-episodes", type=positive_int, default=1000, help="with --seeds: benchmark episodes per seed"
+    )
     tr.set_defaults(func=cmd_train)

@@ -9,6 +9,7 @@ total_timesteps: 30_000_000
 seed: 0
 n_envs: 32
 scenario: paper
+env_id: TetherLibration-v0  # the hybrid learns on v0 through its own objective wrapper
 base_policy: yoyo_finish   # "yoyo_finish" (hybrid: the yo-yo law finishes) or "none" (the env's reward)
 roll_cost: 3.0             # "yoyo_finish" only: per-step charge on the log roll amplitude
 violation_penalty: 12.0    # "yoyo_finish" only: extra cost (orbits) of an episode ended early

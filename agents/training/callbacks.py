@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -41,6 +42,7 @@ def save_model(run: RunRecord, path: Path, model: BaseAlgorithm, vecnorm: VecNor
     """Save ``model`` as a model directory with the run's record (``kind``: checkpoint, best, final...)."""
     config = run.config
     meta = model_metadata(
+        env_id=config.env_id,
         interface=make_interface(config),
         base_policy=config.base_policy,
         net_arch=config.net_arch,
@@ -104,12 +106,14 @@ class EvalCheckpointCallback(BaseCallback):
     def evaluate(self) -> dict[str, Any]:
         config = self.config
         policy = LearnedPolicy(self.model.policy, make_interface(config), base_policy=config.base_policy)  # type: ignore[arg-type]
+        # Validation judges as the benchmark does: to the horizon, with no early end at a held capture.
+        params = replace(config.params(), capture_hold_orbits=0.0)
         result = evaluate_policy(
             policy,
             n_episodes=config.eval_episodes,
             seed=config.eval_seed,
             scenario=config.scenario,
-            params=config.params(),
+            params=params,
             reward=config.reward_config(),
             policy_name="validation",
             batch_size=max(config.eval_episodes, 1),

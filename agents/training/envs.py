@@ -4,6 +4,8 @@ The stack, from the physics out: :class:`~tether_env.TetherLibrationVectorEnv` (
 autoreset) -> the hybrid's :class:`~agents.hybrid.HandoverObjective` (``base_policy:
 yoyo_finish``) -> :class:`~tether_env.wrappers.VectorAgentInterface` (features in, target-length
 output out) -> :class:`~agents.sb3_adapter.SB3VecEnvAdapter` -> SB3's ``VecNormalize`` (rewards).
+``env_id: TetherLibration-v1`` replaces the first three by the v1 vector env, which has the interface
+and its own learning signal.
 """
 
 from __future__ import annotations
@@ -15,7 +17,8 @@ from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 from agents.config import TrainConfig
 from agents.hybrid import HandoverObjective
 from agents.sb3_adapter import SB3VecEnvAdapter
-from tether_env import TetherLibrationVectorEnv
+from tether_env import ENV_ID_V1, TetherLibrationVectorEnv
+from tether_env.env_v1 import TetherLibrationV1VectorEnv
 from tether_env.interface import AgentInterface
 from tether_env.wrappers import VectorAgentInterface
 
@@ -27,6 +30,12 @@ def make_interface(config: TrainConfig) -> AgentInterface:
 
 def make_training_env(config: TrainConfig) -> VecEnv:
     """The batched SB3 env of the config (see the module docs)."""
+    if config.env_id == ENV_ID_V1:
+        v1 = TetherLibrationV1VectorEnv(
+            config.n_envs, params=config.params(), scenario=config.scenario, reward=config.reward_config(),
+            autoreset_mode=AutoresetMode.SAME_STEP,
+        )  # fmt: skip
+        return wrap_normalization(SB3VecEnvAdapter(v1), config)
     interface = make_interface(config)
     venv: VectorEnv = TetherLibrationVectorEnv(
         config.n_envs,

@@ -1,0 +1,81 @@
+"""RL Baselines3 Zoo trains on exactly what `tether-rl train` trains on for the end-to-end problem."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import yaml
+from gymnasium.vector import AutoresetMode
+from stable_baselines3.common.env_util import make_vec_env
+from stable_baselines3.common.vec_env import DummyVecEnv
+
+import tether_env
+from agents.config import default_config, load_config
+from agents.sb3_adapter import SB3VecEnvAdapter
+from tether_env.env_v1 import TetherLibrationV1VectorEnv
+
+ROOT = Path(__file__).resolve().parents[2]
+ZOO_FILE = ROOT / "agents" / "configs" / "rl_zoo" / "ppo.yml"
+E2E_FILE = ROOT / "agents" / "configs" / "ppo_e2e.yaml"
+
+
+def test_zoo_hyperparameters_are_the_e2e_config() -> None:
+    zoo = yaml.safe_load(ZOO_FILE.read_text())[tether_env.ENV_ID_V1]
+    config = load_config(E2E_FILE, base=default_config())
+    assert config.env_id == tether_env.ENV_ID_V1 and config.base_policy == "none"
+    assert zoo["n_timesteps"] == config.total_timesteps and zoo["policy"] == "MlpPolicy"
+    for key in ("n_envs", "n_steps", "batch_size", "n_epochs", "gamma", "gae_lambda", "learning_rate",
+                "clip_range", "ent_coef", "vf_coef", "max_grad_norm"):  # fmt: skip
+        assert zoo[key] == getattr(config, key), key
+    assert eval(zoo["normalize"]) == {"norm_obs": False, "norm_reward": config.normalize_reward,
+                                      "clip_reward": config.clip_reward}  # fmt: skip
+    kwargs = eval(zoo["policy_kwargs"])
+    assert kwargs == {"net_arch": {"pi": list(config.net_arch), "vf": list(config.net_arch)},
+                      "log_std_init": config.log_std_init}  # fmt: skip
+    assert not ({"env", "reward"} & {k for k, v in config.to_dict().items() if v})  # v1's own defaults
+
+
+def test_zoo_env_stack_equals_the_batched_one() -> None:
+    """gym.make("TetherLibration-v1") in a DummyVecEnv (RL Zoo's way) and the native batch (tether-rl's) step
+    identically: observations, rewards, dones and terminal observations."""
+    n, seed = 3, 21
+    params = tether_env.TetherParams(horizon_orbits=0.1, capture_hold_orbits=0.01)  # episodes end often
+    zoo = make_vec_env(tether_env.ENV_ID_V1, n_envs=n, seed=seed, vec_env_cls=DummyVecEnv,
+                       env_kwargs={"params": params}, wrapper_kwargs=None)  # fmt: skip
+    ours = SB3VecEnvAdapter(TetherLibrationV1VectorEnv(n, params=params, autoreset_mode=AutoresetMode.SAME_STEP))
+    ours.seed(seed)
+    np.testing.assert_array_equal(zoo.reset(), ours.reset())
+    rng = np.random.default_rng(0)
+    dones_seen = 0
+    for _ in range(200):
+        actions = rng.uniform(-1, 1, size=(n, 1)).astype(np.float32)
+        a = zoo.step(actions)
+        b = ours.step(actions)
+        np.testing.assert_array_equal(a[0], b[0])
+        np.testing.assert_array_equal(a[1], b[1])
+        np.testing.assert_array_equal(a[2], b[2])
+        for i in np.flatnonzero(a[2]):
+            dones_seen += 1
+            np.testing.assert_array_equal(a[3][i]["terminal_observation"], b[3][i]["terminal_observation"])
+            assert a[3][i]["TimeLimit.truncated"] == b[3][i]["TimeLimit.truncated"]
+    assert dones_seen >= n
+
+
+def test_rl_zoo_smoke_run(tmp_path: Path) -> None:
+    pytest.importorskip("rl_zoo3")
+    command = [
+        sys.executable, "-m", "rl_zoo3.train", "--algo", "ppo", "--env", tether_env.ENV_ID_V1,
+        "--gym-packages", "tether_env", "-conf", str(ZOO_FILE), "-n", "1024", "--eval-freq", "-1",
+        "-f", str(tmp_path), "--seed", "0", "--hyperparams", "n_envs:4", "n_steps:128", "batch_size:256",
+    ]  # fmt: skip
+    proc = subprocess.run(command, capture_output=True, text=True, timeout=600, check=False)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    saved = list(tmp_path.rglob(f"{tether_env.ENV_ID_V1}.zip"))
+    assert saved, proc.stdout[-2000:]
+    model_env = gym.make(tether_env.ENV_ID_V1)
+    assert model_env.observation_space.shape == (13,)

@@ -1,0 +1,121 @@
+"""``TetherLibration-v1``: the end-to-end learning problem, as an env of its own (single and vector)."""
+
+from __future__ import annotations
+
+from gymnasium.vector import AutoresetMode
+
+from tether_env.env import TetherLibrationEnv
+from tether_env.interface import AgentInterface
+from tether_env.params import RewardConfig, Scenario, TetherParams
+from tether_env.vector_env import TetherLibrationVectorEnv
+from tether_env.wrappers import AgentInterfaceWrapper, VectorAgentInterface
+
+V1_HOLD_ORBITS = 0.25
+"""A v1 episode ends once the capture bounds have held for this long (orbits)."""
+V1_REWARD = RewardConfig(objective="capture_time", roll_cost=3.0, pitch_cost=1.5, length_cost=0.0,
+                         termination_penalty=12.0)  # fmt: skip
+"""The v1 reward: the time to capture in orbits, with log-amplitude charges on roll and pitch."""
+
+
+def v1_params(params: TetherParams | None = None) -> TetherParams:
+    """``params`` (default: the defaults) with the v1 episode end, unless they set a hold of their own."""
+    from dataclasses import replace
+
+    base = params if params is not None else TetherParams()
+    return base if base.capture_hold_orbits > 0 else replace(base, capture_hold_orbits=V1_HOLD_ORBITS)
+
+
+class TetherLibrationV1Env(AgentInterfaceWrapper):
+    r"""
+    ## Description
+
+    The libration-damping task of ``TetherLibration-v0`` (the same dynamics, limits and starting states),
+    posed for an agent that learns it end to end: the action asks for a tether length, the observation
+    carries the libration phases, the reward is the time to capture, and an episode ends once the
+    capture has held.  ``tether-rl train`` and RL Zoo
+    (``python -m rl_zoo3.train --algo ppo --env TetherLibration-v1 --gym-packages tether_env``) train on it.
+
+    ## Action Space
+
+    `Box(-1, 1, (1,), float32)`: u asks for the tether length ``L* = 1000 m + 200 m * u``, tracked by a
+    critically damped PD law (4.6e-3 rad/s), in v0's command units, with a deployment command capped at
+    75 % of the static tension computed from the observation (:class:`tether_env.interface.AgentInterface`).
+    The v0 limits (deployment ``c omega^2 L``, brake 0.1 m/s^2, stops, angles) are enforced as in v0.
+
+    ## Observation Space
+
+    `Box(low, high, (13,), float32)`:
+
+    | Num | Observation                         | Value                                                      |
+    |-----|-------------------------------------|------------------------------------------------------------|
+    | 0-5 | v0's observation                    | theta/0.2, theta_dot/(sqrt(3) omega 0.2), phi/0.2, phi_dot/(2 omega 0.2), (L - 1000 m)/100 m, Ldot/(1 m/s) |
+    | 6-7 | roll phase                          | (cos, sin) of the point (obs2, obs3) on the unit circle    |
+    | 8   | roll log amplitude                  | log(A_roll / 0.01 rad) / log(0.2 / 0.01), clipped to [-3, 2] |
+    | 9-10| pitch phase                         | (cos, sin) of (obs0, obs1)                                 |
+    | 11  | pitch log amplitude                 | log(A_pitch / 0.01 rad) / log(0.2 / 0.01), clipped to [-3, 2] |
+    | 12  | signed log length error             | sign(dL) log(1 + abs(dL)/2 m) / log(1 + 100 m/2 m)         |
+
+    ## Rewards
+
+    ``RewardConfig(objective="capture_time")``: each 10-s step costs ``dt`` = 10 s / 6,450 s (in orbits)
+    while the capture bounds (0.01 rad, 0.01 rad, 2 m) do not hold, plus
+    ``dt * (3 ln+(A_roll / 0.01 rad) + 1.5 ln+(A_pitch / 0.01 rad))`` with ``ln+(x) = ln(max(x, 1))``
+    (capped at the 60-deg angle limit).  The return is minus the time to capture in orbits, plus the
+    log-amplitude charges.  A termination costs the largest step cost for this and every step left in
+    the horizon, plus 12 orbits.  ``info["cost"]`` (not part of the reward) is the step's tension shortfall
+    below a safety margin (see :class:`~tether_env.RewardConfig`).
+
+    ## Episode End
+
+    | terminated / truncated | ``info["termination_reason"]`` | condition                                       |
+    |------------------------|--------------------------------|-------------------------------------------------|
+    | terminated             | "captured"                     | the capture bounds have held for 0.25 orbit     |
+    | terminated             | "tension", "length", "angle"   | as in v0                                        |
+    | truncated              | ""                             | the horizon, 12 orbits                          |
+
+    ## Arguments
+
+    ``gym.make("TetherLibration-v1", params=..., scenario=..., reward=..., render_mode=...)`` as for v0;
+    ``params`` without a hold of their own get ``capture_hold_orbits=0.25``, ``reward`` defaults to the v1
+    reward above.  ``gym.make_vec("TetherLibration-v1", num_envs=N, vectorization_mode="vector_entry_point")``
+    gives the native vector env with the same interface.
+
+    ## Version History
+
+    * v1: the end-to-end problem: target-length action, phase features, capture-time reward, the episode
+      ends at a held capture.  The dynamics, limits and starting states are v0's.
+    * v0: the physics with the normalized length-acceleration action, the 6-value state observation and
+      the dense amplitude reward, to the 12-orbit horizon.
+    """
+
+    def __init__(
+        self,
+        params: TetherParams | None = None,
+        scenario: str | Scenario = "paper",
+        reward: RewardConfig | None = None,
+        render_mode: str | None = None,
+    ) -> None:
+        inner = TetherLibrationEnv(
+            params=v1_params(params), scenario=scenario, reward=reward or V1_REWARD, render_mode=render_mode
+        )
+        super().__init__(inner, AgentInterface(inner.params))
+
+
+class TetherLibrationV1VectorEnv(VectorAgentInterface):
+    """``num_envs`` copies of ``TetherLibration-v1`` in one compiled call (see :class:`TetherLibrationV1Env`)."""
+
+    def __init__(
+        self,
+        num_envs: int = 1,
+        params: TetherParams | None = None,
+        scenario: str | Scenario = "paper",
+        reward: RewardConfig | None = None,
+        render_mode: str | None = None,
+        max_episode_steps: int | None = None,
+        autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
+    ) -> None:
+        inner = TetherLibrationVectorEnv(
+            num_envs, params=v1_params(params), scenario=scenario, reward=reward or V1_REWARD,
+            render_mode=render_mode, max_episode_steps=max_episode_steps, autoreset_mode=autoreset_mode,
+        )  # fmt: skip
+        super().__init__(inner, AgentInterface(inner.params))
