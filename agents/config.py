@@ -24,6 +24,8 @@ from tether_env import ENV_ID, ENV_ID_V1, SCENARIOS, RewardConfig, Scenario, Tet
 from tether_env.env_v1 import V1_REWARD, v1_params
 
 ENV_IDS = (ENV_ID, ENV_ID_V1)
+KICKSTART_TEACHERS = ("none", "pump")
+"""``TrainConfig.kickstart`` values."""
 """``TrainConfig.env_id`` values."""
 
 DEFAULT_CONFIG_PATH = Path(__file__).resolve().parent / "configs" / "ppo_default.yaml"
@@ -73,6 +75,14 @@ class TrainConfig:
     tether, length stop, angle limit), on top of the remaining horizon it then loses."""
     torch_threads: int = 1
     """torch intra-op threads; 1 is fastest for this small MLP on a 2-core machine."""
+    kickstart: str = "none"
+    """``"pump"``: before the first PPO update, fit the policy's mean to the smooth pump law
+    (:class:`baselines.PumpPolicy`) and the value to its returns on the training env, then learn from the
+    env's reward alone (``agents.training.kickstart``); ``"none"``: PPO from scratch."""
+    kickstart_steps: int = 4096
+    """Control steps per sub-env of each of the two kickstart rollouts (teacher, then student)."""
+    kickstart_epochs: int = 20
+    """Passes of the kickstart fits over their samples."""
 
     # -- PPO -------------------------------------------------------------------------------------
     n_steps: int = 512
@@ -149,6 +159,12 @@ class TrainConfig:
         _check(self.roll_cost >= 0, f"roll_cost must be >= 0, got {self.roll_cost}")
         _check(self.violation_penalty >= 0, f"violation_penalty must be >= 0, got {self.violation_penalty}")
         _check(self.torch_threads >= 1, f"torch_threads must be >= 1, got {self.torch_threads}")
+        _check(
+            self.kickstart in KICKSTART_TEACHERS,
+            f"unknown kickstart {self.kickstart!r}; choose one of {list(KICKSTART_TEACHERS)}",
+        )
+        _check(self.kickstart_steps >= 1, f"kickstart_steps must be >= 1, got {self.kickstart_steps}")
+        _check(self.kickstart_epochs >= 1, f"kickstart_epochs must be >= 1, got {self.kickstart_epochs}")
         _check(self.n_steps >= 1, f"n_steps must be >= 1, got {self.n_steps}")
         _check(self.batch_size >= 2, f"batch_size must be >= 2, got {self.batch_size}")
         _check(
@@ -303,6 +319,8 @@ _INT_FIELDS = {
     "eval_episodes",
     "eval_seed",
     "checkpoint_every",
+    "kickstart_steps",
+    "kickstart_epochs",
 }
 _FLOAT_FIELDS = {
     "gamma",
@@ -318,7 +336,7 @@ _FLOAT_FIELDS = {
     "roll_cost",
 }
 _BOOL_FIELDS = {"normalize_reward"}
-_STR_FIELDS = {"scenario", "base_policy", "env_id"}
+_STR_FIELDS = {"scenario", "base_policy", "env_id", "kickstart"}
 
 
 def _check(condition: bool, message: str) -> None:

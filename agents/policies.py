@@ -5,6 +5,7 @@
 normalized action, float32, shape ``(n, 1)`` (or ``(1,)`` for one observation):
 
 * ``"yoyo"``: the note's yo-yo law (:class:`baselines.YoYoPolicy`);
+* ``"pump"``: the smooth pump law (:class:`baselines.PumpPolicy`);
 * ``"zero"``: no reeling (:class:`baselines.ZeroPolicy`);
 * ``"ppo"``: the shipped PPO hybrid, ``agents/models/ppo_default/``;
 * a path to a model directory (:mod:`agents.model_dir`), or to the ``model.zip`` inside one.
@@ -28,7 +29,7 @@ from agents.model_dir import (
     read_model_meta,
     resolve_model_dir,
 )
-from baselines import YoYoPolicy, ZeroPolicy
+from baselines import PumpPolicy, YoYoPolicy, ZeroPolicy
 from tether_env import TetherParams, params_of
 from tether_env.interface import AgentInterface
 
@@ -38,7 +39,7 @@ if TYPE_CHECKING:
 SHIPPED_MODEL_DIR = Path(__file__).resolve().parent / "models" / "ppo_default"
 """Where the shipped PPO model lives (the ``"ppo"`` policy)."""
 
-BASELINES: dict[str, Callable[[Any], Any]] = {"yoyo": YoYoPolicy, "zero": ZeroPolicy}
+BASELINES: dict[str, Callable[[Any], Any]] = {"yoyo": YoYoPolicy, "pump": PumpPolicy, "zero": ZeroPolicy}
 SHIPPED_NAME = "ppo"
 POLICY_NAMES = (*BASELINES, SHIPPED_NAME)
 
@@ -138,6 +139,7 @@ def interface_of(meta: dict[str, Any], params: TetherParams) -> AgentInterface:
             target_range=float(spec["target_range_m"]),
             tracking_rate=float(spec["tracking_rate_rad_s"]),
             cap_share=float(spec["cap_share"]),
+            target_shape=str(spec.get("target_shape", "linear")),
         )
     except (KeyError, TypeError, ValueError) as exc:
         raise UserError(f"model.json: bad agent interface {spec!r} ({exc})") from None

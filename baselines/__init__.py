@@ -1,12 +1,13 @@
-"""Hand-designed baselines: the note's yo-yo law and zero control.
+"""Hand-designed baselines: the note's yo-yo law, a smooth pump law and zero control.
 
-``from baselines import YoYoPolicy, ZeroPolicy``; both take a ``TetherLibration-v0``
+``from baselines import YoYoPolicy, PumpPolicy, ZeroPolicy``; each takes a ``TetherLibration-v0``
 env (or its vector env) and offer SB3's ``predict(obs, state, episode_start, deterministic)``.
 """
 
 from __future__ import annotations
 
 from baselines.law_params import LawParams, YoYoParams
+from baselines.pump import PumpParams, PumpPolicy
 from baselines.yoyo import LengthStrokePolicy, YoYoPolicy
 from baselines.yoyo_kernel import FLOAT_MEMORY, INT_MEMORY, new_memory, yoyo_batch
 from baselines.zero import ZeroPolicy
@@ -16,6 +17,8 @@ __all__ = [
     "INT_MEMORY",
     "LawParams",
     "LengthStrokePolicy",
+    "PumpParams",
+    "PumpPolicy",
     "YoYoParams",
     "YoYoPolicy",
     "ZeroPolicy",

@@ -12,9 +12,14 @@ from tether_env.wrappers import AgentInterfaceWrapper, VectorAgentInterface
 
 V1_HOLD_ORBITS = 0.25
 """A v1 episode ends once the capture bounds have held for this long (orbits)."""
-V1_REWARD = RewardConfig(objective="capture_time", roll_cost=3.0, pitch_cost=1.5, length_cost=0.0,
+V1_REWARD = RewardConfig(objective="capture_time", roll_cost=3.0, pitch_cost=1.5, length_cost=1.0,
                          termination_penalty=12.0)  # fmt: skip
 """The v1 reward: the time to capture in orbits, with log-amplitude charges on roll and pitch."""
+
+
+def v1_interface(params: TetherParams) -> AgentInterface:
+    """The v1 agent interface: the target-length action with the quadratic shape (fine near nominal)."""
+    return AgentInterface(params, target_shape="quadratic")
 
 
 def v1_params(params: TetherParams | None = None) -> TetherParams:
@@ -37,7 +42,8 @@ class TetherLibrationV1Env(AgentInterfaceWrapper):
 
     ## Action Space
 
-    `Box(-1, 1, (1,), float32)`: u asks for the tether length ``L* = 1000 m + 200 m * u``, tracked by a
+    `Box(-1, 1, (1,), float32)`: u asks for the tether length ``L* = 1000 m + 200 m * u * abs(u)`` (full
+    strokes of +-200 m, and fine steps near the nominal length: u = 0.1 asks for 2 m), tracked by a
     critically damped PD law (4.6e-3 rad/s), in v0's command units, with a deployment command capped at
     75 % of the static tension computed from the observation (:class:`tether_env.interface.AgentInterface`).
     The v0 limits (deployment ``c omega^2 L``, brake 0.1 m/s^2, stops, angles) are enforced as in v0.
@@ -98,7 +104,7 @@ class TetherLibrationV1Env(AgentInterfaceWrapper):
         inner = TetherLibrationEnv(
             params=v1_params(params), scenario=scenario, reward=reward or V1_REWARD, render_mode=render_mode
         )
-        super().__init__(inner, AgentInterface(inner.params))
+        super().__init__(inner, v1_interface(inner.params))
 
 
 class TetherLibrationV1VectorEnv(VectorAgentInterface):
@@ -118,4 +124,4 @@ class TetherLibrationV1VectorEnv(VectorAgentInterface):
             num_envs, params=v1_params(params), scenario=scenario, reward=reward or V1_REWARD,
             render_mode=render_mode, max_episode_steps=max_episode_steps, autoreset_mode=autoreset_mode,
         )  # fmt: skip
-        super().__init__(inner, AgentInterface(inner.params))
+        super().__init__(inner, v1_interface(inner.params))

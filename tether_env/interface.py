@@ -9,7 +9,8 @@ observation.  The env's own limits are the same under the interface as without
 it: the interface only shapes what the agent asks for.
 
 The action.  The agent's output u in [-1, 1] asks for the tether length
-``L* = L_nom + u * target_range`` (200 m by default), and a critically damped PD
+``L* = L_nom + u * target_range`` (200 m by default; ``target_shape="quadratic"``:
+``L_nom + u * abs(u) * target_range``, finer near the nominal length), and a critically damped PD
 law tracks it, ``Lddot = w_c^2 (L* - L) - 2 w_c Ldot`` with ``w_c =
 tracking_rate``, expressed in the env's command units (a share of ``c omega^2 L``
 on the deployment side, of the brake on the retraction side).  A deployment
@@ -45,6 +46,7 @@ from tether_env.task import OBS_ANGLE_SCALE, OBS_LENGTH_SCALE
 
 #: Number of features :meth:`AgentInterface.features` returns.
 FEATURE_COUNT = 13
+TARGET_SHAPES = ("linear", "quadratic")
 FEATURE_NAMES = (
     "theta",
     "theta_dot",
@@ -75,6 +77,10 @@ class AgentInterface:
     c = 2.25 deployment limit at 1 km (w_c^2 * 100 m = 2.1e-3 m/s^2)."""
     cap_share: float = 0.75
     """Share of the static tension (Lddot = 0) a deployment command may use up (-)."""
+    target_shape: str = "linear"
+    """How u maps to the length offset: ``"linear"``, ``u * target_range``; ``"quadratic"``,
+    ``u * abs(u) * target_range`` (the same full strokes, and 100 times finer near the nominal length:
+    u = 0.1 asks for 2 m, where the capture band is, instead of 20 m)."""
 
     def __post_init__(self) -> None:
         if not isinstance(self.params, TetherParams):
@@ -85,6 +91,8 @@ class AgentInterface:
                 raise ValueError(f"AgentInterface.{name} must be a finite number > 0, got {value!r}")
         if not (isinstance(self.cap_share, (int, float)) and 0 < self.cap_share <= 1):
             raise ValueError(f"AgentInterface.cap_share must be in (0, 1], got {self.cap_share!r}")
+        if self.target_shape not in TARGET_SHAPES:
+            raise ValueError(f"AgentInterface.target_shape must be one of {TARGET_SHAPES}, got {self.target_shape!r}")
 
     # -- spaces ---------------------------------------------------------------------------------
 
@@ -136,12 +144,23 @@ class AgentInterface:
         state = observation_to_state(np.asarray(observation, dtype=np.float64).reshape(-1, 6), p)
         length = state.length.reshape(u.shape)
         length_dot = state.length_dot.reshape(u.shape)
-        target = p.nominal_length + u * self.target_range
+        target = p.nominal_length + self.target_offset(u)
         w = self.tracking_rate
         accel = w * w * (target - length) - 2.0 * w * length_dot
         command = np.where(accel >= 0.0, accel / (p.deploy_accel_gain * length), accel / p.brake_accel_limit)
         command = np.clip(command, -1.0, 1.0)
         return np.minimum(command, self.deployment_cap(observation).reshape(command.shape))
+
+    def target_offset(self, output: npt.ArrayLike) -> npt.NDArray[np.float64]:
+        """The length offset from nominal that the output u (clipped to [-1, 1]) asks for (m)."""
+        u = np.clip(np.asarray(output, dtype=np.float64), -1.0, 1.0)
+        return u * self.target_range if self.target_shape == "linear" else u * np.abs(u) * self.target_range
+
+    def output_for(self, offset: npt.ArrayLike) -> npt.NDArray[np.float64]:
+        """The output u that asks for a length offset (m), clipped to the reachable range: the inverse of
+        :meth:`target_offset`."""
+        x = np.clip(np.asarray(offset, dtype=np.float64) / self.target_range, -1.0, 1.0)
+        return x if self.target_shape == "linear" else np.sign(x) * np.sqrt(np.abs(x))
 
     def deployment_cap(self, observation: npt.ArrayLike, share: float | None = None) -> npt.NDArray[np.float64]:
         """Largest normalized deployment command per observation row: ``share`` (default
@@ -160,5 +179,6 @@ class AgentInterface:
             "target_range_m": self.target_range,
             "tracking_rate_rad_s": self.tracking_rate,
             "cap_share": self.cap_share,
+            "target_shape": self.target_shape,
             "features": list(FEATURE_NAMES),
         }

@@ -14,6 +14,9 @@ base_policy: yoyo_finish   # "yoyo_finish" (hybrid: the yo-yo law finishes) or "
 roll_cost: 3.0             # "yoyo_finish" only: per-step charge on the log roll amplitude
 violation_penalty: 12.0    # "yoyo_finish" only: extra cost (orbits) of an episode ended early
 torch_threads: 1
+kickstart: none            # "pump": start from the smooth pump law (behaviour cloning), then PPO
+kickstart_steps: 4096
+kickstart_epochs: 20
 
 # -- PPO (Stable-Baselines3)
 n_steps: 512

@@ -78,6 +78,8 @@ class EvalCheckpointCallback(BaseCallback):
 
     def _on_training_start(self) -> None:
         n = self.num_timesteps
+        if n == 0 and self.run.kickstart is not None and self.config.eval_every > 0:
+            self.evaluate()  # the kickstarted start, before any PPO update
         if self.config.eval_every > 0:
             self.next_eval = (n // self.config.eval_every + 1) * self.config.eval_every
         if self.config.checkpoint_every > 0:

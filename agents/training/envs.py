@@ -18,14 +18,15 @@ from agents.config import TrainConfig
 from agents.hybrid import HandoverObjective
 from agents.sb3_adapter import SB3VecEnvAdapter
 from tether_env import ENV_ID_V1, TetherLibrationVectorEnv
-from tether_env.env_v1 import TetherLibrationV1VectorEnv
+from tether_env.env_v1 import TetherLibrationV1VectorEnv, v1_interface
 from tether_env.interface import AgentInterface
 from tether_env.wrappers import VectorAgentInterface
 
 
 def make_interface(config: TrainConfig) -> AgentInterface:
-    """The agent interface of a run (the target-length action and the phase features)."""
-    return AgentInterface(config.params())
+    """The agent interface of a run (the target-length action and the phase features): v1's own, or the
+    default (linear) one on v0."""
+    return v1_interface(config.params()) if config.env_id == ENV_ID_V1 else AgentInterface(config.params())
 
 
 def make_training_env(config: TrainConfig) -> VecEnv:

@@ -36,6 +36,8 @@ class RunRecord:
         self.best: dict[str, Any] | None = previous.get("best_eval") if previous else None
         self.last_eval: dict[str, Any] | None = previous.get("last_eval") if previous else None
         self.commit = git_commit()
+        #: What the kickstart did (agents.training.kickstart), or None.
+        self.kickstart: dict[str, Any] | None = previous.get("kickstart") if previous else None
 
     def _read(self) -> dict[str, Any] | None:
         path = self.dir / RUN_FILE
@@ -77,6 +79,7 @@ class RunRecord:
             "config": self.config.to_dict(),
             "best_eval": self.best,
             "last_eval": self.last_eval,
+            "kickstart": self.kickstart,
             "segments": segments,
         }
         write_json_atomic(self.dir / RUN_FILE, data)

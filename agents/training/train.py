@@ -37,7 +37,8 @@ from agents.model_dir import MODEL_FILE, read_model_meta, read_weights, resolve_
 from agents.plots import plot_training_curve
 from agents.runinfo import command_line
 from agents.training.callbacks import EVAL_JSONL, EvalCheckpointCallback, save_model
-from agents.training.envs import make_model, make_training_env
+from agents.training.envs import make_interface, make_model, make_training_env
+from agents.training.kickstart import kickstart
 from agents.training.record import RUN_FILE, RunRecord
 
 TRAINING_CURVE = "training_curve.png"
@@ -175,6 +176,10 @@ def train(
             run.segment["timesteps_start"] = int(model.num_timesteps)
         else:
             model = make_model(config, env, tb_dir)
+            if config.kickstart != "none":
+                record = kickstart(model, env, make_interface(config), config.kickstart, config.kickstart_steps,
+                                   config.kickstart_epochs, config.seed)  # fmt: skip
+                run.kickstart = {**record.to_dict(), "wall_time_s": round(run.elapsed(), 3)}
         cb = EvalCheckpointCallback(run, vecnorm)
         bar = ProgressBarCallback() if progress else None
         run.record(model.num_timesteps, "running")

@@ -38,7 +38,7 @@ def test_save_then_load_gives_identical_actions(tmp_path: Path) -> None:
     assert stochastic.shape == (64, 1) and not np.array_equal(stochastic, loaded.predict(obs)[0])
 
 
-@pytest.mark.parametrize("name", ["yoyo", "zero"])
+@pytest.mark.parametrize("name", ["yoyo", "pump", "zero"])
 def test_baselines_by_name(name: str) -> None:
     env = TetherLibrationVectorEnv(num_envs=5)
     obs, _ = env.reset(seed=0)
@@ -54,7 +54,7 @@ def test_baselines_by_name(name: str) -> None:
 
 
 def test_unknown_name() -> None:
-    with pytest.raises(UserError, match="unknown policy 'yoyoo'; choose one of yoyo, zero, ppo"):
+    with pytest.raises(UserError, match="unknown policy 'yoyoo'; choose one of yoyo, pump, zero, ppo"):
         load_policy("yoyoo")
 
 
