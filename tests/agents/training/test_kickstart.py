@@ -1,0 +1,45 @@
+"""Kickstarting: the policy's mean starts at the teacher's, the value at its returns, and PPO takes over."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from agents.config import TrainConfig
+from agents.policies import load_policy
+from agents.training import train
+from baselines import PumpPolicy
+from tether_env import TetherLibrationVectorEnv, TetherParams
+from tether_env.env_v1 import v1_interface
+
+CONFIG = TrainConfig(
+    env_id="TetherLibration-v1", base_policy="none", kickstart="pump", kickstart_steps=512, kickstart_epochs=200,
+    total_timesteps=2048, n_envs=8, n_steps=128, batch_size=512, n_epochs=1, eval_every=1024, eval_episodes=2,
+    checkpoint_every=0, env={"horizon_orbits": 0.3}, reward={},
+)  # fmt: skip
+
+
+def test_kickstarted_policy_acts_like_its_teacher(tmp_path: Path) -> None:
+    result = train(CONFIG.replace(total_timesteps=1024, eval_every=0), tmp_path / "run", progress=False)
+    record = json.loads((tmp_path / "run" / "run.json").read_text())["kickstart"]
+    assert record["teacher"] == "pump" and record["samples"] == 2 * 512 * 8
+    params = TetherParams(horizon_orbits=0.3, capture_hold_orbits=0.25)
+    obs, _ = TetherLibrationVectorEnv(256, params=params).reset(seed=123)
+    interface = v1_interface(params)
+    teacher = PumpPolicy(params, interface=interface).output(obs)
+    features = torch.as_tensor(interface.features(obs))
+    with torch.no_grad():
+        student = result.model.policy.get_distribution(features).distribution.mean.numpy()
+    # The fit explains most of the teacher's action (one PPO rollout has run since).
+    assert np.mean((student - teacher) ** 2) < 0.2 * np.var(teacher)
+    assert load_policy(result.model_dir, params).meta["env_id"] == "TetherLibration-v1"  # type: ignore[arg-type]
+
+
+def test_validation_runs_right_after_the_kickstart(tmp_path: Path) -> None:
+    train(CONFIG, tmp_path / "run", progress=False)
+    rows = [json.loads(x) for x in (tmp_path / "run" / "evaluations.jsonl").read_text().splitlines()]
+    assert [r["timesteps"] for r in rows] == [0, 1024, 2048]
+    assert rows[0]["wall_time_s"] > 0
