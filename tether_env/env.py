@@ -9,21 +9,19 @@ import gymnasium as gym
 import numpy as np
 import numpy.typing as npt
 
-from tether_env.dynamics import TetherState, tension_per_mass
+from tether_env.dynamics import TetherState
+from tether_env.elastic import ElasticTetherState
+from tether_env.elastic_task import (
+    draw_initial_state,
+    initial_state_from_spec,
+    physical_state,
+    task_kernels,
+    tension_at_rest,
+)
 from tether_env.jit import specialize
 from tether_env.params import RewardConfig, Scenario, TetherParams
 from tether_env.spaces import action_space, check_action, observation_space
-from tether_env.task import (
-    check_reset_options,
-    kernel_params,
-    observe_batch,
-    parse_initial_state,
-    resolve_task,
-    sample_initial_state,
-    step_batch,
-    step_buffers,
-    termination_reason,
-)
+from tether_env.task import check_reset_options, observe_batch, resolve_task, termination_reason
 
 
 class TetherLibrationEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
@@ -154,12 +152,17 @@ class TetherLibrationEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32
         self.action_space = action_space()  # type: ignore[assignment]
         self.observation_space = observation_space(self.params)  # type: ignore[assignment]
 
-        self._kernel = kernel_params(self.params, self.reward_config)
-        self._buf = step_buffers(1)
+        kernels = task_kernels(self.params, self.reward_config, 1)
+        self._kernel = kernels.params
+        self._buffers = kernels.buffers
+        self._task = kernels.task
+        self._buf = kernels.task_buffers
         self._active = np.ones(1, dtype=np.bool_)
-        self._state = np.zeros((1, 6))
-        self._step_kernel = specialize(step_batch, self._state, np.zeros(1), self._active, self._kernel, self._buf)
-        self._observe_kernel = specialize(observe_batch, self._state, self._active, self._kernel, self._buf)
+        self._state = np.zeros((1, kernels.width))
+        self._step_kernel = specialize(
+            kernels.step, self._state, np.zeros(1), self._active, self._kernel, self._buffers
+        )
+        self._observe_kernel = specialize(observe_batch, self._state, self._active, self._task, self._buf)
         self._state[0, 4] = self.params.nominal_length
         self._steps = 0
         self._time = 0.0
@@ -176,18 +179,21 @@ class TetherLibrationEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32
         self._check_spec()
         check_reset_options(options, ("initial_state",))
         if options and options.get("initial_state") is not None:
-            initial = parse_initial_state(options["initial_state"], self.params)
+            initial = initial_state_from_spec(options["initial_state"], self.params)
         else:
-            initial = sample_initial_state(self.np_random, self.scenario, self.params)
+            initial = draw_initial_state(self.np_random, self.scenario, self.params)
         self._state[0] = initial
         self._steps = 0
         self._time = 0.0
         self._needs_reset = False
         b = self._buf
-        self._observe_kernel(self._state, self._active, self._kernel, b)
-        b.integration.min_tension[0] = self._tension_at_rest()
+        self._observe_kernel(self._state, self._active, self._task, b)
+        b.integration.min_tension[0] = float(tension_at_rest(self._state[0], self.params))
         b.length_accel[0] = 0.0
         b.integration.event[0] = 0
+        if self.params.is_elastic:
+            self._buffers.reel_accel[0] = 0.0  # type: ignore[union-attr]
+            self._buffers.stretch[0] = self._state[0, 4] - self._state[0, 6]  # type: ignore[union-attr]
         self._history.clear()
         self._record()
         return b.obs[0].copy(), self._info()
@@ -197,7 +203,7 @@ class TetherLibrationEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32
             raise RuntimeError("call reset() before step() (and after an episode ends)")
         act = check_action(action)
         b = self._buf
-        self._step_kernel(self._state, act, self._active, self._kernel, b)
+        self._step_kernel(self._state, act, self._active, self._kernel, self._buffers)
         self._steps += 1
         event = int(b.integration.event[0])
         self._time += float(b.integration.elapsed[0]) if event else self.params.control_interval
@@ -225,23 +231,19 @@ class TetherLibrationEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32
     # -- helpers -------------------------------------------------------------------------------
 
     @property
-    def state(self) -> TetherState:
-        """The physical state, SI units."""
-        s = self._state[0]
-        return TetherState(float(s[0]), float(s[1]), float(s[2]), float(s[3]), float(s[4]), float(s[5]))
+    def state(self) -> TetherState | ElasticTetherState:
+        """The physical state, SI units: a :class:`TetherState`, or for the elastic tether an
+        :class:`~tether_env.elastic.ElasticTetherState` (eight fields, the reel's last)."""
+        return physical_state(self._state[0], self.params)
 
     @property
     def elapsed_steps(self) -> int:
         """Control steps taken in this episode."""
         return self._steps
 
-    def _tension_at_rest(self) -> float:
-        s = self._state[0]
-        return float(tension_per_mass(s[0], s[1], s[2], s[3], s[4], 0.0, self.params.orbit_rate))
-
     def _info(self) -> dict[str, Any]:
         b = self._buf
-        return {
+        info = {
             "tension": float(b.integration.min_tension[0]),
             "length_accel": float(b.length_accel[0]),
             "time": self._time,
@@ -253,6 +255,9 @@ class TetherLibrationEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32
             "captured": bool(b.captured[0]),
             "termination_reason": termination_reason(b.integration.event[0]),
         }
+        if self.params.is_elastic:
+            info["stretch"] = float(self._buffers.stretch[0])  # type: ignore[union-attr]
+        return info
 
     def _record(self) -> None:
         s = self._state[0]

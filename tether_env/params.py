@@ -60,6 +60,10 @@ def _require_finite(obj: object) -> None:
             raise ValueError(f"{type(obj).__name__}.{f.name} must be finite, got {value!r}")
 
 
+#: The tether models of :attr:`TetherParams.tether_model`.
+TETHER_MODELS = ("rigid", "elastic")
+
+
 @dataclass(frozen=True)
 class TetherParams:
     """Parameters of the tethered end mass, the reel hardware and the episode.
@@ -107,9 +111,29 @@ class TetherParams:
     """Capture bound on the pitch equivalent amplitude (rad)."""
     capture_length_error: float = 2.0
     """Capture bound on |L - nominal_length| (m)."""
+    tether_model: str = "rigid"
+    """"rigid": the note's massless rigid rod (Eqs. 1-3).  "elastic": a massless spring-damper
+    paid out by the reel (:mod:`tether_env.elastic`); the action drives the reel, the
+    observation shows the reel length and rate, and the state has eight fields."""
+    axial_stiffness: float = 1570.0
+    """k = EA/m of the elastic tether (m/s^2); the spring constant per unit end mass is k/l.
+    1,570: a 1-mm high-modulus polyethylene line (Dyneema/Spectra fibre, E about 100 GPa,
+    EA = 7.85e4 N) on a 50-kg end mass; axial period about 5 s at 1 km.  Unused when rigid."""
+    axial_damping_ratio: float = 0.05
+    """zeta of the elastic tether's axial mode (-): braided polymer lines lose a few percent of
+    their strain energy per cycle; 0.05 is a middle value, not a measurement.  Unused when rigid."""
+    reel_jerk_limit: float = 0.0
+    """Slew limit of the elastic tether's reel (m/s^3): the reel acceleration moves toward each
+    new command at this rate instead of jumping (0: no limit, the reel follows the command at
+    once, as in the rigid model).  ``tether_env.stretch_limits.stretch_safe_limits`` gives the
+    jerk that keeps the tension's swing positive (4.45e-4 m/s^3 at 1 km).  Elastic only."""
 
     def __post_init__(self) -> None:
         _require_finite(self)
+        _require(
+            self.tether_model in TETHER_MODELS,
+            f"tether_model must be one of {TETHER_MODELS}, got {self.tether_model!r}",
+        )
         _require(self.altitude > 0, f"altitude must be > 0 m, got {self.altitude}")
         _require(self.earth_mu > 0, f"earth_mu must be > 0, got {self.earth_mu}")
         _require(self.earth_radius > 0, f"earth_radius must be > 0, got {self.earth_radius}")
@@ -146,6 +170,31 @@ class TetherParams:
             self.max_episode_steps >= 1,
             "horizon_orbits is shorter than one control interval",
         )
+        self._check_elastic()
+
+    def _check_elastic(self) -> None:
+        _require(self.axial_stiffness > 0, f"axial_stiffness must be > 0 m/s^2, got {self.axial_stiffness}")
+        _require(
+            0 <= self.axial_damping_ratio < 1,
+            f"axial_damping_ratio must be in [0, 1) (an underdamped axial mode), got {self.axial_damping_ratio}",
+        )
+        _require(self.reel_jerk_limit >= 0, f"reel_jerk_limit must be >= 0 m/s^3 (0: none), got {self.reel_jerk_limit}")
+        _require(
+            self.reel_jerk_limit == 0 or self.tether_model == "elastic",
+            "reel_jerk_limit applies to the elastic tether only (tether_model='elastic')",
+        )
+        slowest = math.sqrt(self.axial_stiffness / self.max_length)
+        _require(
+            slowest >= 10 * self.orbit_rate,
+            f"axial_stiffness {self.axial_stiffness} m/s^2 makes the axial mode at max_length "
+            f"({slowest:.3g} rad/s) too slow next to the orbit rate ({self.orbit_rate:.3g} rad/s): the "
+            "elastic model needs it at least 10 times faster",
+        )
+
+    @property
+    def is_elastic(self) -> bool:
+        """True for the elastic tether model."""
+        return self.tether_model == "elastic"
 
     @property
     def orbit_radius(self) -> float:

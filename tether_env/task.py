@@ -23,7 +23,7 @@ from tether_env.dynamics import (
     integrate_batch,
     linear_mode_state,
 )
-from tether_env.jit import njit
+from tether_env.jit import jitable, njit
 from tether_env.params import RewardConfig, Scenario, TetherParams, as_real_array, get_scenario
 
 #: Observation scales: obs = (theta / A, theta_dot / (sqrt(3) omega A), phi / A,
@@ -65,6 +65,9 @@ class KernelParams(NamedTuple):
     amplitude_scale: float
     length_scale: float
     log_shape: bool
+    length_column: int
+    """Column of the state holding the length the observation and capture use (its rate follows):
+    4 (L) for the rigid tether, 6 (the reel length l, what the reel encoder measures) for the elastic one."""
 
 
 def kernel_params(params: TetherParams, reward: RewardConfig) -> KernelParams:
@@ -95,6 +98,7 @@ def kernel_params(params: TetherParams, reward: RewardConfig) -> KernelParams:
         amplitude_scale=reward.amplitude_scale,
         length_scale=reward.length_scale,
         log_shape=reward.shape == "log",
+        length_column=6 if params.is_elastic else 4,
     )
 
 
@@ -167,7 +171,7 @@ def observe_batch(state: FloatArray, active: npt.NDArray[np.bool_], p: KernelPar
         pitch_amp = math.sqrt(e_pitch) / (sqrt3 * omega)
         buf.roll_amplitude[i] = roll_amp
         buf.pitch_amplitude[i] = pitch_amp
-        err = state[i, 4] - p.nominal_length
+        err = state[i, p.length_column] - p.nominal_length
         buf.length_error[i] = err
         buf.captured[i] = roll_amp <= p.capture_roll and pitch_amp <= p.capture_pitch and abs(err) <= p.capture_length
         obs[i, 0] = theta / OBS_ANGLE_SCALE
@@ -175,7 +179,19 @@ def observe_batch(state: FloatArray, active: npt.NDArray[np.bool_], p: KernelPar
         obs[i, 2] = phi / OBS_ANGLE_SCALE
         obs[i, 3] = phi_dot / (2.0 * omega * OBS_ANGLE_SCALE)
         obs[i, 4] = err / OBS_LENGTH_SCALE
-        obs[i, 5] = state[i, 5] / OBS_LENGTH_RATE_SCALE
+        obs[i, 5] = state[i, p.length_column + 1] / OBS_LENGTH_RATE_SCALE
+
+
+@jitable
+def action_law(action: float, p: KernelParams) -> tuple[float, float, float]:
+    """The normalized action, clipped to [-1, 1], and the length law it commands over the step,
+    Lddot = gain * L + offset: (clipped action, gain, offset)."""
+    a = min(1.0, max(-1.0, action))
+    # Asymmetric map: +1 is the tension-safe deployment limit c omega^2 L (it
+    # follows L through the step), -1 the reel's braking limit.
+    if a >= 0.0:
+        return a, a * p.deploy_gain, 0.0
+    return a, 0.0, a * p.brake
 
 
 @njit
@@ -187,27 +203,21 @@ def step_batch(
     for i in range(n):
         if not active[i]:
             continue
-        a = action[i]
-        a = min(1.0, max(-1.0, a))
+        a, gain, offset = action_law(action[i], p)
         action[i] = a
-        # Asymmetric map: +1 is the tension-safe deployment limit c omega^2 L (it
-        # follows L through the step), -1 the reel's braking limit.
-        if a >= 0.0:
-            buf.gain[i] = a * p.deploy_gain
-            buf.offset[i] = 0.0
-        else:
-            buf.gain[i] = 0.0
-            buf.offset[i] = a * p.brake
+        buf.gain[i] = gain
+        buf.offset[i] = offset
         buf.length_accel[i] = buf.gain[i] * state[i, 4] + buf.offset[i]
     integrate_batch(state, buf.gain, buf.offset, active, p.integrator, buf.integration)
     observe_batch(state, active, p, buf)
     for i in range(n):
         if active[i]:
-            buf.cost[i] = _step_cost(i, action[i], p, buf)
+            buf.cost[i] = step_cost(i, action[i], p, buf)
 
 
 @njit
-def _step_cost(i: int, action: float, p: KernelParams, buf: StepBuffers) -> float:
+def step_cost(i: int, action: float, p: KernelParams, buf: StepBuffers) -> float:
+    """The cost of row i's step (the reward is its negative), from the observed amplitudes and length error."""
     if p.log_shape:
         # log(1 + x / bound) / log(1 + scale / bound): 1 at the scale, steep near the capture bound.
         roll_term = math.log1p(buf.roll_amplitude[i] / p.capture_roll) / math.log1p(p.amplitude_scale / p.capture_roll)
@@ -272,7 +282,7 @@ def parse_initial_state(spec: Any, params: TetherParams, n: int | None = None) -
     if missing:
         raise ValueError(f"initial_state lacks {missing}: give all six fields {list(STATE_FIELDS)} (SI units)")
     shape = () if n is None else (n,)
-    columns = [_state_column(name, spec[name], shape, n) for name in STATE_FIELDS]
+    columns = [state_column(name, spec[name], shape, n) for name in STATE_FIELDS]
     state = np.stack(columns, axis=-1).astype(np.float64)
     lengths = state[..., 4]
     if np.any(lengths <= params.min_length) or np.any(lengths >= params.max_length):
@@ -282,8 +292,8 @@ def parse_initial_state(spec: Any, params: TetherParams, n: int | None = None) -
     return np.ascontiguousarray(state)
 
 
-def _state_column(name: str, raw: Any, shape: tuple[int, ...], n: int | None) -> FloatArray:
-    """One field of an initial state as a float64 array of ``shape``."""
+def state_column(name: str, raw: Any, shape: tuple[int, ...], n: int | None) -> FloatArray:
+    """One field of an initial state as a float64 array of ``shape`` (ValueError if not real, finite, broadcastable)."""
     value = as_real_array(raw, f"initial_state[{name!r}]")
     try:
         value = np.broadcast_to(value, shape)

@@ -10,20 +10,19 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from tether_env.dynamics import EVENT_NAMES, TetherState, tension_per_mass
+from tether_env.dynamics import EVENT_NAMES, TetherState
+from tether_env.elastic import ElasticTetherState
+from tether_env.elastic_task import (
+    draw_initial_state,
+    initial_state_from_spec,
+    physical_state,
+    task_kernels,
+    tension_at_rest,
+)
 from tether_env.jit import specialize
 from tether_env.params import RewardConfig, Scenario, TetherParams
 from tether_env.spaces import action_space, check_action, observation_space
-from tether_env.task import (
-    check_reset_options,
-    kernel_params,
-    observe_batch,
-    parse_initial_state,
-    resolve_task,
-    sample_initial_state,
-    step_batch,
-    step_buffers,
-)
+from tether_env.task import check_reset_options, observe_batch, resolve_task
 
 _REASONS = np.array([EVENT_NAMES[k] for k in sorted(EVENT_NAMES)], dtype=object)
 
@@ -92,12 +91,15 @@ class TetherLibrationVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
 
         n = self.num_envs
-        self._kernel = kernel_params(self.params, self.reward_config)
-        self._buf = step_buffers(n)
-        self._state = np.zeros((n, 6))
+        kernels = task_kernels(self.params, self.reward_config, n)
+        self._kernel = kernels.params
+        self._buffers = kernels.buffers
+        self._task = kernels.task
+        self._buf = kernels.task_buffers
+        self._state = np.zeros((n, kernels.width))
         mask = np.ones(n, dtype=np.bool_)
-        self._step_kernel = specialize(step_batch, self._state, np.zeros(n), mask, self._kernel, self._buf)
-        self._observe_kernel = specialize(observe_batch, self._state, mask, self._kernel, self._buf)
+        self._step_kernel = specialize(kernels.step, self._state, np.zeros(n), mask, self._kernel, self._buffers)
+        self._observe_kernel = specialize(observe_batch, self._state, mask, self._task, self._buf)
         self._state[:, 4] = self.params.nominal_length
         self._steps = np.zeros(n, dtype=np.int64)
         self._time = np.zeros(n)
@@ -127,10 +129,10 @@ class TetherLibrationVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np
         if options and options.get("reset_mask") is not None:
             return self._reset_masked(seeds if seed is not None else None, options)
         if options and options.get("initial_state") is not None:
-            self._state[:] = parse_initial_state(options["initial_state"], self.params, n)
+            self._state[:] = initial_state_from_spec(options["initial_state"], self.params, n)
         else:
             for i in range(n):
-                self._state[i] = sample_initial_state(self._rngs[i], self.scenario, self.params)
+                self._state[i] = draw_initial_state(self._rngs[i], self.scenario, self.params)
         self._steps[:] = 0
         self._time[:] = 0.0
         self._prev_done[:] = False
@@ -152,7 +154,7 @@ class TetherLibrationVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np
         b = self._buf
         resetting = self._prev_done.copy()
         stepping = ~resetting
-        self._step_kernel(self._state, act, stepping, self._kernel, b)
+        self._step_kernel(self._state, act, stepping, self._kernel, self._buffers)
         self._steps[stepping] += 1
         terminated = (b.integration.event != 0) & stepping
         elapsed = b.integration.elapsed[stepping]
@@ -208,10 +210,10 @@ class TetherLibrationVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np
         return self._buf.obs.copy(), self._info()
 
     @property
-    def state(self) -> TetherState:
-        """The physical state of every sub-env, arrays of shape (num_envs,), SI units."""
-        s = self._state.copy()
-        return TetherState(*(s[:, i] for i in range(6)))
+    def state(self) -> TetherState | ElasticTetherState:
+        """The physical state of every sub-env, arrays of shape (num_envs,), SI units (eight fields for
+        the elastic tether: :class:`~tether_env.elastic.ElasticTetherState`)."""
+        return physical_state(self._state, self.params)
 
     @property
     def elapsed_steps(self) -> npt.NDArray[np.int64]:
@@ -221,7 +223,7 @@ class TetherLibrationVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np
     def _start_episodes(self, mask: npt.NDArray[np.bool_]) -> None:
         """Autoreset: new initial states for the sub-envs in ``mask``, from their own generators."""
         for i in np.flatnonzero(mask):
-            self._state[i] = sample_initial_state(self._rngs[i], self.scenario, self.params)
+            self._state[i] = draw_initial_state(self._rngs[i], self.scenario, self.params)
         self._steps[mask] = 0
         self._time[mask] = 0.0
         self._buf.length_accel[mask] = 0.0
@@ -229,13 +231,15 @@ class TetherLibrationVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np
         self._observe(mask)
 
     def _observe(self, mask: npt.NDArray[np.bool_]) -> None:
+        """Observation and reset tension of new episodes (and the elastic reel's acceleration and stretch)."""
         b = self._buf
         mask = np.ascontiguousarray(mask, dtype=np.bool_)  # the specialized kernel takes C-contiguous arrays
-        self._observe_kernel(self._state, mask, self._kernel, b)
+        self._observe_kernel(self._state, mask, self._task, b)
         s = self._state[mask]
-        b.integration.min_tension[mask] = tension_per_mass(
-            s[:, 0], s[:, 1], s[:, 2], s[:, 3], s[:, 4], 0.0, self.params.orbit_rate
-        )
+        b.integration.min_tension[mask] = tension_at_rest(s, self.params)
+        if self.params.is_elastic:
+            self._buffers.reel_accel[mask] = 0.0  # type: ignore[union-attr]
+            self._buffers.stretch[mask] = s[:, 4] - s[:, 6]  # type: ignore[union-attr]
 
     def _info(self) -> dict[str, Any]:
         b = self._buf
@@ -251,6 +255,8 @@ class TetherLibrationVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np
             "captured": b.captured.copy(),
             "termination_reason": _REASONS[b.integration.event],
         }
+        if self.params.is_elastic:
+            info["stretch"] = self._buffers.stretch.copy()  # type: ignore[union-attr]
         mask = np.ones(self.num_envs, dtype=np.bool_)
         for key in list(info):
             info["_" + key] = mask
