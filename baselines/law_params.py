@@ -7,6 +7,7 @@ from dataclasses import dataclass, fields
 from typing import NamedTuple
 
 from tether_env import TetherParams
+from tether_env.stretch_limits import step_trough_ratio
 
 
 @dataclass(frozen=True)
@@ -55,11 +56,21 @@ class YoYoParams:
     """Also take roll events at the sample nearest to them, or late after a missed sign change, and
     start the pitch stroke at the sample nearest to theta_start (see the module docs).  False: the
     note's thresholds only."""
+    stretch_limits: bool | None = None
+    """Plan every stroke and govern every command under the stretch limits of an elastic tether
+    (:mod:`baselines.limited_strokes`: rises of the reel acceleration capped so that the tension's
+    swing stays above a floor, given the ringing left by earlier changes).  None (default): on for
+    an env with ``tether_model="elastic"``, off for the rigid one (the note's law, unchanged)."""
+    stretch_tension_margin: float = 0.1
+    """With stretch limits: the floor kept under the tension, as a share of 3 omega^2 l (-)."""
+    stretch_brake_coeff: float = 3.0
+    """With stretch limits: the largest braking reel acceleration of a stroke, in omega^2 l (-)
+    (2.8e-3 m/s^2 at 1 km, against the rigid law's 0.1 m/s^2 brake)."""
 
     def __post_init__(self) -> None:
         for f in fields(self):
             value = getattr(self, f.name)
-            if isinstance(value, bool):
+            if isinstance(value, bool) or (f.name == "stretch_limits" and value is None):
                 continue
             if not (isinstance(value, (int, float)) and math.isfinite(value)):
                 raise ValueError(f"YoYoParams.{f.name} must be a finite number, got {value!r}")
@@ -81,6 +92,10 @@ class YoYoParams:
         for name in ("pitch_start_coeff", "pitch_start_coeff_deploy"):
             if getattr(self, name) < 0:
                 raise ValueError(f"YoYoParams.{name} must be >= 0, got {getattr(self, name)}")
+        if not 0 <= self.stretch_tension_margin < 1:
+            raise ValueError(f"YoYoParams.stretch_tension_margin must be in [0, 1), got {self.stretch_tension_margin}")
+        if not self.stretch_brake_coeff > 0:
+            raise ValueError(f"YoYoParams.stretch_brake_coeff must be > 0, got {self.stretch_brake_coeff}")
 
 
 class StrokeParams(NamedTuple):
@@ -96,6 +111,27 @@ class StrokeParams(NamedTuple):
     """The normalized action of the commanded deployment (f omega)^2 L (-)."""
     deploy_rate: float
     """f omega: the commanded deployment is Lddot = deploy_rate^2 L (rad/s)."""
+
+
+class ReelLimitParams(NamedTuple):
+    """The stretch limits of the yo-yo law (one struct for the numba kernels)."""
+
+    enabled: bool
+    """Plan strokes and govern every command under the limits (False: the note's law, unchanged)."""
+    step_trough_ratio: float
+    """rho: the first tension trough after a step of the reel acceleration, as a share of the step (-)."""
+    envelope: float
+    """1 / sqrt(1 - zeta^2): the peak of a step's ringing per unit step (-)."""
+    axial_stiffness: float
+    """k = EA/m of the tether the law assumes (m/s^2)."""
+    damping_ratio: float
+    """zeta of its axial mode (-)."""
+    tension_margin: float
+    """The floor kept under the tension, as a share of the static tension 3 omega^2 l (-)."""
+    brake_coeff: float
+    """Largest braking (negative) reel acceleration of a planned stroke, in omega^2 l (-)."""
+    orbit_rate: float
+    """omega (rad/s)."""
 
 
 class LawParams(NamedTuple):
@@ -125,6 +161,8 @@ class LawParams(NamedTuple):
     length_tolerance: float
     min_stroke: float
     robust_events: bool
+    reel: ReelLimitParams
+    """The stretch limits (``reel.enabled`` False: none)."""
 
 
 def deploy_action(law: YoYoParams, env: TetherParams) -> float:
@@ -180,4 +218,22 @@ def law_params(law: YoYoParams, env: TetherParams) -> LawParams:
         length_tolerance=law.length_tolerance,
         min_stroke=law.min_stroke,
         robust_events=bool(law.robust_events),
+        reel=reel_limit_params(law, env),
+    )
+
+
+def reel_limit_params(law: YoYoParams, env: TetherParams) -> ReelLimitParams:
+    """The law's stretch limits for an env (on by default for an elastic tether; the tether the law
+    assumes is the env's ``axial_stiffness`` and ``axial_damping_ratio``)."""
+    enabled = env.is_elastic if law.stretch_limits is None else bool(law.stretch_limits)
+    zeta = env.axial_damping_ratio
+    return ReelLimitParams(
+        enabled=enabled,
+        step_trough_ratio=step_trough_ratio(zeta),
+        envelope=1.0 / math.sqrt(1.0 - zeta * zeta),
+        axial_stiffness=env.axial_stiffness,
+        damping_ratio=zeta,
+        tension_margin=law.stretch_tension_margin,
+        brake_coeff=law.stretch_brake_coeff,
+        orbit_rate=env.orbit_rate,
     )

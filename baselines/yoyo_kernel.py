@@ -14,7 +14,18 @@ import numpy as np
 import numpy.typing as npt
 
 from baselines.law_params import LawParams
+from baselines.limited_strokes import (
+    StrokeState,
+    accel_action,
+    accel_ceiling,
+    action_accel,
+    limited_stroke_step,
+    next_ring,
+    ring_decay,
+    tension_floor,
+)
 from baselines.strokes import PHASE_ACCEL, PHASE_RAMP, REST_RATE, deploy_step, retract_step
+from tether_env.dynamics import tension_from_trig
 from tether_env.jit import njit
 
 #: Stroke kinds (what a length manoeuvre is for), as reported by :attr:`YoYoPolicy.stroke_kind`.
@@ -24,10 +35,11 @@ STROKE_NAMES = {STROKE_NONE: "", STROKE_ROLL: "roll", STROKE_PITCH: "pitch", STR
 # Which roll event is expected next.
 EXPECT_ANY, EXPECT_VERTICAL, EXPECT_EXTREME = 0, 1, 2
 
-# Float memory columns.
-F_PREV_PHI, F_PREV_PHID, F_TARGET = 0, 1, 2
-FLOAT_MEMORY = 3
-"""Float memory columns per env (previous roll angle and rate, stroke target)."""
+# Float memory columns: the last roll angle and rate, the stroke target; the stretch limits' memory:
+# the last reel rate, the reel acceleration of the last interval (from the rates), the ringing bound.
+F_PREV_PHI, F_PREV_PHID, F_TARGET, F_PREV_RATE, F_ACCEL, F_RING = range(6)
+FLOAT_MEMORY = 6
+"""Float memory columns per env (previous roll angle and rate, stroke target, the stretch limits' memory)."""
 # Integer memory columns.
 I_HAS_PREV, I_STROKE, I_DIR, I_PHASE, I_EXPECT, I_LSTAGE, I_PHOLD, I_EVENT, I_EVSRC = range(9)
 INT_MEMORY = 9
@@ -48,6 +60,51 @@ def roll_rate_inhibits(phi_dot: float, length: float, target: float, max_roll_ra
         return False
     ratio = length / target
     return abs(phi_dot) * ratio * ratio > max_roll_rate
+
+
+@njit
+def _stroke_step(
+    i: int, length: float, length_dot: float, bracket: float, fmem: npt.NDArray[np.float64],
+    imem: npt.NDArray[np.int64], p: LawParams,
+) -> tuple[float, int, bool]:  # fmt: skip
+    """One interval of row i's stroke (target, direction and phase in its memory): (action, phase, done)."""
+    target = fmem[i, F_TARGET]
+    sp = p.stroke
+    if p.reel.enabled:
+        s = 1.0 if imem[i, I_DIR] > 0 else -1.0
+        st = StrokeState(s * (target - length), s * length_dot, length, fmem[i, F_ACCEL], fmem[i, F_RING])
+        u, phase, done = limited_stroke_step(st, s, imem[i, I_PHASE], bracket, sp, p.reel)
+        return accel_action(u, length, length_dot, sp), phase, done
+    if imem[i, I_DIR] > 0:
+        return deploy_step(length, length_dot, target, imem[i, I_PHASE], sp)
+    return retract_step(length, length_dot, target, imem[i, I_PHASE], sp)
+
+
+@njit
+def _observe_reel(
+    i: int, length: float, length_dot: float, fmem: npt.NDArray[np.float64], imem: npt.NDArray[np.int64], p: LawParams
+) -> None:
+    """The stretch limits' memory: the reel acceleration of the last interval, from the rates, and the ring."""
+    if imem[i, I_HAS_PREV] != 0:
+        h = p.stroke.interval
+        applied = (length_dot - fmem[i, F_PREV_RATE]) / h
+        decay = ring_decay(length, h, p.reel)
+        fmem[i, F_RING] = next_ring(fmem[i, F_RING], fmem[i, F_ACCEL], applied, decay, p.reel)
+        fmem[i, F_ACCEL] = applied
+    fmem[i, F_PREV_RATE] = length_dot
+
+
+@njit
+def _governed_action(
+    action: float, length: float, length_dot: float, bracket: float, fmem: npt.NDArray[np.float64], i: int,
+    p: LawParams,
+) -> float:  # fmt: skip
+    """``action``, lowered where its reel acceleration would rise past the governor's ceiling."""
+    sp = p.stroke
+    ceiling = accel_ceiling(fmem[i, F_ACCEL], fmem[i, F_RING], bracket * length, tension_floor(length, p.reel), p.reel)
+    if action_accel(action, length, length_dot, sp) > ceiling:
+        return accel_action(ceiling, length, length_dot, sp)
+    return action
 
 
 @njit
@@ -80,6 +137,11 @@ def yoyo_batch(
         phi_dot = state[i, 3]
         length = state[i, 4]
         length_dot = state[i, 5]
+        bracket = 0.0
+        if p.reel.enabled:
+            # Eq. (3)'s bracket F: the static tension is F l.
+            bracket = tension_from_trig(math.cos(theta), math.cos(phi), theta_dot, phi_dot, 1.0, 0.0, omega)
+            _observe_reel(i, length, length_dot, fmem, imem, p)
 
         # --- roll events (always tracked, so they keep alternating) -------------------------
         # Source of each detection: 1 the note's threshold, 2 predicted within half an interval,
@@ -127,14 +189,10 @@ def yoyo_batch(
         action = 0.0
         kind = imem[i, I_STROKE]
         if kind != STROKE_NONE:
-            target = fmem[i, F_TARGET]
-            if imem[i, I_DIR] > 0:
-                action, phase, done = deploy_step(length, length_dot, target, imem[i, I_PHASE], sp)
-            else:
-                action, phase, done = retract_step(length, length_dot, target, imem[i, I_PHASE], sp)
+            action, phase, done = _stroke_step(i, length, length_dot, bracket, fmem, imem, p)
             imem[i, I_PHASE] = phase
             if not done:
-                out[i] = action
+                out[i] = _governed_action(action, length, length_dot, bracket, fmem, i, p) if p.reel.enabled else action
                 continue
             imem[i, I_STROKE] = STROKE_NONE
             if kind == STROKE_PITCH:
@@ -212,14 +270,15 @@ def yoyo_batch(
             if new_target > length:
                 imem[i, I_DIR] = 1
                 imem[i, I_PHASE] = PHASE_ACCEL
-                action, phase, done = deploy_step(length, length_dot, new_target, PHASE_ACCEL, sp)
             else:
                 imem[i, I_DIR] = -1
                 imem[i, I_PHASE] = PHASE_RAMP
-                action, phase, done = retract_step(length, length_dot, new_target, PHASE_RAMP, sp)
+            action, phase, done = _stroke_step(i, length, length_dot, bracket, fmem, imem, p)
             imem[i, I_PHASE] = phase
             if done:
                 imem[i, I_STROKE] = STROKE_NONE
+        if p.reel.enabled:
+            action = _governed_action(action, length, length_dot, bracket, fmem, i, p)
         out[i] = action
 
 
