@@ -63,9 +63,9 @@ class YoYoParams:
     an env with ``tether_model="elastic"``, off for the rigid one (the note's law, unchanged)."""
     stretch_tension_margin: float = 0.1
     """With stretch limits: the floor kept under the tension, as a share of 3 omega^2 l (-)."""
-    stretch_brake_coeff: float = 3.0
+    stretch_brake_coeff: float = 10.0
     """With stretch limits: the largest braking reel acceleration of a stroke, in omega^2 l (-)
-    (2.8e-3 m/s^2 at 1 km, against the rigid law's 0.1 m/s^2 brake)."""
+    (9.5e-3 m/s^2 at 1 km, a tenth of the rigid law's 0.1 m/s^2 brake)."""
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -132,6 +132,9 @@ class ReelLimitParams(NamedTuple):
     """Largest braking (negative) reel acceleration of a planned stroke, in omega^2 l (-)."""
     orbit_rate: float
     """omega (rad/s)."""
+    reel_jerk: float
+    """The env's reel slew limit (m/s^3): the reel acceleration moves toward each command at this rate
+    (inf: none, the commands are steps)."""
 
 
 class LawParams(NamedTuple):
@@ -236,4 +239,5 @@ def reel_limit_params(law: YoYoParams, env: TetherParams) -> ReelLimitParams:
         tension_margin=law.stretch_tension_margin,
         brake_coeff=law.stretch_brake_coeff,
         orbit_rate=env.orbit_rate,
+        reel_jerk=env.reel_jerk_limit if env.reel_jerk_limit > 0 else math.inf,
     )

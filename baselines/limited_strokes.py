@@ -48,7 +48,6 @@ REST_SPEED = 1e-5
 """A slowing stroke has ended below this rate toward the target (m/s)."""
 RESTART_DISTANCE = 0.25
 """A slowing stroke found at rest this far short of its target accelerates again (m)."""
-_BISECTIONS = 48
 
 
 @njit
@@ -64,21 +63,64 @@ def tension_floor(reel_length: float, rp: ReelLimitParams) -> float:
 
 
 @njit
-def accel_ceiling(u_prev: float, ring: float, static_tension: float, floor: float, rp: ReelLimitParams) -> float:
-    """Highest reel acceleration for the next interval that keeps the tension above ``floor`` (m/s^2).
-
-    ``static_tension`` is F l (Eq. 3 at rest), ``u_prev`` the acceleration of the last interval,
-    ``ring`` the ringing bound now.  A rise du costs (1 + rho) du of the quasi-static tension
-    F l - u_prev, less the ring; lower accelerations are always allowed.
-    """
-    rho = rp.step_trough_ratio
-    return (rho * u_prev + static_tension - ring - floor) / (1.0 + rho)
+def ramp_swing_bound(reel_length: float, rp: ReelLimitParams) -> float:
+    """The largest ringing a ramp of the reel acceleration at the reel's slew limit leaves, 2 j / wd
+    (inf with no slew limit: a change is then a step, and rings by its own size) (m/s^2)."""
+    if not math.isfinite(rp.reel_jerk):
+        return math.inf
+    wd = math.sqrt(rp.axial_stiffness / reel_length) / rp.envelope
+    return rp.envelope * 2.0 * rp.reel_jerk / wd
 
 
 @njit
-def next_ring(ring: float, u_prev: float, u: float, decay: float, rp: ReelLimitParams) -> float:
-    """The ringing bound one interval on, after the change from ``u_prev`` to ``u`` at its start (m/s^2)."""
-    return (ring + rp.envelope * abs(u - u_prev)) * decay
+def accel_ceiling(u_prev: float, ring: float, bracket: float, reel_length: float, rp: ReelLimitParams) -> float:
+    """Highest reel acceleration for the next interval that keeps the tension above the floor (m/s^2).
+
+    ``bracket`` is F (Eq. 3's bracket: the static tension is F l), ``u_prev`` the reel acceleration now,
+    ``ring`` the ringing bound now.  A rise du costs du of the quasi-static tension F l - u_prev and a
+    swing of rho du (a step) or at most 2 j / wd (a ramp at the reel's slew limit j), less the ring;
+    lower accelerations are always allowed.
+    """
+    margin = bracket * reel_length - u_prev - ring - tension_floor(reel_length, rp)
+    rise = max(margin / (1.0 + rp.step_trough_ratio), margin - ramp_swing_bound(reel_length, rp))
+    return u_prev + rise
+
+
+@njit
+def next_ring(ring: float, u_prev: float, u: float, decay: float, reel_length: float, rp: ReelLimitParams) -> float:
+    """The ringing bound one interval on, after the reel acceleration changed from ``u_prev`` to ``u`` in it
+    (a step rings by its size, a ramp at the slew limit by at most 2 j / wd) (m/s^2)."""
+    change = min(abs(u - u_prev), ramp_swing_bound(reel_length, rp))
+    return (ring + rp.envelope * change) * decay
+
+
+@njit
+def reel_interval(a0: float, command: float, interval: float, jerk: float) -> tuple[float, float, float]:
+    """The reel over one interval whose acceleration moves from ``a0`` toward ``command`` at the slew
+    limit ``jerk`` (inf: at once): (acceleration at the end, rate change, position change less l_dot h)."""
+    h = interval
+    delta = command - a0
+    if not math.isfinite(jerk) or delta == 0.0:
+        return command, command * h, 0.5 * command * h * h
+    tau = abs(delta) / jerk
+    if tau <= h:
+        return command, command * h - 0.5 * delta * tau, 0.5 * command * h * h - delta * tau * (0.5 * h - tau / 6.0)
+    ramp = math.copysign(jerk, delta)
+    return a0 + ramp * h, a0 * h + 0.5 * ramp * h * h, 0.5 * a0 * h * h + ramp * h * h * h / 6.0
+
+
+@njit
+def command_for_mean(a0: float, mean: float, interval: float, jerk: float) -> float:
+    """The command whose interval, starting at the reel acceleration ``a0``, averages ``mean`` (the nearest
+    one can get under the slew limit); with no limit, ``mean`` itself.  Also the reel acceleration at the
+    end of an interval that averaged ``mean`` from ``a0`` (m/s^2)."""
+    if not math.isfinite(jerk):
+        return mean
+    jh = jerk * interval
+    gap = mean - a0
+    if abs(gap) >= 0.5 * jh:
+        return a0 + math.copysign(jh, gap)
+    return a0 + math.copysign(jh * (1.0 - math.sqrt(1.0 - 2.0 * abs(gap) / jh)), gap)
 
 
 class StrokeState(NamedTuple):
@@ -91,25 +133,25 @@ class StrokeState(NamedTuple):
     reel_length: float
     """l (m)."""
     accel: float
-    """The reel acceleration of the last interval, u (m/s^2, signed as l_ddot)."""
+    """The reel acceleration now (m/s^2, signed as l_ddot): the last interval's, or with a slew limit where
+    it ended."""
     ring: float
     """The ringing bound (m/s^2)."""
 
 
 @njit
 def _advance(st: StrokeState, u: float, s: float, sp: StrokeParams, rp: ReelLimitParams) -> StrokeState:
-    """One interval at the constant reel acceleration ``u`` (the ring updated for the change to it)."""
+    """One interval under the command ``u`` (held; reached at once, or at the slew limit), the ring updated."""
     h = sp.interval
-    a = s * u
-    moved = st.speed * h + 0.5 * a * h * h
-    ring = next_ring(st.ring, st.accel, u, ring_decay(st.reel_length, h, rp), rp)
-    return StrokeState(st.distance - moved, st.speed + a * h, st.reel_length + s * moved, u, ring)
+    a_end, dv, dx = reel_interval(st.accel, u, h, rp.reel_jerk)
+    moved = st.speed * h + s * dx
+    ring = next_ring(st.ring, st.accel, a_end, ring_decay(st.reel_length, h, rp), st.reel_length, rp)
+    return StrokeState(st.distance - moved, st.speed + s * dv, st.reel_length + s * moved, a_end, ring)
 
 
 @njit
 def _governed(u_des: float, st: StrokeState, bracket: float, rp: ReelLimitParams) -> float:
-    ceiling = accel_ceiling(st.accel, st.ring, bracket * st.reel_length, tension_floor(st.reel_length, rp), rp)
-    return min(u_des, ceiling)
+    return min(u_des, accel_ceiling(st.accel, st.ring, bracket, st.reel_length, rp))
 
 
 @njit
@@ -121,7 +163,9 @@ def _slowing_accel(
     a_des = -level * st.reel_length
     last = st.speed + a_des * sp.interval <= 0.0
     if last:
-        a_des = -st.speed / sp.interval
+        # The command whose interval averages the rate down to zero.
+        return _governed(command_for_mean(st.accel, -s * st.speed / sp.interval, sp.interval, rp.reel_jerk), st,
+                         bracket, rp), True  # fmt: skip
     return _governed(s * a_des, st, bracket, rp), last
 
 
@@ -146,19 +190,59 @@ def _slowing_level(
     st: StrokeState, s: float, cap: float, bracket: float, sp: StrokeParams, rp: ReelLimitParams
 ) -> float:
     """The slowing level in (0, cap] (1/s^2) that puts the reel at rest on the target (cap if none does)."""
-    if slowing_remainder(st, s, cap, bracket, sp, rp) <= 0.0:
+    at_cap = slowing_remainder(st, s, cap, bracket, sp, rp)
+    if at_cap <= 0.0:
         return cap
     lo = 0.5 * st.speed * st.speed / (2.0 * max(st.distance, 1e-9) * st.reel_length)
-    while lo > 1e-12 * cap and slowing_remainder(st, s, lo, bracket, sp, rp) >= 0.0:
+    at_lo = slowing_remainder(st, s, lo, bracket, sp, rp)
+    while lo > 1e-12 * cap and at_lo >= 0.0:
         lo *= 0.25
-    hi = cap
-    for _ in range(_BISECTIONS):
-        mid = 0.5 * (lo + hi)
-        if slowing_remainder(st, s, mid, bracket, sp, rp) >= 0.0:
-            hi = mid
+        at_lo = slowing_remainder(st, s, lo, bracket, sp, rp)
+    return _solve(SOLVE_SLOWING, lo, cap, at_lo, at_cap, st, s, cap, bracket, sp, rp)
+
+
+SOLVE_SLOWING, SOLVE_APPROACH = 0, 1
+_SOLVER_ITERATIONS = 60
+LANDING_TOLERANCE = 1e-6
+"""The planned rest point is found to this distance from the target (m)."""
+
+
+@njit
+def _remainder_of(
+    kind: int, x: float, st: StrokeState, s: float, cap: float, bracket: float, sp: StrokeParams, rp: ReelLimitParams
+) -> float:
+    if kind == SOLVE_SLOWING:
+        return slowing_remainder(st, s, x, bracket, sp, rp)
+    return _toward_remainder(st, s, x, cap, bracket, sp, rp)
+
+
+@njit
+def _solve(
+    kind: int, a: float, b: float, fa: float, fb: float, st: StrokeState, s: float, cap: float, bracket: float,
+    sp: StrokeParams, rp: ReelLimitParams,
+) -> float:  # fmt: skip
+    """The level x in [a, b] at which the planned remainder is zero (Illinois false position; f(a), f(b) of
+    opposite signs); where it stops short of the tolerance, the end whose remainder is >= 0 (no overshoot)."""
+    side = 0
+    for _ in range(_SOLVER_ITERATIONS):
+        if math.isfinite(fa) and math.isfinite(fb) and fa != fb:
+            x = (a * fb - b * fa) / (fb - fa)
         else:
-            lo = mid
-    return hi
+            x = 0.5 * (a + b)
+        fx = _remainder_of(kind, x, st, s, cap, bracket, sp, rp)
+        if abs(fx) <= LANDING_TOLERANCE:
+            return x
+        if (fx >= 0.0) == (fa >= 0.0):
+            a, fa = x, fx
+            if side == -1:
+                fb *= 0.5
+            side = -1
+        else:
+            b, fb = x, fx
+            if side == 1:
+                fa *= 0.5
+            side = 1
+    return a if fa >= 0.0 else b
 
 
 @njit
@@ -197,18 +281,14 @@ def limited_stroke_step(
             return 0.0, PHASE_SLOWING, True
         phase = PHASE_TOWARD  # at rest well short of the target: accelerate again
     if phase == PHASE_TOWARD:
-        if _toward_remainder(st, s, toward, slowing_cap, bracket, sp, rp) >= 0.0:
+        at_full = _toward_remainder(st, s, toward, slowing_cap, bracket, sp, rp)
+        if at_full >= 0.0:
             return _governed(s * toward * st.reel_length, st, bracket, rp), PHASE_TOWARD, False
-        if _toward_remainder(st, s, 0.0, slowing_cap, bracket, sp, rp) >= 0.0:
+        coasting = _toward_remainder(st, s, 0.0, slowing_cap, bracket, sp, rp)
+        if coasting >= 0.0:
             # The approach: the one acceleration toward the target after which slowing at the cap lands on it.
-            lo, hi = 0.0, toward
-            for _ in range(_BISECTIONS):
-                mid = 0.5 * (lo + hi)
-                if _toward_remainder(st, s, mid, slowing_cap, bracket, sp, rp) >= 0.0:
-                    lo = mid
-                else:
-                    hi = mid
-            return _governed(s * lo * st.reel_length, st, bracket, rp), PHASE_SLOWING, False
+            x = _solve(SOLVE_APPROACH, 0.0, toward, coasting, at_full, st, s, slowing_cap, bracket, sp, rp)
+            return _governed(s * x * st.reel_length, st, bracket, rp), PHASE_SLOWING, False
     level = _slowing_level(st, s, slowing_cap, bracket, sp, rp)
     u, _ = _slowing_accel(st, s, level, bracket, sp, rp)
     return u, PHASE_SLOWING, False

@@ -21,8 +21,8 @@ from baselines.limited_strokes import (
     action_accel,
     limited_stroke_step,
     next_ring,
+    reel_interval,
     ring_decay,
-    tension_floor,
 )
 from baselines.strokes import PHASE_ACCEL, PHASE_RAMP, REST_RATE, deploy_step, retract_step
 from tether_env.dynamics import tension_from_trig
@@ -36,9 +36,9 @@ STROKE_NAMES = {STROKE_NONE: "", STROKE_ROLL: "roll", STROKE_PITCH: "pitch", STR
 EXPECT_ANY, EXPECT_VERTICAL, EXPECT_EXTREME = 0, 1, 2
 
 # Float memory columns: the last roll angle and rate, the stroke target; the stretch limits' memory:
-# the last reel rate, the reel acceleration of the last interval (from the rates), the ringing bound.
-F_PREV_PHI, F_PREV_PHID, F_TARGET, F_PREV_RATE, F_ACCEL, F_RING = range(6)
-FLOAT_MEMORY = 6
+# the last reel rate, the reel acceleration now, the ringing bound, the law's last command (m/s^2).
+F_PREV_PHI, F_PREV_PHID, F_TARGET, F_PREV_RATE, F_ACCEL, F_RING, F_COMMAND = range(7)
+FLOAT_MEMORY = 7
 """Float memory columns per env (previous roll angle and rate, stroke target, the stretch limits' memory)."""
 # Integer memory columns.
 I_HAS_PREV, I_STROKE, I_DIR, I_PHASE, I_EXPECT, I_LSTAGE, I_PHOLD, I_EVENT, I_EVSRC = range(9)
@@ -87,10 +87,15 @@ def _observe_reel(
     """The stretch limits' memory: the reel acceleration of the last interval, from the rates, and the ring."""
     if imem[i, I_HAS_PREV] != 0:
         h = p.stroke.interval
-        applied = (length_dot - fmem[i, F_PREV_RATE]) / h
+        if math.isfinite(p.reel.reel_jerk):
+            # Under the reel's slew limit: where the ramp toward the law's last command got to.
+            now, _, _ = reel_interval(fmem[i, F_ACCEL], fmem[i, F_COMMAND], h, p.reel.reel_jerk)
+        else:
+            # The interval's mean, from the rates: whoever set it (the hybrid caps the law's commands).
+            now = (length_dot - fmem[i, F_PREV_RATE]) / h
         decay = ring_decay(length, h, p.reel)
-        fmem[i, F_RING] = next_ring(fmem[i, F_RING], fmem[i, F_ACCEL], applied, decay, p.reel)
-        fmem[i, F_ACCEL] = applied
+        fmem[i, F_RING] = next_ring(fmem[i, F_RING], fmem[i, F_ACCEL], now, decay, length, p.reel)
+        fmem[i, F_ACCEL] = now
     fmem[i, F_PREV_RATE] = length_dot
 
 
@@ -101,7 +106,7 @@ def _governed_action(
 ) -> float:  # fmt: skip
     """``action``, lowered where its reel acceleration would rise past the governor's ceiling."""
     sp = p.stroke
-    ceiling = accel_ceiling(fmem[i, F_ACCEL], fmem[i, F_RING], bracket * length, tension_floor(length, p.reel), p.reel)
+    ceiling = accel_ceiling(fmem[i, F_ACCEL], fmem[i, F_RING], bracket, length, p.reel)
     if action_accel(action, length, length_dot, sp) > ceiling:
         return accel_action(ceiling, length, length_dot, sp)
     return action
@@ -192,7 +197,10 @@ def yoyo_batch(
             action, phase, done = _stroke_step(i, length, length_dot, bracket, fmem, imem, p)
             imem[i, I_PHASE] = phase
             if not done:
-                out[i] = _governed_action(action, length, length_dot, bracket, fmem, i, p) if p.reel.enabled else action
+                if p.reel.enabled:
+                    action = _governed_action(action, length, length_dot, bracket, fmem, i, p)
+                    fmem[i, F_COMMAND] = action_accel(action, length, length_dot, sp)
+                out[i] = action
                 continue
             imem[i, I_STROKE] = STROKE_NONE
             if kind == STROKE_PITCH:
@@ -279,6 +287,7 @@ def yoyo_batch(
                 imem[i, I_STROKE] = STROKE_NONE
         if p.reel.enabled:
             action = _governed_action(action, length, length_dot, bracket, fmem, i, p)
+            fmem[i, F_COMMAND] = action_accel(action, length, length_dot, sp)
         out[i] = action
 
 
