@@ -13,8 +13,9 @@ The metrics are defined once, here:
   counting a failure as never captured (infinite), so a policy cannot look
   faster by failing the hard cases; the mean is over successful episodes.
 * ``tension_violations``: episodes ended by negative tension.
-* ``tether_travel_m``: total reeled distance, the sum of |delta L| over the
-  control steps (exact for a monotone stroke within a step), mean per episode.
+* ``tether_travel_m``: total reeled distance, the sum of |delta L| (the reel length
+  for the elastic tether) over the control steps (exact for a monotone stroke within a
+  step), mean per episode.
 * ``final_roll_amplitude``, ``final_pitch_amplitude`` (rad) and
   ``final_length_error`` (|L - L_nom|, m): at the episode's last step, median
   over episodes; ``min_tension``: the lowest tension per unit mass (N/kg) over
@@ -232,7 +233,7 @@ def _run_batch(
     obs, info = env.reset(seed=seed)
     initial = env.state
     tracker = CaptureTracker(info["captured"])
-    outcome = _Outcome(count, info, initial.length)
+    outcome = _Outcome(count, info, _reeled_length(initial))
     trace_rows: list[list[float]] = []
     if trace_at is not None:
         trace_rows.append([0.0, initial.theta[trace_at], initial.phi[trace_at], initial.length[trace_at],
@@ -246,7 +247,7 @@ def _run_batch(
         obs, reward_k, terminated, truncated, info = env.step(actions)
         live = tracker.update(k, info["captured"], terminated, truncated)
         s = env.state
-        outcome.record(live, reward_k, terminated, info, s.length)
+        outcome.record(live, reward_k, terminated, info, _reeled_length(s))
         if trace_at is not None and live[trace_at]:
             i = trace_at
             trace_rows.append([info["time"][i], s.theta[i], s.phi[i], s.length[i], info["tension"][i],
@@ -261,6 +262,11 @@ def _run_batch(
         arr = np.asarray(trace_rows, dtype=np.float64)
         trace = {key: arr[:, j] for j, key in enumerate(TRACE_KEYS)}
     return records, trace
+
+
+def _reeled_length(state: Any) -> npt.NDArray[np.float64]:
+    """The tether length the reel has paid out: L for the rigid tether, the reel length l for the elastic one."""
+    return np.asarray(getattr(state, "reel_length", state.length))
 
 
 class _Outcome:

@@ -29,6 +29,14 @@ from gymnasium.vector import AutoresetMode, VectorEnv, VectorWrapper
 from baselines import FLOAT_MEMORY, INT_MEMORY, LawParams, YoYoParams, YoYoPolicy, yoyo_batch
 from tether_env import RewardConfig, TetherParams, observation_to_state, params_of
 from tether_env.dynamics import tension_jit
+from tether_env.elastic_task import (
+    ElasticKernelParams,
+    ElasticStepBuffers,
+    elastic_kernel_params,
+    elastic_step_buffers,
+    step_elastic_batch,
+    task_kernels,
+)
 from tether_env.interface import AgentInterface
 from tether_env.jit import njit
 from tether_env.task import (
@@ -102,16 +110,21 @@ def finish_with_yoyo(
     observation: npt.NDArray[np.float32],
     steps_left: npt.NDArray[np.int64],
     interface: AgentInterface,
+    reel_accel: npt.NDArray[np.float64] | None = None,
 ) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64]]:
     """Run the capped yo-yo law from hand-over states to the end of their episodes.
 
-    ``state`` (n, 6) is the physical state at the hand-over, ``observation`` (n, 6) its observation
-    (what the law sees), ``steps_left`` the control steps left before the horizon.  Returns per row
-    ``last_outside``, the last step after the hand-over (1-based) at which the capture bounds did not
-    hold (0: held from the hand-over on), and ``terminated_at``, the step at which the episode ended
-    early (0: it ran to the horizon).  Exactly what :class:`YoYoFinisher` does in the environment.
+    ``state`` (n, 6), or (n, 8) for the elastic tether, is the physical state at the hand-over,
+    ``observation`` (n, 6) its observation (what the law sees), ``steps_left`` the control steps left
+    before the horizon; ``reel_accel`` (n,) the elastic reel's acceleration at the hand-over (its slew
+    limit's state; zeros if None).  Returns per row ``last_outside``, the last step after the hand-over
+    (1-based) at which the capture bounds did not hold (0: held from the hand-over on), and
+    ``terminated_at``, the step at which the episode ended early (0: it ran to the horizon).  Exactly
+    what :class:`YoYoFinisher` does in the environment.
     """
-    states = np.ascontiguousarray(state, dtype=np.float64).reshape(-1, 6).copy()
+    params = interface.params
+    kernels = task_kernels(params, RewardConfig(), 0)
+    states = np.ascontiguousarray(state, dtype=np.float64).reshape(-1, kernels.width).copy()
     obs = np.ascontiguousarray(observation, dtype=np.float32).reshape(-1, 6).copy()
     left = np.ascontiguousarray(steps_left, dtype=np.int64).reshape(-1)
     n = states.shape[0]
@@ -119,12 +132,77 @@ def finish_with_yoyo(
     terminated_at = np.zeros(n, dtype=np.int64)
     if n == 0:
         return last_outside, terminated_at
-    params = interface.params
     law = YoYoPolicy(params).kernel_params
-    kernel = kernel_params(params, RewardConfig())
-    buf = step_buffers(n)
-    _finish_batch(states, obs, left, kernel, law, float(interface.cap_share), buf, last_outside, terminated_at)
+    share = float(interface.cap_share)
+    if params.is_elastic:
+        ekernel = elastic_kernel_params(params, RewardConfig())
+        ebuf = elastic_step_buffers(n)
+        if reel_accel is not None:
+            ebuf.reel_accel[:] = np.asarray(reel_accel, dtype=np.float64).reshape(n)
+        _finish_elastic_batch(states, obs, left, ekernel, law, share, ebuf, last_outside, terminated_at)
+    else:
+        kernel = kernel_params(params, RewardConfig())
+        _finish_batch(states, obs, left, kernel, law, share, step_buffers(n), last_outside, terminated_at)
     return last_outside, terminated_at
+
+
+@njit
+def _law_actions(
+    obs: npt.NDArray[np.float32],
+    memory: tuple[npt.NDArray[np.float64], npt.NDArray[np.int64], npt.NDArray[np.float32], npt.NDArray[np.float64]],
+    action: npt.NDArray[np.float64],
+    kernel: KernelParams,
+    law: LawParams,
+    cap_share: float,
+) -> None:
+    """The capped law's env actions from the observations (``memory``: the law's fmem, imem, out, and the
+    state it sees)."""
+    fmem, imem, out, seen = memory
+    omega = kernel.integrator.orbit_rate
+    sqrt3 = math.sqrt(3.0)
+    n = obs.shape[0]
+    # What the law sees: the float32 observation scaled back (the numba twin of observation_to_state).
+    for i in range(n):
+        seen[i, 0] = np.float64(obs[i, 0]) * OBS_ANGLE_SCALE
+        seen[i, 1] = np.float64(obs[i, 1]) * sqrt3 * omega * OBS_ANGLE_SCALE
+        seen[i, 2] = np.float64(obs[i, 2]) * OBS_ANGLE_SCALE
+        seen[i, 3] = np.float64(obs[i, 3]) * 2.0 * omega * OBS_ANGLE_SCALE
+        seen[i, 4] = kernel.nominal_length + np.float64(obs[i, 4]) * OBS_LENGTH_SCALE
+        seen[i, 5] = np.float64(obs[i, 5]) * OBS_LENGTH_RATE_SCALE
+    yoyo_batch(seen, fmem, imem, out, law)
+    for i in range(n):
+        # The numba twin of AgentInterface.deployment_cap.
+        static = tension_jit(seen[i, 0], seen[i, 1], seen[i, 2], seen[i, 3], seen[i, 4], 0.0, omega)
+        cap = min(1.0, max(0.0, cap_share * static / (kernel.deploy_gain * seen[i, 4])))
+        action[i] = np.float64(np.float32(min(np.float64(out[i]), cap)))
+
+
+@njit
+def _tally(
+    k: int,
+    buf: StepBuffers,
+    active: npt.NDArray[np.bool_],
+    steps_left: npt.NDArray[np.int64],
+    last_outside: npt.NDArray[np.int64],
+    terminated_at: npt.NDArray[np.int64],
+) -> bool:
+    """Record step k's outcome of the active rows; True while any row still runs."""
+    any_active = False
+    for i in range(active.shape[0]):
+        if not active[i]:
+            continue
+        if buf.integration.event[i] != 0:
+            terminated_at[i] = k
+            last_outside[i] = k
+            active[i] = False
+            continue
+        if not buf.captured[i]:
+            last_outside[i] = k
+        if k >= steps_left[i]:
+            active[i] = False
+        else:
+            any_active = True
+    return any_active
 
 
 @njit
@@ -140,49 +218,40 @@ def _finish_batch(
     terminated_at: npt.NDArray[np.int64],
 ) -> None:
     n = state.shape[0]
-    fmem, imem = np.zeros((n, FLOAT_MEMORY)), np.zeros((n, INT_MEMORY), dtype=np.int64)
-    out = np.zeros(n, dtype=np.float32)
+    memory = (np.zeros((n, FLOAT_MEMORY)), np.zeros((n, INT_MEMORY), dtype=np.int64), np.zeros(n, dtype=np.float32),
+              np.zeros((n, 6)))  # fmt: skip
     action = np.zeros(n)
-    seen = np.zeros((n, 6))
     active = steps_left > 0
-    omega = kernel.integrator.orbit_rate
-    sqrt3 = math.sqrt(3.0)
-    max_steps = 0
-    for i in range(n):
-        max_steps = max(max_steps, steps_left[i])
-    for k in range(1, max_steps + 1):
-        # What the law sees: the float32 observation scaled back (the numba twin of observation_to_state).
-        for i in range(n):
-            seen[i, 0] = np.float64(obs[i, 0]) * OBS_ANGLE_SCALE
-            seen[i, 1] = np.float64(obs[i, 1]) * sqrt3 * omega * OBS_ANGLE_SCALE
-            seen[i, 2] = np.float64(obs[i, 2]) * OBS_ANGLE_SCALE
-            seen[i, 3] = np.float64(obs[i, 3]) * 2.0 * omega * OBS_ANGLE_SCALE
-            seen[i, 4] = kernel.nominal_length + np.float64(obs[i, 4]) * OBS_LENGTH_SCALE
-            seen[i, 5] = np.float64(obs[i, 5]) * OBS_LENGTH_RATE_SCALE
-        yoyo_batch(seen, fmem, imem, out, law)
-        for i in range(n):
-            # The numba twin of AgentInterface.deployment_cap.
-            static = tension_jit(seen[i, 0], seen[i, 1], seen[i, 2], seen[i, 3], seen[i, 4], 0.0, omega)
-            cap = min(1.0, max(0.0, cap_share * static / (kernel.deploy_gain * seen[i, 4])))
-            action[i] = np.float64(np.float32(min(np.float64(out[i]), cap)))
+    for k in range(1, np.max(steps_left) + 1):
+        _law_actions(obs, memory, action, kernel, law, cap_share)
         step_batch(state, action, active, kernel, buf)
         obs[:, :] = buf.obs
-        any_active = False
-        for i in range(n):
-            if not active[i]:
-                continue
-            if buf.integration.event[i] != 0:
-                terminated_at[i] = k
-                last_outside[i] = k
-                active[i] = False
-                continue
-            if not buf.captured[i]:
-                last_outside[i] = k
-            if k >= steps_left[i]:
-                active[i] = False
-            else:
-                any_active = True
-        if not any_active:
+        if not _tally(k, buf, active, steps_left, last_outside, terminated_at):
+            break
+
+
+@njit
+def _finish_elastic_batch(
+    state: npt.NDArray[np.float64],
+    obs: npt.NDArray[np.float32],
+    steps_left: npt.NDArray[np.int64],
+    kernel: ElasticKernelParams,
+    law: LawParams,
+    cap_share: float,
+    buf: ElasticStepBuffers,
+    last_outside: npt.NDArray[np.int64],
+    terminated_at: npt.NDArray[np.int64],
+) -> None:
+    n = state.shape[0]
+    memory = (np.zeros((n, FLOAT_MEMORY)), np.zeros((n, INT_MEMORY), dtype=np.int64), np.zeros(n, dtype=np.float32),
+              np.zeros((n, 6)))  # fmt: skip
+    action = np.zeros(n)
+    active = steps_left > 0
+    for k in range(1, np.max(steps_left) + 1):
+        _law_actions(obs, memory, action, kernel.task, law, cap_share)
+        step_elastic_batch(state, action, active, kernel, buf)
+        obs[:, :] = buf.task.obs
+        if not _tally(k, buf.task, active, steps_left, last_outside, terminated_at):
             break
 
 
@@ -278,7 +347,8 @@ class HandoverObjective(VectorWrapper):
         idx = np.flatnonzero(handover)
         steps_left = venv.max_episode_steps - venv.elapsed_steps[idx]  # type: ignore[attr-defined]
         state = np.column_stack(venv.state)[idx]  # type: ignore[attr-defined]
-        last_outside, terminated_at = finish_with_yoyo(state, obs[idx], steps_left, self.interface)
+        reel_accel = venv.reel_accel[idx]  # type: ignore[attr-defined]
+        last_outside, terminated_at = finish_with_yoyo(state, obs[idx], steps_left, self.interface, reel_accel)
         failed = terminated_at > 0
         tail_steps = np.where(failed, steps_left, last_outside)
         penalty = np.where(failed, self.violation_penalty, 0.0)

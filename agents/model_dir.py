@@ -55,6 +55,10 @@ BASE_POLICIES = ("none", "yoyo_finish")
 EVALUATION_ONLY_PARAMS = frozenset(
     {"horizon_orbits", "capture_roll_amplitude", "capture_pitch_amplitude", "capture_length_error"}
 )
+#: TetherParams fields of the tether model (rigid or elastic, its spring, the reel's slew limit): the
+#: observation and the action mean the same on every model, so a model may be evaluated on another one
+#: (how a policy trained on one tether fares on the other is the question of issue 12); a note says so.
+TETHER_MODEL_PARAMS = frozenset({"tether_model", "axial_stiffness", "axial_damping_ratio", "reel_jerk_limit"})
 
 
 def space_to_dict(space: spaces.Space[Any]) -> dict[str, Any]:
@@ -245,7 +249,7 @@ def _from_version_1(meta: dict[str, Any], meta_path: Path) -> dict[str, Any]:
 
 def check_compatible(meta: dict[str, Any], params: TetherParams, where: str = "model") -> list[str]:
     """Raise UserError if the model cannot run in an env with ``params``; returns notes on the
-    differences that are allowed (fields in :data:`EVALUATION_ONLY_PARAMS`)."""
+    differences that are allowed (fields in :data:`EVALUATION_ONLY_PARAMS` and :data:`TETHER_MODEL_PARAMS`)."""
     obs_space = space_to_dict(observation_space(params))
     m_obs = meta["observation_space"]
     if not isinstance(m_obs, dict) or list(m_obs.get("shape", [])) != obs_space["shape"]:
@@ -263,10 +267,13 @@ def check_compatible(meta: dict[str, Any], params: TetherParams, where: str = "m
         raise UserError(f"{where} was trained with env parameters this version does not know: {unknown}")
     errors: list[str] = []
     notes: list[str] = []
+    defaults = asdict(TetherParams())
     for name, value in current.items():
-        if name in trained and not _same(trained[name], value):
-            text = f"{name}={trained[name]!r} (this env: {value!r})"
-            (notes if name in EVALUATION_ONLY_PARAMS else errors).append(text)
+        # A field the model's record lacks was added later: the model was trained with its default.
+        was = trained.get(name, defaults[name])
+        if not _same(was, value):
+            text = f"{name}={was!r} (this env: {value!r})"
+            (notes if name in EVALUATION_ONLY_PARAMS | TETHER_MODEL_PARAMS else errors).append(text)
     if errors:
         hint = " ".join(f"--env {t.split(' ')[0]}" for t in errors)
         raise UserError(

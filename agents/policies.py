@@ -4,7 +4,9 @@
 ``predict(obs, state=None, episode_start=None, deterministic=True)`` that returns the *env's*
 normalized action, float32, shape ``(n, 1)`` (or ``(1,)`` for one observation):
 
-* ``"yoyo"``: the note's yo-yo law (:class:`baselines.YoYoPolicy`);
+* ``"yoyo"``: the note's yo-yo law (:class:`baselines.YoYoPolicy`; on an elastic tether with its
+  stretch limits, the fix of issue 12);
+* ``"yoyo_unlimited"``, ``"yoyo_limited"``: the law without / with the stretch limits on either tether;
 * ``"zero"``: no reeling (:class:`baselines.ZeroPolicy`);
 * ``"ppo"``: the shipped PPO hybrid, ``agents/models/ppo_default/``;
 * a path to a model directory (:mod:`agents.model_dir`), or to the ``model.zip`` inside one.
@@ -38,7 +40,21 @@ if TYPE_CHECKING:
 SHIPPED_MODEL_DIR = Path(__file__).resolve().parent / "models" / "ppo_default"
 """Where the shipped PPO model lives (the ``"ppo"`` policy)."""
 
-BASELINES: dict[str, Callable[[Any], Any]] = {"yoyo": YoYoPolicy, "zero": ZeroPolicy}
+
+def _yoyo_unlimited(env: Any) -> YoYoPolicy:
+    return YoYoPolicy(env, stretch_limits=False)
+
+
+def _yoyo_limited(env: Any) -> YoYoPolicy:
+    return YoYoPolicy(env, stretch_limits=True)
+
+
+BASELINES: dict[str, Callable[[Any], Any]] = {
+    "yoyo": YoYoPolicy,
+    "yoyo_unlimited": _yoyo_unlimited,
+    "yoyo_limited": _yoyo_limited,
+    "zero": ZeroPolicy,
+}
 SHIPPED_NAME = "ppo"
 POLICY_NAMES = (*BASELINES, SHIPPED_NAME)
 

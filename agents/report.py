@@ -142,6 +142,14 @@ def summary_markdown(
         f"(episode i: a single env reset with seed {seed} + i).",
         "",
     ]
+    p = params or TetherParams()
+    if p.is_elastic:
+        slew = f"reel slew limit {p.reel_jerk_limit:g} m/s^3" if p.reel_jerk_limit > 0 else "no reel slew limit"
+        lines += [
+            f"Tether: elastic (axial stiffness k = EA/m = {p.axial_stiffness:g} m/s^2, damping ratio "
+            f"{p.axial_damping_ratio:g}, {slew}); the tension column is the spring-damper force.",
+            "",
+        ]
     if partial:
         lines += [
             "**Partial results: the run was interrupted.** Episodes finished per policy: "
@@ -149,7 +157,6 @@ def summary_markdown(
             "",
         ]
     lines += [summary_table(results), verdict(results), ""]
-    p = params or TetherParams()
     lines += [
         "Capture time: the earliest time from which the roll and pitch equivalent amplitudes stay within "
         f"{p.capture_roll_amplitude:g} and {p.capture_pitch_amplitude:g} rad and the length error within "

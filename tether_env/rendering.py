@@ -9,11 +9,12 @@ import numpy as np
 import numpy.typing as npt
 
 from tether_env.dynamics import TetherState
+from tether_env.elastic import ElasticTetherState
 from tether_env.params import TetherParams
 
 
 def render_frame(
-    state: TetherState, params: TetherParams, history: Sequence[tuple[float, float, float, float]]
+    state: TetherState | ElasticTetherState, params: TetherParams, history: Sequence[tuple[float, float, float, float]]
 ) -> npt.NDArray[np.uint8]:
     """Draw one frame (H, W, 3) uint8.
 

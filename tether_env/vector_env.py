@@ -216,6 +216,14 @@ class TetherLibrationVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np
         return physical_state(self._state, self.params)
 
     @property
+    def reel_accel(self) -> npt.NDArray[np.float64]:
+        """Per sub-env, the elastic reel's acceleration now (m/s^2): the state of its slew limit
+        (``TetherParams.reel_jerk_limit``); zeros for the rigid tether."""
+        if self.params.is_elastic:
+            return self._buffers.reel_accel.copy()  # type: ignore[union-attr]
+        return np.zeros(self.num_envs)
+
+    @property
     def elapsed_steps(self) -> npt.NDArray[np.int64]:
         """Control steps taken in each sub-env's current episode."""
         return self._steps.copy()

@@ -53,14 +53,17 @@ finite_float = _arg_type(as_float)
 """A finite number."""
 
 
-def env_override(text: str) -> tuple[str, float]:
-    """``NAME=VALUE``: a TetherParams field and its value."""
+def env_override(text: str) -> tuple[str, float | str]:
+    """``NAME=VALUE``: a TetherParams field and its value (a number, or the text of a string field such as
+    ``tether_model``, which TetherParams checks)."""
     name, sep, value = text.partition("=")
     names = [f.name for f in fields(TetherParams)]
     if not sep or not name:
         raise argparse.ArgumentTypeError(f"expected NAME=VALUE, got {text!r}")
     if name not in names:
         raise argparse.ArgumentTypeError(f"unknown env parameter {name!r}; choose from {', '.join(names)}")
+    if isinstance(getattr(TetherParams, name, None), str):
+        return name, value
     try:
         return name, as_float(name, value)
     except ValueError as exc:
@@ -72,7 +75,8 @@ def add_env_arguments(parser: argparse.ArgumentParser, what: str) -> None:
     parser.add_argument("--scenario", choices=sorted(SCENARIOS), default="paper", help="initial conditions")
     parser.add_argument(
         "--env", type=env_override, action="append", metavar="NAME=VALUE",
-        help=f"override a TetherParams field {what}, e.g. --env control_interval=1 (repeatable)",
+        help=f"override a TetherParams field {what}, e.g. --env control_interval=1 or --env tether_model=elastic "
+        "(repeatable)",
     )  # fmt: skip
 
 
