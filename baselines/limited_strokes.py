@@ -258,6 +258,32 @@ def _toward_remainder(
 
 
 @njit
+def _levels(s: float, sp: StrokeParams, rp: ReelLimitParams) -> tuple[float, float]:
+    """(toward-target level, slowing cap) of a stroke in direction s, per metre of reel (1/s^2)."""
+    w2 = rp.orbit_rate * rp.orbit_rate
+    deploy_level = sp.deploy_rate * sp.deploy_rate
+    brake_level = rp.brake_coeff * w2
+    if s > 0.0:
+        # At most the braking level whose release to zero, at rest at the static tension 3 omega^2 l, keeps
+        # the floor (a constant, so that the plan holds as the libration changes; the governor guards the rest).
+        return deploy_level, min(brake_level, (1.0 - rp.tension_margin) * 3.0 * w2 / rp.step_trough_ratio)
+    return brake_level, deploy_level
+
+
+@njit
+def limited_stop(
+    reel_length: float, reel_rate: float, accel: float, ring: float, bracket: float, sp: StrokeParams,
+    rp: ReelLimitParams,
+) -> float:  # fmt: skip
+    """The reel acceleration of one interval that brings the reel to rest as a stroke's slowing at its cap
+    would (governed): the limited law's way of nulling a residual rate (m/s^2)."""
+    s = 1.0 if reel_rate > 0.0 else -1.0
+    _, cap = _levels(s, sp, rp)
+    u, _ = _slowing_accel(StrokeState(0.0, abs(reel_rate), reel_length, accel, ring), s, cap, bracket, sp, rp)
+    return u
+
+
+@njit
 def limited_stroke_step(
     st: StrokeState, s: float, phase: int, bracket: float, sp: StrokeParams, rp: ReelLimitParams
 ) -> tuple[float, int, bool]:
@@ -266,16 +292,7 @@ def limited_stroke_step(
     ``bracket`` is F (Eq. 3's bracket, 1/s^2) from the observed libration.  See the module docstring.
     """
     # Levels per metre of reel (1/s^2): each acceleration is the level times l.
-    w2 = rp.orbit_rate * rp.orbit_rate
-    deploy_level = sp.deploy_rate * sp.deploy_rate
-    brake_level = rp.brake_coeff * w2
-    if s > 0.0:
-        toward, slowing_cap = deploy_level, brake_level
-        # At most the braking level whose release to zero, at rest at the static tension 3 omega^2 l, keeps
-        # the floor (a constant, so that the plan holds as the libration changes; the governor guards the rest).
-        slowing_cap = min(slowing_cap, (1.0 - rp.tension_margin) * 3.0 * w2 / rp.step_trough_ratio)
-    else:
-        toward, slowing_cap = brake_level, deploy_level
+    toward, slowing_cap = _levels(s, sp, rp)
     if phase == PHASE_SLOWING and st.speed <= REST_SPEED:
         if st.distance <= RESTART_DISTANCE:
             return 0.0, PHASE_SLOWING, True

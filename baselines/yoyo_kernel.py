@@ -19,6 +19,7 @@ from baselines.limited_strokes import (
     accel_action,
     accel_ceiling,
     action_accel,
+    limited_stop,
     limited_stroke_step,
     next_ring,
     reel_interval,
@@ -268,7 +269,10 @@ def yoyo_batch(
 
         if new_kind == STROKE_NONE and abs(length_dot) > REST_RATE:
             # Between manoeuvres, null any residual length rate (brake, or the tension-safe pull).
-            if length_dot > 0.0:
+            if p.reel.enabled:
+                stop = limited_stop(length, length_dot, fmem[i, F_ACCEL], fmem[i, F_RING], bracket, sp, p.reel)
+                action = accel_action(stop, length, length_dot, sp)
+            elif length_dot > 0.0:
                 action = -min(1.0, length_dot / (h * brake))
             else:
                 action = min(a_dep, -length_dot / (h * gain * length))
