@@ -69,6 +69,16 @@ Between manoeuvres any residual length rate is nulled (brake, or a fraction of
 the commanded acceleration); a stroke found at rest well short of its target
 (an action that was not applied) starts over.
 
+Stretch limits (the elastic tether, issue 12).  On ``TetherParams(tether_model="elastic")`` the
+note's law goes slack at its first stroke (Harman's finding: its reel steps, up to the 0.1 m/s^2
+brake, swing the tension by (1 + rho) times the step).  There ``YoYoPolicy(env)`` plans its strokes
+and governs every command under the limits of the 1-D stretch model (:mod:`baselines.limited_strokes`:
+each rise of the reel acceleration capped so that the swing, with the ringing left by earlier
+changes, stays above a tenth of the static tension; strokes that accelerate while a governed slowing
+can still land, then land at rest on the target); the events, targets and manoeuvres are the note's.
+``YoYoPolicy(env, stretch_limits=False)`` is the note's law unchanged; ``stretch_limits=True`` applies
+the limits on the rigid tether too.
+
 The policy sees only the observation (converted with
 :func:`tether_env.observation_to_state`) and the environment's
 :class:`~tether_env.TetherParams`; it acts only through the normalized action.
@@ -118,7 +128,7 @@ class YoYoPolicy(BatchedPolicy):
     ``YoYoPolicy(env, **law_params)`` or ``YoYoPolicy(env, params=YoYoParams(...))``;
     ``env`` is a ``TetherLibration-v0`` env (wrapped or not), its vector env, or a
     :class:`~tether_env.TetherParams`.  Keyword arguments override fields of
-    :class:`YoYoParams`.
+    :class:`YoYoParams` (``stretch_limits=False``: the note's law on an elastic tether too).
     """
 
     def __init__(self, env: Any, params: YoYoParams | None = None, **law_params: Any) -> None:
@@ -185,6 +195,7 @@ class YoYoPolicy(BatchedPolicy):
         return {
             **asdict(self.params),
             "deploy_action": self.deploy_action,
+            "stretch_limits_applied": bool(self.kernel_params.reel.enabled),
             "orbit_rate": e.orbit_rate,
             "control_interval": e.control_interval,
             "brake_accel_limit": e.brake_accel_limit,

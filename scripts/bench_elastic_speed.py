@@ -1,11 +1,13 @@
 #!/usr/bin/env python
-"""Speed of the elastic integrator against the rigid one, per simulated second (issue 12).
+"""Speed of the elastic tether against the rigid one, per simulated second (issue 12).
 
 Both integrate the same N = 1,000 librating paper-scenario systems (the elastic ones in static axial
 equilibrium) over 10-s control intervals with the same mix of reel commands, at the env's settings
-(1-s substeps; the elastic split checks the tension at 40 nodes per axial period).  Trials of each
-are interleaved in one process on one core; the medians and their ratio are printed.
-Target: elastic <= 5x rigid.  A run with the reel slew limit on is shown too.
+(1-s substeps; the elastic split checks the tension at 40 nodes per axial period): the integrator
+kernels alone, and ``TetherLibrationVectorEnv.step`` (integration, observation, reward, info) with
+``tether_model="rigid"`` and ``"elastic"``.  Trials of each are interleaved in one process on one
+core; the medians and their ratios are printed.  Target: the elastic vector env <= 5x the rigid one.
+Runs with the reel slew limit on are shown too.
 
 Run: ``python scripts/bench_elastic_speed.py`` (about 20 s; ``--trials 5`` for a quicker run).
 """
@@ -22,10 +24,18 @@ import math  # noqa: E402
 import statistics  # noqa: E402
 import time  # noqa: E402
 from collections.abc import Callable  # noqa: E402
+from dataclasses import replace  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-from tether_env.dynamics import IntegratorParams, StepResult, integrate_batch, linear_mode_state  # noqa: E402
+from tether_env import TetherLibrationVectorEnv  # noqa: E402
+from tether_env.dynamics import (  # noqa: E402
+    STATE_FIELDS,
+    IntegratorParams,
+    StepResult,
+    integrate_batch,
+    linear_mode_state,
+)
 from tether_env.elastic import ElasticParams, elastic_state_from_rigid, reel_law_from_action  # noqa: E402
 from tether_env.elastic_integrator import env_integrator_params, integrate_split_batch  # noqa: E402
 from tether_env.params import TetherParams  # noqa: E402
@@ -47,6 +57,28 @@ def systems(n: int, params: TetherParams, elastic: ElasticParams) -> tuple[np.nd
         elastic_state_from_rigid(rigid, params.orbit_rate, elastic.axial_stiffness),
         rng.uniform(-0.01, 0.5, n),
     )
+
+
+def vector_env_trial(
+    params: TetherParams, start: np.ndarray, action: np.ndarray, seconds: float
+) -> Callable[[], float]:
+    """A trial of INTERVALS vector env steps from ``start`` (rigid fields; the elastic env puts them in
+    equilibrium), the reset untimed: ns per system per simulated second."""
+    env = TetherLibrationVectorEnv(start.shape[0], params=params)
+    spec = {name: start[:, j] for j, name in enumerate(STATE_FIELDS)}
+    actions = action.reshape(-1, 1).astype(np.float32)
+
+    def trial() -> float:
+        env.reset(options={"initial_state": spec})
+        begin = time.perf_counter_ns()
+        for _ in range(INTERVALS):
+            _, _, terminated, _, _ = env.step(actions)
+        elapsed = time.perf_counter_ns() - begin
+        if terminated.any():
+            raise RuntimeError("a system ended inside a timed block")
+        return elapsed / (start.shape[0] * seconds)
+
+    return trial
 
 
 def timer(run: Callable[[], None], n: int, seconds: float) -> Callable[[], float]:
@@ -100,6 +132,11 @@ def main() -> None:
         "rigid": timer(rigid_run, n, seconds),
         "elastic": timer(elastic_run(split_p), n, seconds),
         "elastic, slew on": timer(elastic_run(slew_p), n, seconds),
+        "vector env, rigid": vector_env_trial(params, rigid0, action, seconds),
+        "vector env, elastic": vector_env_trial(replace(params, tether_model="elastic"), rigid0, action, seconds),
+        "vector env, elastic, slew on": vector_env_trial(
+            replace(params, tether_model="elastic", reel_jerk_limit=jerk), rigid0, action, seconds
+        ),
     }
     for trial in methods.values():  # compile / load the cache
         trial()
@@ -110,12 +147,16 @@ def main() -> None:
             samples[name].append(methods[name]())
     median = {name: statistics.median(v) for name, v in samples.items()}
     print(f"N = {n}, {args.trials} interleaved trials of {INTERVALS} control intervals (10 s each), one core")
-    print("| integrator | ns per system per simulated second | ratio to rigid |")
+    print("| what | ns per system per simulated second | ratio to its rigid reference |")
     print("|---|---|---|")
     for name in names:
-        print(f"| {name} | {median[name]:.0f} | {median[name] / median['rigid']:.2f} |")
-    ratio = median["elastic"] / median["rigid"]
-    print(f"elastic / rigid = {ratio:.2f} (target <= {TARGET_RATIO}): {'met' if ratio <= TARGET_RATIO else 'NOT met'}")
+        reference = "vector env, rigid" if name.startswith("vector env") else "rigid"
+        print(f"| {name} | {median[name]:.0f} | {median[name] / median[reference]:.2f} |")
+    kernel_ratio = median["elastic"] / median["rigid"]
+    ratio = median["vector env, elastic"] / median["vector env, rigid"]
+    print(f"integrators: elastic / rigid = {kernel_ratio:.2f}")
+    print(f"vector env: elastic / rigid = {ratio:.2f} (target <= {TARGET_RATIO}): "
+          f"{'met' if ratio <= TARGET_RATIO else 'NOT met'}")  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -119,6 +119,22 @@ class TetherLibrationEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32
     ``length_error`` (m), ``captured`` (all three capture bounds, 0.01 rad,
     0.01 rad and 2 m, hold now) and ``termination_reason``.
 
+    ## Elastic tether
+
+    ``params=TetherParams(tether_model="elastic")`` replaces the rigid rod by a massless spring-damper
+    paid out by the reel (:mod:`tether_env.elastic`; k = EA/m = ``axial_stiffness``, 1,570 m/s^2,
+    damping ratio ``axial_damping_ratio``, 0.05): the state has eight fields (an
+    :class:`~tether_env.elastic.ElasticTetherState`, the reel's length l and rate after the six),
+    the action's map drives the reel (+1 is c omega^2 l), and the observation, reward and capture
+    use the reel length and rate, what the reel encoder measures, so every policy runs unchanged.
+    A six-field ``initial_state`` (and every drawn start) begins in static axial equilibrium (the
+    spring carries the Eq. (3) tension at rest, reel rate = length rate); all eight fields may be
+    given.  "tension" ends the episode when the spring-damper force is negative at any of the
+    split integrator's nodes (40 per axial period); "length" is the reel length at the stops.
+    ``info`` adds ``stretch`` (L - l, m); ``length_accel`` is the reel's acceleration: commanded at
+    the start of the step, or with the reel's slew limit ``reel_jerk_limit`` (m/s^3; 0: none) where
+    it got to at the end of the step.
+
     ## Arguments
 
     ``gym.make("TetherLibration-v0", params=TetherParams(...), scenario="paper",
