@@ -56,7 +56,8 @@ BASELINES: dict[str, Callable[[Any], Any]] = {
     "zero": ZeroPolicy,
 }
 SHIPPED_NAME = "ppo"
-POLICY_NAMES = (*BASELINES, SHIPPED_NAME)
+POLICY_NAMES = ("yoyo", "zero", SHIPPED_NAME, "yoyo_unlimited", "yoyo_limited")
+"""Every policy name, the common ones first."""
 
 
 class LearnedPolicy:
