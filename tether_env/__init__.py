@@ -8,11 +8,13 @@ from __future__ import annotations
 from gymnasium.envs.registration import register, registry
 
 from tether_env.dynamics import TetherState
+from tether_env.elastic import ElasticTetherState
 from tether_env.env import TetherLibrationEnv
 from tether_env.metrics import CaptureTracker
 from tether_env.params import (
     DEFAULT_MAX_EPISODE_STEPS,
     SCENARIOS,
+    TETHER_MODELS,
     RewardConfig,
     Scenario,
     TetherParams,
@@ -38,7 +40,9 @@ __all__ = [
     "DEFAULT_MAX_EPISODE_STEPS",
     "ENV_ID",
     "SCENARIOS",
+    "TETHER_MODELS",
     "CaptureTracker",
+    "ElasticTetherState",
     "RewardConfig",
     "Scenario",
     "TetherLibrationEnv",
