@@ -20,10 +20,10 @@ from typing import Any
 import yaml
 
 from agents.values import as_float, as_int
-from tether_env import ENV_ID, ENV_ID_V1, SCENARIOS, RewardConfig, Scenario, TetherParams, get_scenario
-from tether_env.env_v1 import V1_REWARD, v1_params
+from tether_env import ENV_ID, ENV_ID_CAPTURE, SCENARIOS, RewardConfig, Scenario, TetherParams, get_scenario
+from tether_env.env_capture import CAPTURE_REWARD, capture_params
 
-ENV_IDS = (ENV_ID, ENV_ID_V1)
+ENV_IDS = (ENV_ID, ENV_ID_CAPTURE)
 KICKSTART_TEACHERS = ("none", "pump")
 """``TrainConfig.kickstart`` values."""
 """``TrainConfig.env_id`` values."""
@@ -59,7 +59,7 @@ class TrainConfig:
     """Named scenario of initial librations to train on (``tether_env.SCENARIOS``)."""
     env_id: str = "TetherLibration-v0"
     """The registered env to train on: ``TetherLibration-v0`` (the hybrid: its objective is the
-    ``yoyo_finish`` wrapper) or ``TetherLibration-v1`` (the end-to-end problem: the env's own capture-time
+    ``yoyo_finish`` wrapper) or ``TetherLibrationCapture-v0`` (the end-to-end problem: the env's own capture-time
     reward and held-capture episode end; ``base_policy`` must be ``"none"``).  ``env`` and ``reward`` are
     overrides of that env's own defaults."""
     base_policy: str = "yoyo_finish"
@@ -153,8 +153,8 @@ class TrainConfig:
         )
         _check(self.env_id in ENV_IDS, f"unknown env_id {self.env_id!r}; choose one of {list(ENV_IDS)}")
         _check(
-            not (self.env_id == ENV_ID_V1 and self.base_policy != "none"),
-            f"{ENV_ID_V1} carries its own learning signal: base_policy must be 'none', got {self.base_policy!r}",
+            not (self.env_id == ENV_ID_CAPTURE and self.base_policy != "none"),
+            f"{ENV_ID_CAPTURE} carries its own learning signal: base_policy must be 'none', got {self.base_policy!r}",
         )
         _check(self.roll_cost >= 0, f"roll_cost must be >= 0, got {self.roll_cost}")
         _check(self.violation_penalty >= 0, f"violation_penalty must be >= 0, got {self.violation_penalty}")
@@ -211,11 +211,11 @@ class TrainConfig:
     def params(self) -> TetherParams:
         """The environment parameters: the env id's defaults with ``env`` overrides."""
         params = _build(TetherParams, self.env, "env")
-        return v1_params(params) if self.env_id == ENV_ID_V1 else params
+        return capture_params(params) if self.env_id == ENV_ID_CAPTURE else params
 
     def reward_config(self) -> RewardConfig:
         """The reward: the env id's default with ``reward`` overrides."""
-        base = V1_REWARD if self.env_id == ENV_ID_V1 else RewardConfig()
+        base = CAPTURE_REWARD if self.env_id == ENV_ID_CAPTURE else RewardConfig()
         return _build(RewardConfig, self.reward, "reward", base=base)
 
     def scenario_obj(self) -> Scenario:

@@ -8,11 +8,13 @@ from __future__ import annotations
 from gymnasium.envs.registration import register, registry
 
 from tether_env.dynamics import TetherState
+from tether_env.elastic import ElasticTetherState
 from tether_env.env import TetherLibrationEnv
 from tether_env.metrics import CaptureTracker
 from tether_env.params import (
     DEFAULT_MAX_EPISODE_STEPS,
     SCENARIOS,
+    TETHER_MODELS,
     RewardConfig,
     Scenario,
     TetherParams,
@@ -25,7 +27,7 @@ from tether_env.vector_env import TetherLibrationVectorEnv
 __version__ = "0.2.0"
 
 ENV_ID = "TetherLibration-v0"
-ENV_ID_V1 = "TetherLibration-v1"
+ENV_ID_CAPTURE = "TetherLibrationCapture-v0"
 
 if ENV_ID not in registry:
     register(
@@ -34,20 +36,22 @@ if ENV_ID not in registry:
         vector_entry_point="tether_env.vector_env:TetherLibrationVectorEnv",
         max_episode_steps=DEFAULT_MAX_EPISODE_STEPS,
     )
-if ENV_ID_V1 not in registry:
+if ENV_ID_CAPTURE not in registry:
     register(
-        id=ENV_ID_V1,
-        entry_point="tether_env.env_v1:TetherLibrationV1Env",
-        vector_entry_point="tether_env.env_v1:TetherLibrationV1VectorEnv",
+        id=ENV_ID_CAPTURE,
+        entry_point="tether_env.env_capture:TetherLibrationCaptureEnv",
+        vector_entry_point="tether_env.env_capture:TetherLibrationCaptureVectorEnv",
         max_episode_steps=DEFAULT_MAX_EPISODE_STEPS,
     )
 
 __all__ = [
     "DEFAULT_MAX_EPISODE_STEPS",
     "ENV_ID",
-    "ENV_ID_V1",
+    "ENV_ID_CAPTURE",
     "SCENARIOS",
+    "TETHER_MODELS",
     "CaptureTracker",
+    "ElasticTetherState",
     "RewardConfig",
     "Scenario",
     "TetherLibrationEnv",

@@ -92,7 +92,9 @@ def _write_figures(out: Path, m: Measurements) -> None:
         fig4_runs.append((m.fine, 0, "1 s control", "--"))
         fig5_runs.append((m.fine, 1, "1 s control", "--"))
     plot_case(out / "fig4.png", fig4_runs, "Fig. 4 case: capture for initial pitch = 0 (roll 0.2 rad, 1,000 m)")
-    plot_case(out / "fig5.png", fig5_runs, "Fig. 5 case: typical capture (roll 0.2 rad, pitch 0.1 rad, 1,100 m, 600 nmi)")
+    plot_case(
+        out / "fig5.png", fig5_runs, "Fig. 5 case: typical capture (roll 0.2 rad, pitch 0.1 rad, 1,100 m, 600 nmi)"
+    )
     plot_sweep(
         out / "phase_sweep.png",
         m.sweep5,
@@ -115,10 +117,22 @@ def _result(m: Measurements) -> dict[str, Any]:
         },
         "details": {
             "zeta": {**nums["zeta"], "instantaneous": nums["zeta_instantaneous"], "note": NOTE_ZETA},
-            **{key: nums[key] for key in ("deploy_100m", "retract_100m", "cosh_100m_s", "roll_stroke_950_1050_s",
-                                          "eq9_100m_s", "pitch_stroke_eq13", "pitch_stroke_deploy_0444",
-                                          "min_tension_all_runs", "tension_violations", "symmetry_mirror_k_k4",
-                                          "symmetry_same_k_k8")},  # fmt: skip
+            **{
+                key: nums[key]
+                for key in (
+                    "deploy_100m",
+                    "retract_100m",
+                    "cosh_100m_s",
+                    "roll_stroke_950_1050_s",
+                    "eq9_100m_s",
+                    "pitch_stroke_eq13",
+                    "pitch_stroke_deploy_0444",
+                    "min_tension_all_runs",
+                    "tension_violations",
+                    "symmetry_mirror_k_k4",
+                    "symmetry_same_k_k8",
+                )
+            },
             "min_tension_over_omega2L": nums["min_tension_all_runs"] / omega2l,
             "fig5_sweep": {
                 "roll_time_orbits": m.sweep5.roll_time / orbit,

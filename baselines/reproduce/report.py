@@ -69,7 +69,11 @@ def _zeta_row(m: Measurements) -> dict[str, Any]:
 
 def _pitch_length_row(m: Measurements) -> dict[str, Any]:
     nums = m.numbers
-    pl5, pl10, final_roll = nums["fig5_pitch_length_orbits"], nums["ten_pitch_length_orbits"], nums["final_roll_amplitude"]
+    pl5, pl10, final_roll = (
+        nums["fig5_pitch_length_orbits"],
+        nums["ten_pitch_length_orbits"],
+        nums["final_roll_amplitude"],
+    )
     n = m.n_phases
     return {
         "id": "pitch_length_duration",

@@ -1,12 +1,12 @@
-# RL Baselines3 Zoo hyperparameters for the end-to-end problem, TetherLibration-v1: the same PPO run as
+# RL Baselines3 Zoo hyperparameters for the end-to-end problem, TetherLibrationCapture-v0: the same PPO run as
 # `tether-rl train --config agents/configs/ppo_e2e.yaml` (tests/agents/test_rl_zoo.py pins the values equal).
 #
-#   python -m rl_zoo3.train --algo ppo --env TetherLibration-v1 --gym-packages tether_env \
+#   python -m rl_zoo3.train --algo ppo --env TetherLibrationCapture-v0 --gym-packages tether_env \
 #       -conf agents/configs/rl_zoo/ppo.yml --seed 0
 #
 # RL Zoo builds its envs with gym.make (one per n_envs, DummyVecEnv); tether-rl train steps the same env in
 # one compiled batch. The MDP (dynamics, limits, interface, reward, episode end) is the same.
-TetherLibration-v1:
+TetherLibrationCapture-v0:
   n_envs: 32
   n_timesteps: !!float 2e7
   policy: 'MlpPolicy'

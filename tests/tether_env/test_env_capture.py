@@ -1,4 +1,4 @@
-"""TetherLibration-v1: the capture-time reward, the held-capture episode end, info["cost"], the interface."""
+"""TetherLibrationCapture-v0: the capture-time reward, the held-capture episode end, info["cost"], the interface."""
 
 from __future__ import annotations
 
@@ -13,21 +13,26 @@ from gymnasium.utils.env_checker import check_env
 import tether_env
 from tether_env import RewardConfig, TetherLibrationEnv, TetherLibrationVectorEnv, TetherParams
 from tether_env.dynamics import STATE_FIELDS
-from tether_env.env_v1 import V1_HOLD_ORBITS, V1_REWARD, TetherLibrationV1Env, TetherLibrationV1VectorEnv
+from tether_env.env_capture import (
+    CAPTURE_HOLD_ORBITS,
+    CAPTURE_REWARD,
+    TetherLibrationCaptureEnv,
+    TetherLibrationCaptureVectorEnv,
+)
 
 PARAMS = TetherParams()
 DT = PARAMS.control_interval / PARAMS.orbit_period
 AT_REST = {name: 0.0 for name in STATE_FIELDS} | {"length": 1000.0}
 
 
-def test_v1_passes_gymnasium_check_env_and_is_registered() -> None:
-    env = gym.make(tether_env.ENV_ID_V1)
+def test_capture_env_passes_gymnasium_check_env_and_is_registered() -> None:
+    env = gym.make(tether_env.ENV_ID_CAPTURE)
     assert env.observation_space.shape == (13,) and env.action_space.shape == (1,)
     with warnings.catch_warnings():
         warnings.filterwarnings("ignore", message=".*different from the unwrapped version.*")
-        check_env(TetherLibrationV1Env(), skip_render_check=True)
-    assert env.unwrapped.params.capture_hold_orbits == V1_HOLD_ORBITS  # type: ignore[attr-defined]
-    assert "## Version History" in (TetherLibrationV1Env.__doc__ or "")
+        check_env(TetherLibrationCaptureEnv(), skip_render_check=True)
+    assert env.unwrapped.params.capture_hold_orbits == CAPTURE_HOLD_ORBITS  # type: ignore[attr-defined]
+    assert "## Version History" in (TetherLibrationCaptureEnv.__doc__ or "")
 
 
 def test_capture_time_cost_is_time_plus_log_excess() -> None:
@@ -68,7 +73,7 @@ def test_a_termination_never_pays_better_than_staying() -> None:
 
 def test_the_episode_ends_at_a_held_capture() -> None:
     params = TetherParams(capture_hold_orbits=0.05)
-    env = TetherLibrationEnv(params=params, reward=V1_REWARD)
+    env = TetherLibrationEnv(params=params, reward=CAPTURE_REWARD)
     env.reset(options={"initial_state": AT_REST})
     for k in range(1, params.capture_hold_steps + 1):
         _, r, terminated, truncated, info = env.step(np.zeros(1, dtype=np.float32))
@@ -97,12 +102,12 @@ def test_safety_cost_is_zero_when_taut_and_positive_near_slack() -> None:
     assert 0.0 < info["cost"] < 1.0
 
 
-def test_v1_vector_env_equals_single_envs() -> None:
+def test_capture_vector_env_equals_single_envs() -> None:
     n, seed = 3, 8
     params = TetherParams(horizon_orbits=0.05)
-    venv = TetherLibrationV1VectorEnv(n, params=params)
+    venv = TetherLibrationCaptureVectorEnv(n, params=params)
     obs, _ = venv.reset(seed=seed)
-    singles = [TetherLibrationV1Env(params=params) for _ in range(n)]
+    singles = [TetherLibrationCaptureEnv(params=params) for _ in range(n)]
     for i, single in enumerate(singles):
         o, _ = single.reset(seed=seed + i)
         np.testing.assert_array_equal(obs[i], o)

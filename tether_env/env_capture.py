@@ -1,4 +1,4 @@
-"""``TetherLibration-v1``: the end-to-end learning problem, as an env of its own (single and vector)."""
+"""``TetherLibrationCapture-v0``: the end-to-end learning problem, as an env of its own (single and vector)."""
 
 from __future__ import annotations
 
@@ -10,27 +10,27 @@ from tether_env.params import RewardConfig, Scenario, TetherParams
 from tether_env.vector_env import TetherLibrationVectorEnv
 from tether_env.wrappers import AgentInterfaceWrapper, VectorAgentInterface
 
-V1_HOLD_ORBITS = 0.25
-"""A v1 episode ends once the capture bounds have held for this long (orbits)."""
-V1_REWARD = RewardConfig(objective="capture_time", roll_cost=3.0, pitch_cost=1.5, length_cost=1.0,
+CAPTURE_HOLD_ORBITS = 0.25
+"""A capture episode ends once the capture bounds have held for this long (orbits)."""
+CAPTURE_REWARD = RewardConfig(objective="capture_time", roll_cost=3.0, pitch_cost=1.5, length_cost=1.0,
                          termination_penalty=12.0)  # fmt: skip
-"""The v1 reward: the time to capture in orbits, with log-amplitude charges on roll and pitch."""
+"""The capture env's reward: the time to capture in orbits, with log-amplitude charges on roll and pitch."""
 
 
-def v1_interface(params: TetherParams) -> AgentInterface:
-    """The v1 agent interface: the target-length action with the quadratic shape (fine near nominal)."""
+def capture_interface(params: TetherParams) -> AgentInterface:
+    """The capture env's agent interface: the target-length action with the quadratic shape (fine near nominal)."""
     return AgentInterface(params, target_shape="quadratic")
 
 
-def v1_params(params: TetherParams | None = None) -> TetherParams:
-    """``params`` (default: the defaults) with the v1 episode end, unless they set a hold of their own."""
+def capture_params(params: TetherParams | None = None) -> TetherParams:
+    """``params`` (default: the defaults) with the capture env's episode end, unless they set a hold of their own."""
     from dataclasses import replace
 
     base = params if params is not None else TetherParams()
-    return base if base.capture_hold_orbits > 0 else replace(base, capture_hold_orbits=V1_HOLD_ORBITS)
+    return base if base.capture_hold_orbits > 0 else replace(base, capture_hold_orbits=CAPTURE_HOLD_ORBITS)
 
 
-class TetherLibrationV1Env(AgentInterfaceWrapper):
+class TetherLibrationCaptureEnv(AgentInterfaceWrapper):
     r"""
     ## Description
 
@@ -38,7 +38,7 @@ class TetherLibrationV1Env(AgentInterfaceWrapper):
     posed for an agent that learns it end to end: the action asks for a tether length, the observation
     carries the libration phases, the reward is the time to capture, and an episode ends once the
     capture has held.  ``tether-rl train`` and RL Zoo
-    (``python -m rl_zoo3.train --algo ppo --env TetherLibration-v1 --gym-packages tether_env``) train on it.
+    (``python -m rl_zoo3.train --algo ppo --env TetherLibrationCapture-v0 --gym-packages tether_env``) train on it.
 
     ## Action Space
 
@@ -81,17 +81,17 @@ class TetherLibrationV1Env(AgentInterfaceWrapper):
 
     ## Arguments
 
-    ``gym.make("TetherLibration-v1", params=..., scenario=..., reward=..., render_mode=...)`` as for v0;
-    ``params`` without a hold of their own get ``capture_hold_orbits=0.25``, ``reward`` defaults to the v1
-    reward above.  ``gym.make_vec("TetherLibration-v1", num_envs=N, vectorization_mode="vector_entry_point")``
+    ``gym.make("TetherLibrationCapture-v0", params=..., scenario=..., reward=..., render_mode=...)`` as for v0;
+    ``params`` without a hold of their own get ``capture_hold_orbits=0.25``, ``reward`` defaults to the
+    reward above.  ``gym.make_vec("TetherLibrationCapture-v0", num_envs=N, vectorization_mode="vector_entry_point")``
     gives the native vector env with the same interface.
 
     ## Version History
 
-    * v1: the end-to-end problem: target-length action, phase features, capture-time reward, the episode
-      ends at a held capture.  The dynamics, limits and starting states are v0's.
-    * v0: the physics with the normalized length-acceleration action, the 6-value state observation and
-      the dense amplitude reward, to the 12-orbit horizon.
+    * v0: the initial version: ``TetherLibration-v0``'s dynamics, limits and starting states, with the
+      target-length action, the phase features, the capture-time reward and the episode end at a held
+      capture.  (A task of its own beside ``TetherLibration-v0``, not a newer version of it:
+      ``TetherLibration-v0`` stays the physics env every benchmark runs.)
     """
 
     def __init__(
@@ -102,13 +102,13 @@ class TetherLibrationV1Env(AgentInterfaceWrapper):
         render_mode: str | None = None,
     ) -> None:
         inner = TetherLibrationEnv(
-            params=v1_params(params), scenario=scenario, reward=reward or V1_REWARD, render_mode=render_mode
+            params=capture_params(params), scenario=scenario, reward=reward or CAPTURE_REWARD, render_mode=render_mode
         )
-        super().__init__(inner, v1_interface(inner.params))
+        super().__init__(inner, capture_interface(inner.params))
 
 
-class TetherLibrationV1VectorEnv(VectorAgentInterface):
-    """``num_envs`` copies of ``TetherLibration-v1`` in one compiled call (see :class:`TetherLibrationV1Env`)."""
+class TetherLibrationCaptureVectorEnv(VectorAgentInterface):
+    """``num_envs`` copies of ``TetherLibrationCapture-v0`` in one compiled call (see :class:`TetherLibrationCaptureEnv`)."""
 
     def __init__(
         self,
@@ -121,7 +121,7 @@ class TetherLibrationV1VectorEnv(VectorAgentInterface):
         autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
     ) -> None:
         inner = TetherLibrationVectorEnv(
-            num_envs, params=v1_params(params), scenario=scenario, reward=reward or V1_REWARD,
+            num_envs, params=capture_params(params), scenario=scenario, reward=reward or CAPTURE_REWARD,
             render_mode=render_mode, max_episode_steps=max_episode_steps, autoreset_mode=autoreset_mode,
         )  # fmt: skip
-        super().__init__(inner, v1_interface(inner.params))
+        super().__init__(inner, capture_interface(inner.params))
