@@ -47,7 +47,7 @@ class TrainConfig:
     """
 
     # -- run ---------------------------------------------------------------------------------
-    total_timesteps: int = 30_000_000
+    total_timesteps: int = 2_000_000
     """Environment steps (summed over the parallel sub-envs) to train for.  SB3 trains whole
     rollouts, so a run stops at the first multiple of ``n_steps * n_envs`` at or above this."""
     seed: int = 0
@@ -75,7 +75,7 @@ class TrainConfig:
     tether, length stop, angle limit), on top of the remaining horizon it then loses."""
     torch_threads: int = 1
     """torch intra-op threads; 1 is fastest for this small MLP on a 2-core machine."""
-    kickstart: str = "none"
+    kickstart: str = "pump"
     """``"pump"``: before the first PPO update, fit the policy's mean to the smooth pump law
     (:class:`baselines.PumpPolicy`) and the value to its returns on the training env, then learn from the
     env's reward alone (``agents.training.kickstart``); ``"none"``: PPO from scratch."""
@@ -120,14 +120,14 @@ class TrainConfig:
     penalty (in units of the return's std), so keep it large enough for that."""
 
     # -- evaluation and checkpoints --------------------------------------------------------------
-    eval_every: int = 1_000_000
+    eval_every: int = 250_000
     """Evaluate on the validation set every this many timesteps (0: never)."""
     eval_episodes: int = 100
     """Size of the fixed validation set of initial conditions."""
     eval_seed: int = 900_000
     """Seed of the validation set: episode ``i`` starts from the state a single env
     draws with ``seed=eval_seed + i``.  Must not overlap the training seeds."""
-    checkpoint_every: int = 5_000_000
+    checkpoint_every: int = 500_000
     """Save a checkpoint every this many timesteps (0: only at the end or on Ctrl-C)."""
 
     # -- environment -----------------------------------------------------------------------------

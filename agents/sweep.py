@@ -11,6 +11,7 @@ continues from its latest checkpoint, one that never started starts.  Ray's own 
 from __future__ import annotations
 
 import json
+import os
 import re
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -110,6 +111,9 @@ def run_seeds(
     say("seeds: " + ", ".join(f"{p.seed} {p.action}" for p in plans))
     pending = [p.seed for p in plans if p.action != "done"]
     if pending:
+        # Ray starts its workers at niceness 15, which hands the CPU to anything else on the machine and
+        # makes a seed's wall time (its time to goal) a measure of the other load; run them at normal priority.
+        os.environ.setdefault("RAY_worker_niceness", "0")
         init_kwargs: dict[str, Any] = {"address": address} if address else {"include_dashboard": False}
         ray.init(log_to_driver=False, ignore_reinit_error=True, **init_kwargs)
         try:

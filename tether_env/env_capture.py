@@ -10,7 +10,7 @@ from tether_env.params import RewardConfig, Scenario, TetherParams
 from tether_env.vector_env import TetherLibrationVectorEnv
 from tether_env.wrappers import AgentInterfaceWrapper, VectorAgentInterface
 
-CAPTURE_HOLD_ORBITS = 0.25
+CAPTURE_HOLD_ORBITS = 1.0
 """A capture episode ends once the capture bounds have held for this long (orbits)."""
 CAPTURE_REWARD = RewardConfig(objective="capture_time", roll_cost=3.0, pitch_cost=1.5, length_cost=1.0,
                          termination_penalty=12.0)  # fmt: skip
@@ -65,8 +65,8 @@ class TetherLibrationCaptureEnv(AgentInterfaceWrapper):
 
     ``RewardConfig(objective="capture_time")``: each 10-s step costs ``dt`` = 10 s / 6,450 s (in orbits)
     while the capture bounds (0.01 rad, 0.01 rad, 2 m) do not hold, plus
-    ``dt * (3 ln+(A_roll / 0.01 rad) + 1.5 ln+(A_pitch / 0.01 rad))`` with ``ln+(x) = ln(max(x, 1))``
-    (capped at the 60-deg angle limit).  The return is minus the time to capture in orbits, plus the
+    ``dt * (3 ln+(A_roll / 0.01 rad) + 1.5 ln+(A_pitch / 0.01 rad) + ln+(abs(L - 1000 m) / 2 m))`` with
+    ``ln+(x) = ln(max(x, 1))`` (capped at the 60-deg angle limit and at the farther length stop).  The return is minus the time to capture in orbits, plus the
     log-amplitude charges.  A termination costs the largest step cost for this and every step left in
     the horizon, plus 12 orbits.  ``info["cost"]`` (not part of the reward) is the step's tension shortfall
     below a safety margin (see :class:`~tether_env.RewardConfig`).
@@ -75,14 +75,14 @@ class TetherLibrationCaptureEnv(AgentInterfaceWrapper):
 
     | terminated / truncated | ``info["termination_reason"]`` | condition                                       |
     |------------------------|--------------------------------|-------------------------------------------------|
-    | terminated             | "captured"                     | the capture bounds have held for 0.25 orbit     |
-    | terminated             | "tension", "length", "angle"   | as in v0                                        |
+    | terminated             | "captured"                     | the capture bounds have held for 1 orbit        |
+    | terminated             | "tension", "length", "angle"   | as in TetherLibration-v0                        |
     | truncated              | ""                             | the horizon, 12 orbits                          |
 
     ## Arguments
 
     ``gym.make("TetherLibrationCapture-v0", params=..., scenario=..., reward=..., render_mode=...)`` as for v0;
-    ``params`` without a hold of their own get ``capture_hold_orbits=0.25``, ``reward`` defaults to the
+    ``params`` without a hold of their own get ``capture_hold_orbits=1.0``, ``reward`` defaults to the
     reward above.  ``gym.make_vec("TetherLibrationCapture-v0", num_envs=N, vectorization_mode="vector_entry_point")``
     gives the native vector env with the same interface.
 

@@ -5,7 +5,7 @@
 # A file given with `--config` is laid over this one: keys it leaves out keep these values.
 
 # -- run
-total_timesteps: 30_000_000
+total_timesteps: 2_000_000
 seed: 0
 n_envs: 32
 scenario: paper
@@ -14,7 +14,7 @@ base_policy: yoyo_finish   # "yoyo_finish" (hybrid: the yo-yo law finishes) or "
 roll_cost: 3.0             # "yoyo_finish" only: per-step charge on the log roll amplitude
 violation_penalty: 12.0    # "yoyo_finish" only: extra cost (orbits) of an episode ended early
 torch_threads: 1
-kickstart: none            # "pump": start from the smooth pump law (behaviour cloning), then PPO
+kickstart: pump            # start from the smooth pump law (behaviour cloning), then PPO ("none": from scratch)
 kickstart_steps: 4096
 kickstart_epochs: 20
 
@@ -37,10 +37,10 @@ normalize_reward: true
 clip_reward: 100.0         # clip of the normalized reward (also caps the termination penalty)
 
 # -- evaluation on the fixed validation set, and checkpoints
-eval_every: 1_000_000
+eval_every: 250_000
 eval_episodes: 100
 eval_seed: 900_000
-checkpoint_every: 5_000_000
+checkpoint_every: 500_000
 
 # -- overrides of tether_env.TetherParams fields (e.g. control_interval: 10.0)
 env: {}
