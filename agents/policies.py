@@ -10,7 +10,9 @@ normalized action, float32, shape ``(n, 1)`` (or ``(1,)`` for one observation):
   stretch limits, the fix of issue 12);
 * ``"yoyo_unlimited"``, ``"yoyo_limited"``: the law without / with the stretch limits on either tether;
 * ``"zero"``: no reeling (:class:`baselines.ZeroPolicy`);
-* ``"ppo"``: the shipped PPO hybrid, ``agents/models/ppo_default/``;
+* ``"ppo"``: the shipped PPO hybrid, ``agents/models/ppo_default/``; ``"ppo_e2e"``: the shipped end-to-end
+  PPO policy, ``agents/models/ppo_e2e/``; ``"ppo_elastic"``: the hybrid trained on the elastic tether,
+  ``agents/models/ppo_elastic/``;
 * a path to a model directory (:mod:`agents.model_dir`), or to the ``model.zip`` inside one.
 """
 
@@ -39,8 +41,9 @@ from tether_env.interface import AgentInterface
 if TYPE_CHECKING:
     from stable_baselines3.common.policies import ActorCriticPolicy
 
-SHIPPED_MODEL_DIR = Path(__file__).resolve().parent / "models" / "ppo_default"
-"""Where the shipped PPO model lives (the ``"ppo"`` policy)."""
+MODELS_DIR = Path(__file__).resolve().parent / "models"
+SHIPPED_MODELS = {"ppo": "ppo_default", "ppo_e2e": "ppo_e2e", "ppo_elastic": "ppo_elastic"}
+"""The shipped learned policies by name: their model directories under ``agents/models/``."""
 
 
 def _yoyo_unlimited(env: Any) -> YoYoPolicy:
@@ -59,7 +62,7 @@ BASELINES: dict[str, Callable[[Any], Any]] = {
     "zero": ZeroPolicy,
 }
 SHIPPED_NAME = "ppo"
-POLICY_NAMES = ("yoyo", "pump", "zero", SHIPPED_NAME, "yoyo_unlimited", "yoyo_limited")
+POLICY_NAMES = ("yoyo", "pump", "zero", *SHIPPED_MODELS, "yoyo_unlimited", "yoyo_limited")
 """Every policy name, the common ones first."""
 
 
@@ -193,13 +196,14 @@ def load_policy(spec: str | Path, env_or_params: Any = None) -> Any:
     text = str(spec)
     if text in BASELINES:
         return BaselinePolicy(text, BASELINES[text], params)
-    if text == SHIPPED_NAME:
-        if not (SHIPPED_MODEL_DIR / MODEL_FILE).is_file():
+    if text in SHIPPED_MODELS:
+        model_dir = MODELS_DIR / SHIPPED_MODELS[text]
+        if not (model_dir / MODEL_FILE).is_file():
             raise UserError(
-                f"the shipped PPO model is missing ({SHIPPED_MODEL_DIR}); train one with `tether-rl train` "
+                f"the shipped {text} model is missing ({model_dir}); train one with `tether-rl train` "
                 "and pass its model directory, or choose other policies (e.g. --policies yoyo,zero)"
             )
-        return load_model_dir(SHIPPED_MODEL_DIR, params, name=SHIPPED_NAME)
+        return load_model_dir(model_dir, params, name=text)
     path = Path(text).expanduser()
     if not path.exists() and not _looks_like_path(text):
         raise UserError(

@@ -67,10 +67,11 @@ def test_loaded_policy_equals_sb3s_own_predict(smoke_model: Path) -> None:
     assert isinstance(policy, LearnedPolicy)
     actions, state = policy.predict(obs)
     assert state is None and actions.shape == (64, 1) and actions.dtype == np.float32
-    np.testing.assert_array_equal(actions, expected)
+    # Same network, same weights; torch may order a float32 matmul differently per machine (1 ulp).
+    np.testing.assert_allclose(actions, expected, rtol=1e-6, atol=1e-7)
     single, _ = policy.predict(obs[3])
     assert single.shape == (1,)
-    np.testing.assert_array_equal(single, expected[3])
+    np.testing.assert_allclose(single, expected[3], rtol=1e-6, atol=1e-7)
 
 
 class _Marker:

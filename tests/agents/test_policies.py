@@ -59,8 +59,8 @@ def test_unknown_name() -> None:
 
 
 def test_shipped_model_missing(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(policies, "SHIPPED_MODEL_DIR", tmp_path / "ppo_default")
-    with pytest.raises(UserError, match=r"shipped PPO model is missing.*tether-rl train.*--policies yoyo,zero"):
+    monkeypatch.setattr(policies, "MODELS_DIR", tmp_path)
+    with pytest.raises(UserError, match=r"shipped ppo model is missing.*tether-rl train.*--policies yoyo,zero"):
         load_policy("ppo")
 
 

@@ -33,7 +33,7 @@ AT_REST = {"theta": 0.0, "theta_dot": 0.0, "phi": 0.0, "phi_dot": 0.0, "length":
 LIBRATING = {"theta": 0.08, "theta_dot": -0.1 * OMEGA, "phi": -0.15, "phi_dot": 0.2 * OMEGA, "length": 1040.0,
              "length_dot": 0.3}  # fmt: skip
 RIGID_INFO_KEYS = {"tension", "length_accel", "time", "roll_energy", "pitch_energy", "roll_amplitude",
-                   "pitch_amplitude", "length_error", "captured", "termination_reason"}  # fmt: skip
+                   "pitch_amplitude", "length_error", "captured", "termination_reason", "cost"}  # fmt: skip
 
 
 def elastic_env(**kwargs: Any) -> TetherLibrationEnv:

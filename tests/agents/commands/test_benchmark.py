@@ -54,9 +54,9 @@ def test_benchmark_with_a_smoke_model(cli: Any, smoke_model: Path, tmp_path: Pat
 
 def test_benchmark_default_needs_the_shipped_model(cli: Any, tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
                                                    one_line_error: Any) -> None:  # fmt: skip
-    monkeypatch.setattr(policies, "SHIPPED_MODEL_DIR", tmp_path / "missing")
+    monkeypatch.setattr(policies, "MODELS_DIR", tmp_path / "missing")
     result = cli("benchmark", "--episodes", "2", "--out", tmp_path / "b", "--no-progress")
-    one_line_error(result, "shipped PPO model is missing", "tether-rl train", "--policies yoyo,zero")
+    one_line_error(result, "shipped ppo model is missing", "tether-rl train", "--policies yoyo,zero")
     assert not (tmp_path / "b").exists()  # nothing ran
 
 

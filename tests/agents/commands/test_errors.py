@@ -42,6 +42,9 @@ def _read(path: Path) -> Any:
         (["train", "--n-envs", "-2"], ["--n-envs", "must be a positive integer"]),
         (["train", "--config", "/no/such.yaml"], ["config file not found: /no/such.yaml"]),
         (["train", "--resume", "/no/such/checkpoint"], ["model not found"]),
+        (["train", "--seeds", "4-1", "--out", "/tmp/sweep"], ["--seeds: seed range '4-1' runs backwards"]),
+        (["train", "--seeds", "0-1"], ["--seeds needs --out DIR"]),
+        (["train", "--seeds", "0-1", "--seed", "3", "--out", "/tmp/sweep"], ["--seeds cannot be combined with --seed"]),
         (["bogus-command"], ["invalid choice: 'bogus-command'"]),
     ],
 )

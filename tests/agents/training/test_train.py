@@ -44,9 +44,9 @@ def test_smoke_run_directory(smoke_run: Path) -> None:
     assert run["libraries"]["stable-baselines3"]
     assert run["best_eval"] is not None and run["last_eval"]["timesteps"] == 4096
     rows = [json.loads(line) for line in (smoke_run / "evaluations.jsonl").read_text().splitlines()]
-    assert [r["timesteps"] for r in rows] == [2048, 4096]
+    assert [r["timesteps"] for r in rows] == [0, 2048, 4096]  # the untrained policy, then every eval_every
     assert {"success_rate", "capture_time_median_orbits", "mean_return"} <= set(rows[0])
-    assert (smoke_run / "evaluations.csv").read_text().count("\n") == 3  # header + 2 rows
+    assert (smoke_run / "evaluations.csv").read_text().count("\n") == 4  # header + 3 rows
     assert sorted(p.name for p in (smoke_run / "checkpoints").iterdir()) == ["step_0000002048", "step_0000004096"]
     events = list((smoke_run / "tensorboard").rglob("events.out.tfevents.*"))
     assert events and events[0].stat().st_size > 0
