@@ -58,6 +58,8 @@ class BenchmarkResult:
     files: list[Path] = field(default_factory=list)
     notes: dict[str, list[str]] = field(default_factory=dict)
     """Allowed differences between a model's training env and the benchmark env."""
+    vs_optimal: dict[str, Any] | None = None
+    """Each policy against a ``tether-rl optimal`` run (:func:`agents.optimal_report.compare_with_optimal`)."""
 
 
 def unique_labels(specs: Sequence[str]) -> list[str]:
@@ -84,9 +86,12 @@ def run_benchmark(
     progress: bool = True,
     command: Sequence[str] | str | None = None,
     plots: bool = True,
+    optimal: dict[str, Any] | None = None,
 ) -> BenchmarkResult:
     """Evaluate ``policies`` on the same initial conditions and write the outputs (see the module doc).
 
+    ``optimal``: the results of a ``tether-rl optimal`` run (:func:`agents.optimal_report.read_reference`)
+    with the same seed, scenario and env; each policy's median ratio to its optimum is added.
     Every policy is loaded (and checked against the env) before any runs.
     Ctrl-C writes what is finished and raises :class:`BenchmarkInterrupted`.
     """
@@ -98,6 +103,10 @@ def run_benchmark(
     params = params or TetherParams()
     scen.check_fits(params)
     out = check_output_dir(Path(out_dir))
+    if optimal is not None:
+        from agents.optimal_report import check_reference
+
+        check_reference(optimal, seed, scen.name, asdict(params))
     specs = [str(p) for p in policies]
     labels = unique_labels(specs)
     loaded = {label: load_policy(spec, params) for label, spec in zip(labels, specs, strict=True)}
@@ -133,6 +142,10 @@ def run_benchmark(
         policy_wall_time_s=timings,
         notes={label: list(getattr(p, "notes", [])) for label, p in loaded.items()},
     )
+    if optimal is not None:
+        from agents.optimal_report import compare_with_optimal
+
+        result.vs_optimal = compare_with_optimal({k: r.episodes for k, r in results.items()}, optimal)
     result.files = write_outputs(result, loaded, scen.name, seed, episodes, params, cmd, plots=plots)
     if partial:
         raise BenchmarkInterrupted(out, list(results))
@@ -195,12 +208,16 @@ def write_outputs(
             entry["notes"] = notes
         policies[label] = entry
     data = {"benchmark": header, "policies": policies, "comparison_vs_yoyo": comparison(results)}
+    if result.vs_optimal is not None:
+        data["comparison_vs_optimal"] = result.vs_optimal
     written = []
     path = out / "results.json"
     path.write_text(dumps(data))
     written.append(path)
     path = out / "summary.md"
-    path.write_text(summary_markdown(results, scenario, seed, episodes, command, result.partial, params))
+    path.write_text(
+        summary_markdown(results, scenario, seed, episodes, command, result.partial, params, result.vs_optimal)
+    )
     written.append(path)
     if plots and results:
         written.append(figs.plot_capture_times(results, out / "capture_times.png"))

@@ -11,10 +11,12 @@ optimum: it is solved again warm-started from that policy's own actions and
 the earlier of the two is kept (both attempts are recorded).
 
 ``DIR/cache/`` keeps one JSON record and one ``.npy`` of actions per solved
-state, keyed by the state, the env parameters and the options: a rerun solves
-nothing it has solved, and Ctrl-C keeps what is finished.  Outputs:
-``results.json`` (list ``episodes``), ``optimal.md`` (a table of each policy's
-capture time over the optimum) and ``optimal_ratios.png``.
+state, keyed by the state, the env parameters, the options and the warm
+start: a rerun solves nothing it has solved, and Ctrl-C keeps what is
+finished.  Outputs (:mod:`agents.optimal_report`): ``results.json`` (list
+``episodes``), ``optimal.md`` (each policy's capture time over the optimum),
+``optimal_ratios.png`` and ``actions/episode_NNNN.npy`` (the optimal normalized
+action of every 10-s control step, action 0 after the last).
 """
 
 from __future__ import annotations
@@ -22,21 +24,36 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from agents.evaluation import evaluate_policy
+from agents.benchmark import unique_labels
+from agents.evaluation import PartialEvaluation, evaluate_policy
+from agents.optimal_report import summary_table, write_outputs
 from agents.policies import load_policy
+from agents.runinfo import command_line, git_commit, package_version
 from baselines.optimal import OptimalParams, replay, rollout, solve_min_time
 from tether_env import TetherLibrationEnv, TetherParams
 from tether_env.dynamics import STATE_FIELDS
 
 DEFAULT_POLICIES = ("yoyo", "ppo")
-CACHE_VERSION = 1
+#: Bumped whenever the solver's search changes what it returns for the same key.
+CACHE_VERSION = 2
+
+__all__ = ["OptimalInterrupted", "load_policies", "run_optimal", "summary_table"]
+
+
+class OptimalInterrupted(KeyboardInterrupt):
+    """Ctrl-C during ``run_optimal``: the finished episodes were written to ``out_dir``."""
+
+    def __init__(self, out_dir: Path, done: int) -> None:
+        super().__init__("optimal run interrupted")
+        self.out_dir = out_dir
+        self.done = done
 
 
 def benchmark_states(n_episodes: int, seed: int, params: TetherParams, scenario: str = "paper") -> np.ndarray:
@@ -47,6 +64,11 @@ def benchmark_states(n_episodes: int, seed: int, params: TetherParams, scenario:
         env.reset(seed=seed + i)
         states.append(np.asarray(env.state, dtype=np.float64))
     return np.asarray(states).reshape(n_episodes, 6)
+
+
+def load_policies(specs: Sequence[str], params: TetherParams) -> dict[str, Any]:
+    """Policies by label (as the benchmark labels them), each loaded and checked against ``params``."""
+    return {label: load_policy(spec, params) for label, spec in zip(unique_labels(specs), specs, strict=True)}
 
 
 def cache_key(state: np.ndarray, params: TetherParams, options: OptimalParams, warm_start: str) -> str:
@@ -76,8 +98,10 @@ class SolutionCache:
 
     def put(self, key: str, record: dict[str, Any], actions: np.ndarray) -> None:
         np.save(self.directory / f"{key}.npy", np.asarray(actions, dtype=np.float64))
-        # The record last: a record on disk always has its actions.
-        (self.directory / f"{key}.json").write_text(json.dumps(record, indent=1))
+        # The record last, through a rename: a record on disk always has its actions and is whole.
+        tmp = self.directory / f"{key}.json.tmp"
+        tmp.write_text(json.dumps(record, indent=1))
+        tmp.replace(self.directory / f"{key}.json")
 
 
 def solve_cached(
@@ -96,8 +120,7 @@ def solve_cached(
     solution = solve_min_time(state, params, warm_start_actions=warm_start_actions, options=options)
     run = replay(solution, state, params)
     record = {
-        **{k: v for k, v in solution.to_dict().items() if k != "solves"},
-        "solves": solution.solves,
+        **solution.to_dict(),
         "warm_start": warm_start,
         "predicted_capture_time_orbits": solution.capture_time_orbits,
         "optimal_capture_time_orbits": run.capture_time_orbits if solution.success else None,
@@ -108,6 +131,19 @@ def solve_cached(
     return record, solution.actions, True
 
 
+def policy_captures(
+    policies: Mapping[str, Any], n_episodes: int, seed: int, scenario: str, params: TetherParams
+) -> dict[str, list[float | None]]:
+    """Each policy's capture time (orbits, None for a failure) on the benchmark episodes."""
+    out: dict[str, list[float | None]] = {}
+    for name, policy in policies.items():
+        result = evaluate_policy(
+            policy, n_episodes=n_episodes, seed=seed, scenario=scenario, params=params, policy_name=name
+        )
+        out[name] = [e.capture_time_orbits if e.success else None for e in result.episodes]
+    return out
+
+
 def run_optimal(
     out_dir: str | Path,
     *,
@@ -115,49 +151,59 @@ def run_optimal(
     seed: int = 10_000,
     params: TetherParams | None = None,
     options: OptimalParams | None = None,
-    policies: Sequence[str] = DEFAULT_POLICIES,
+    policies: Sequence[str] | Mapping[str, Any] = DEFAULT_POLICIES,
     scenario: str = "paper",
     progress: Callable[[str], None] | None = None,
+    command: Sequence[str] | str | None = None,
 ) -> dict[str, Any]:
-    """Solve, replay and compare the first ``n_episodes`` benchmark states; write the outputs; return results."""
+    """Solve, replay and compare the first ``n_episodes`` benchmark states; write the outputs; return results.
+
+    ``policies``: specs (``"yoyo"``, ``"ppo"``, a model path) or already loaded policies by label.
+    Ctrl-C writes the finished episodes and raises :class:`OptimalInterrupted`.
+    """
     if n_episodes < 1:
         raise ValueError(f"n_episodes must be >= 1, got {n_episodes}")
     params = params if params is not None else TetherParams()
     options = options if options is not None else OptimalParams()
     out = Path(out_dir)
-    cache = SolutionCache(out / "cache")
-    states = benchmark_states(n_episodes, seed, params, scenario)
-    loaded = {name: load_policy(name, params) for name in policies}
-    captures = {
-        name: [e.capture_time_orbits if e.success else None for e in
-               evaluate_policy(policy, n_episodes=n_episodes, seed=seed, scenario=scenario, params=params,
-                               policy_name=name).episodes]
-        for name, policy in loaded.items()
-    }  # fmt: skip
+    loaded = dict(policies) if isinstance(policies, Mapping) else load_policies(list(policies), params)
+    header = {
+        "seed": seed,
+        "scenario": scenario,
+        "params": asdict(params),
+        "options": asdict(options),
+        "policies": list(loaded),
+        "command": command if isinstance(command, str) else command_line(command),
+        "package_version": package_version(),
+        "git_commit": git_commit()["commit"],
+    }
     episodes: list[dict[str, Any]] = []
     try:
+        cache = SolutionCache(out / "cache")
+        states = benchmark_states(n_episodes, seed, params, scenario)
+        captures = policy_captures(loaded, n_episodes, seed, scenario, params)
         for i, state in enumerate(states):
             episodes.append(_episode(i, state, cache, params, options, captures, loaded, out))
             if progress is not None:
-                progress(_progress_line(episodes[-1]))
+                progress(_progress_line(episodes[-1], n_episodes))
             if i + 1 < len(states):  # the finished part is on disk while the run goes on
-                write_outputs(out, _results(episodes, seed, scenario, params, options, list(policies)))
-    finally:
-        results = _results(episodes, seed, scenario, params, options, list(policies))
-        write_outputs(out, results)
-    return results
+                write_outputs(out, header, episodes, partial=True)
+    except (KeyboardInterrupt, PartialEvaluation):
+        write_outputs(out, header, episodes, partial=True)
+        raise OptimalInterrupted(out, len(episodes)) from None
+    return write_outputs(out, header, episodes, partial=False)
 
 
-def _episode(
+def _resolve(
     index: int,
     state: np.ndarray,
     cache: SolutionCache,
     params: TetherParams,
     options: OptimalParams,
     captures: dict[str, list[float | None]],
-    policies: dict[str, Any],
-    out: Path,
-) -> dict[str, Any]:
+    policies: Mapping[str, Any],
+) -> tuple[list[dict[str, Any]], dict[str, Any]]:
+    """Every attempt on one state (the yo-yo warm start, then one per policy that beat the best) and the best."""
     record, actions, solved = solve_cached(cache, state, params, options)
     attempts: list[dict[str, Any]] = [
         {"warm_start": "yoyo", "record": record, "actions": actions, "solved_now": solved}
@@ -176,19 +222,36 @@ def _episode(
             value = rec["optimal_capture_time_orbits"]
             if value is not None and (mine is None or value < mine):
                 best = attempts[-1]
+    return attempts, best
+
+
+def _episode(
+    index: int,
+    state: np.ndarray,
+    cache: SolutionCache,
+    params: TetherParams,
+    options: OptimalParams,
+    captures: dict[str, list[float | None]],
+    policies: Mapping[str, Any],
+    out: Path,
+) -> dict[str, Any]:
+    attempts, best = _resolve(index, state, cache, params, options, captures, policies)
     actions_file = out / "actions" / f"episode_{index:04d}.npy"
     actions_file.parent.mkdir(parents=True, exist_ok=True)
     np.save(actions_file, best["actions"])
     optimum = best["record"]["optimal_capture_time_orbits"]
-    policy_captures = {name: captures[name][index] for name in policies}
+    mine = {name: captures[name][index] for name in policies}
     return {
         "index": index,
         "initial_state": {name: float(state[j]) for j, name in enumerate(STATE_FIELDS)},
         "actions_file": str(actions_file.relative_to(out)),
         "optimal_capture_time_orbits": optimum,
+        "predicted_capture_time_orbits": best["record"]["predicted_capture_time_orbits"],
         "success": optimum is not None,
         "solver_status": best["record"]["status"],
         "solve_time_s": float(sum(a["record"]["solve_time_s"] for a in attempts)),
+        "solve_cpu_s": float(sum(a["record"].get("solve_cpu_s", math.nan) for a in attempts)),
+        "from_cache": all(not a["solved_now"] for a in attempts),
         "warm_start": best["warm_start"],
         "attempts": [
             {
@@ -196,164 +259,32 @@ def _episode(
                 "status": a["record"]["status"],
                 "optimal_capture_time_orbits": a["record"]["optimal_capture_time_orbits"],
                 "solve_time_s": a["record"]["solve_time_s"],
+                "solves": len(a["record"].get("solves", [])),
+                "iterations": a["record"].get("iterations"),
                 "from_cache": not a["solved_now"],
             }
             for a in attempts
         ],
         "replay_min_tension": best["record"]["replay_min_tension"],
-        "policy_capture_time_orbits": policy_captures,
-        "ratio_to_optimal": {name: _ratio(value, optimum) for name, value in policy_captures.items()},
-        "policy_beats_optimum": [
-            n for n, v in policy_captures.items() if v is not None and optimum is not None and v < optimum
-        ],
+        "replay_termination_reason": best["record"]["replay_termination_reason"],
+        "policy_capture_time_orbits": mine,
+        "ratio_to_optimal": {name: ratio(value, optimum) for name, value in mine.items()},
+        "policy_beats_optimum": [n for n, v in mine.items() if v is not None and optimum is not None and v < optimum],
     }
 
 
-def _ratio(policy: float | None, optimum: float | None) -> float | None:
+def ratio(policy: float | None, optimum: float | None) -> float | None:
     """Policy capture over the optimum; inf for a policy failure, None when the optimum is missing."""
     if optimum is None or optimum <= 0.0:
         return None
     return math.inf if policy is None else policy / optimum
 
 
-def _progress_line(e: dict[str, Any]) -> str:
+def _progress_line(e: dict[str, Any], total: int) -> str:
     opt = e["optimal_capture_time_orbits"]
-    others = ", ".join(f"{k} {_fmt(v)}" for k, v in e["policy_capture_time_orbits"].items())
+    others = ", ".join(f"{k} {'-' if v is None else f'{v:.2f}'}" for k, v in e["policy_capture_time_orbits"].items())
+    where = "cached" if e["from_cache"] else f"{e['solve_time_s']:.0f} s"
     return (
-        f"episode {e['index']}: optimal {_fmt(opt)} orbits ({e['solver_status']}, {e['solve_time_s']:.0f} s); {others}"
+        f"episode {e['index'] + 1}/{total}: optimal {'-' if opt is None else f'{opt:.2f}'} orbits "
+        f"({e['solver_status']}, {where}); {others}"
     )
-
-
-def _fmt(x: float | None, digits: int = 2) -> str:
-    if x is None:
-        return "-"
-    return "inf" if math.isinf(x) else f"{x:.{digits}f}"
-
-
-def _median(values: list[float]) -> float | None:
-    if not values:
-        return None
-    value = float(np.quantile(np.asarray(values), 0.5, method="inverted_cdf"))
-    return value if math.isfinite(value) else None
-
-
-def _results(
-    episodes: list[dict[str, Any]],
-    seed: int,
-    scenario: str,
-    params: TetherParams,
-    options: OptimalParams,
-    policies: list[str],
-) -> dict[str, Any]:
-    solved = [e for e in episodes if e["success"]]
-    summary: dict[str, Any] = {
-        "n_episodes": len(episodes),
-        "n_solved": len(solved),
-        "n_failed": len(episodes) - len(solved),
-        "optimal_capture_time_orbits_median": _median([e["optimal_capture_time_orbits"] for e in solved]),
-        "solve_time_s_median": _median([e["solve_time_s"] for e in episodes]),
-        "solve_time_s_max": max((e["solve_time_s"] for e in episodes), default=None),
-        "policies": {},
-    }
-    for name in policies:
-        ratios = [e["ratio_to_optimal"][name] for e in episodes]
-        # An unsolved episode is a failure of the reference: it has no ratio and is counted, never dropped.
-        summary["policies"][name] = {
-            "capture_time_orbits_median": _median(
-                [v if (v := e["policy_capture_time_orbits"][name]) is not None else math.inf for e in episodes]
-            ),
-            "ratio_median": _median([r for r in ratios if r is not None]),
-            "episodes_with_ratio": sum(r is not None for r in ratios),
-            "policy_failures": sum(e["policy_capture_time_orbits"][name] is None for e in episodes),
-            "beats_optimum": sum(name in e["policy_beats_optimum"] for e in episodes),
-        }
-    return {
-        "seed": seed,
-        "scenario": scenario,
-        "params": asdict(params),
-        "options": asdict(options),
-        "policies": policies,
-        "summary": summary,
-        "episodes": episodes,
-    }
-
-
-def write_outputs(out: Path, results: dict[str, Any]) -> None:
-    """``results.json``, ``optimal.md`` and ``optimal_ratios.png`` in ``out``."""
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "results.json").write_text(json.dumps(_finite(results), indent=1))
-    (out / "optimal.md").write_text(summary_markdown(results))
-    if results["episodes"]:
-        plot_ratios(results, out / "optimal_ratios.png")
-
-
-def _finite(obj: Any) -> Any:
-    """JSON without inf/NaN: a non-finite number becomes null."""
-    if isinstance(obj, float):
-        return obj if math.isfinite(obj) else None
-    if isinstance(obj, dict):
-        return {k: _finite(v) for k, v in obj.items()}
-    if isinstance(obj, list):
-        return [_finite(v) for v in obj]
-    return obj
-
-
-def summary_markdown(results: dict[str, Any]) -> str:
-    """The table: the optimum, then each policy's capture time and its ratio to the optimum."""
-    s = results["summary"]
-    lines = [
-        f"# Optimal-control reference: {s['n_episodes']} '{results['scenario']}' episodes, seed {results['seed']}",
-        "",
-        "| | solved / captured | capture median (orbits) | median ratio to optimal | ratio counted on | "
-        "beats the optimum |",
-        "|---|---:|---:|---:|---:|---:|",
-        f"| optimal | {s['n_solved']} of {s['n_episodes']} ({s['n_failed']} failed) | "
-        f"{_fmt(s['optimal_capture_time_orbits_median'])} | 1.00x | - | - |",
-    ]
-    for name, p in s["policies"].items():
-        ratio = p["ratio_median"]
-        lines.append(
-            f"| {name} | {s['n_episodes'] - p['policy_failures']} of {s['n_episodes']} | "
-            f"{_fmt(p['capture_time_orbits_median'])} | {_fmt(ratio)}x | {p['episodes_with_ratio']} | "
-            f"{p['beats_optimum']} |"
-        )
-    lines += [
-        "",
-        f"Median solve time per episode {_fmt(s['solve_time_s_median'], 1)} s "
-        f"(max {_fmt(s['solve_time_s_max'], 1)} s). "
-        "An unsolved episode counts as a failure of the reference and has no ratio; a policy failure has an "
-        "infinite ratio.",
-        "",
-        "| episode | optimal (orbits) | status | solve (s) | " + " | ".join(results["policies"]) + " |",
-        "|---:|---:|---|---:|" + "---:|" * len(results["policies"]),
-    ]
-    for e in results["episodes"]:
-        cells = [f"{_fmt(e['policy_capture_time_orbits'][n])} ({_fmt(e['ratio_to_optimal'][n])}x)"
-                 for n in results["policies"]]  # fmt: skip
-        lines.append(
-            f"| {e['index']} | {_fmt(e['optimal_capture_time_orbits'])} | {e['solver_status']} | "
-            f"{e['solve_time_s']:.0f} | " + " | ".join(cells) + " |"
-        )
-    return "\n".join(lines) + "\n"
-
-
-def plot_ratios(results: dict[str, Any], path: Path) -> None:
-    """Each policy's capture time over the optimum, per episode (failures drawn at the top)."""
-    from agents.plots import _pyplot, _save
-
-    plt = _pyplot()
-    fig, ax = plt.subplots(figsize=(7, 4))
-    for name in results["policies"]:
-        xs, ys = [], []
-        for e in results["episodes"]:
-            r = e["ratio_to_optimal"][name]
-            if r is not None:
-                xs.append(e["optimal_capture_time_orbits"])
-                ys.append(r if math.isfinite(r) else np.nan)
-        ax.scatter(xs, ys, s=14, label=name)
-    ax.axhline(1.0, color="k", lw=0.8)
-    ax.set_xlabel("optimal capture time (orbits)")
-    ax.set_ylabel("policy capture time / optimal")
-    ax.set_title("Capture time against the optimal-control reference")
-    ax.legend()
-    _save(fig, path)

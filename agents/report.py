@@ -50,21 +50,30 @@ def _fmt(x: float | None, digits: int = 2) -> str:
     return "-" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.{digits}f}"
 
 
-def summary_table(results: dict[str, EvaluationResult]) -> str:
-    """The Markdown table of the metrics, with the median capture-time ratio against the yo-yo law."""
+def summary_table(results: dict[str, EvaluationResult], vs_optimal: dict[str, Any] | None = None) -> str:
+    """The Markdown table of the metrics, with the median capture-time ratio against the yo-yo law.
+
+    ``vs_optimal`` (:func:`agents.optimal_report.compare_with_optimal`) adds the column "x optimal".
+    """
     comp = comparison(results)
+    optimal = (vs_optimal or {}).get("policies", {})
+    extra = " x optimal |" if vs_optimal is not None else ""
     lines = [
-        "| policy | success | capture median (orbits) | p90 | mean | median vs yo-yo | tension violations "
+        "| policy | success | capture median (orbits) | p90 | mean | median vs yo-yo |" + extra + " tension violations "
         "| min tension (N/kg) | final roll (rad) | final pitch (rad) | final length error (m) | tether travel (m) |",
-        "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+        "|---|---:|---:|---:|---:|---:|" + ("---:|" if extra else "") + "---:|---:|---:|---:|---:|---:|",
     ]
     for label, r in results.items():
         s = r.summary()
         c = s["capture_time_orbits"]
         ratio = comp.get(label, {}).get("capture_time_median_ratio")
+        cell = ""
+        if vs_optimal is not None:
+            x = optimal.get(label, {}).get("ratio_median")
+            cell = f" {'-' if x is None else f'{x:.2f}x'} |"
         lines.append(
             f"| {label} | {100 * s['success_rate']:.1f}% | {_fmt(c['median'])} | {_fmt(c['p90'])} | {_fmt(c['mean'])} "
-            f"| {'-' if ratio is None else f'{ratio:.2f}x'} | {s['tension_violations']} | {s['min_tension']:.2e} "
+            f"| {'-' if ratio is None else f'{ratio:.2f}x'} |{cell} {s['tension_violations']} | {s['min_tension']:.2e} "
             f"| {s['final_roll_amplitude']:.4f} | {s['final_pitch_amplitude']:.4f} | {s['final_length_error']:.2f} "
             f"| {s['tether_travel_m']:.0f} |"
         )
@@ -132,8 +141,9 @@ def summary_markdown(
     command: str,
     partial: bool,
     params: TetherParams | None = None,
+    vs_optimal: dict[str, Any] | None = None,
 ) -> str:
-    """The content of ``summary.md``."""
+    """The content of ``summary.md`` (with ``vs_optimal``, the "x optimal" column and a note on its episodes)."""
     n = {label: len(r.episodes) for label, r in results.items()}
     lines = [
         f"# Benchmark: scenario {scenario!r}, {episodes} episodes, seed {seed}",
@@ -148,7 +158,12 @@ def summary_markdown(
             + ", ".join(f"{k} {v}" for k, v in n.items()),
             "",
         ]
-    lines += [summary_table(results), verdict(results), ""]
+    lines += [summary_table(results, vs_optimal)]
+    if vs_optimal is not None:
+        from agents.optimal_report import optimal_note
+
+        lines += [optimal_note(vs_optimal), ""]
+    lines += [verdict(results), ""]
     p = params or TetherParams()
     lines += [
         "Capture time: the earliest time from which the roll and pitch equivalent amplitudes stay within "

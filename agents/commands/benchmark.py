@@ -27,10 +27,18 @@ def cmd_benchmark(args: argparse.Namespace) -> int:
     single_thread_torch()
     params = env_params(args)
     policies = args.policies or list(DEFAULT_POLICIES)
+    optimal = None
+    if args.optimal is not None:
+        from dataclasses import asdict
+
+        from agents.optimal_report import check_reference, read_reference
+
+        optimal = read_reference(args.optimal)
+        check_reference(optimal, args.seed, args.scenario, asdict(params))
     try:
         result = run_benchmark(
             policies, out_dir=args.out, episodes=args.episodes, seed=args.seed, scenario=args.scenario,
-            params=params, progress=not args.no_progress, command=args.argv,
+            params=params, progress=not args.no_progress, command=args.argv, optimal=optimal,
         )  # fmt: skip
     except BenchmarkInterrupted as exc:
         print(
@@ -42,7 +50,11 @@ def cmd_benchmark(args: argparse.Namespace) -> int:
     for label, spec in result.specs.items():
         for note in result.notes.get(label, []):
             print(f"tether-rl: note: {spec} was trained with {note}", file=sys.stderr)
-    print(summary_table(result.results))
+    print(summary_table(result.results, result.vs_optimal))
+    if result.vs_optimal is not None:
+        from agents.optimal_report import optimal_note
+
+        print(optimal_note(result.vs_optimal))
     print(verdict(result.results))
     print()
     print(f"{len(policies)} policies x {args.episodes} episodes in {result.wall_time_s:.1f} s; wrote "
@@ -69,6 +81,11 @@ def register(sub: Any) -> None:
         "--seed", type=nonnegative_int, default=DEFAULT_SEED, help="seed of episode 0 (episode i: seed + i)"
     )
     add_env_arguments(bm, "for every policy")
+    bm.add_argument(
+        "--optimal", type=Path, default=None, metavar="DIR",
+        help="a `tether-rl optimal` run with the same seed, scenario and env: adds each policy's median "
+        "capture time over the optimum ('x optimal') on the episodes both have",
+    )  # fmt: skip
     bm.add_argument("--out", type=Path, default=Path("benchmark"), help="output directory")
     bm.add_argument("--no-progress", action="store_true", help="no progress bars")
     bm.set_defaults(func=cmd_benchmark)

@@ -52,7 +52,7 @@ class OptimalParams:
     """Wall-clock limit of one IPOPT solve (IPOPT's ``max_wall_time``)."""
     max_total_time_s: float = 300.0
     """Wall-clock limit of the whole minimum-time search for one state (s)."""
-    max_iterations: int = 400
+    max_iterations: int = 1000
     """IPOPT iteration limit per solve."""
     tolerance: float = 1e-6
     """IPOPT's ``tol`` (scaled NLP)."""

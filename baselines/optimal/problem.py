@@ -41,6 +41,10 @@ from tether_env import TetherParams
 from tether_env.task import OBS_ANGLE_SCALE, OBS_LENGTH_SCALE
 
 LENGTH_ROW, RATE_ROW = 4, 5
+#: Lowest value the slack may give the capture measures (a share of the squared bounds).  It only has
+#: to be low enough that the optimal slack says how far a node is from the minimum time: the search
+#: reads ``log(measure)``, which falls about linearly with the capture node.
+MEASURE_FLOOR = 0.3
 
 
 @dataclass
@@ -67,8 +71,9 @@ class SolveResult:
 
     @property
     def feasible(self) -> bool:
-        """A converged solve whose capture margin is met (``s <= 0``) with the constraints satisfied."""
-        return self.converged and self.slack <= 1e-9 and self.constraint_violation <= 1e-6
+        """The returned point meets the capture margin (``s <= 0``) and the constraints: a proof of
+        feasibility, whether or not IPOPT converged from there."""
+        return self.slack <= 1e-9 and self.constraint_violation <= 1e-6
 
 
 def hold_nodes(params: TetherParams, options: OptimalParams) -> int:
@@ -170,7 +175,7 @@ class CaptureProblem:
         u_lo = np.zeros((2, n))
         u_hi = np.ones((2, n))
         u_hi[:, capture_node:] = 0.0
-        lbx = self.join(z_lo, u_lo, -0.5)
+        lbx = self.join(z_lo, u_lo, self.slack_floor)
         ubx = self.join(z_hi, u_hi, np.inf)
         # Tension rows then length rows of each interval's path output (column-major: interval by interval).
         n_sub = self.steps * o.substeps
@@ -236,4 +241,14 @@ class CaptureProblem:
         pitch = (OBS_ANGLE_SCALE / p.capture_pitch_amplitude) ** 2 * (nodes[0] ** 2 + nodes[1] ** 2)
         length = (OBS_LENGTH_SCALE / p.capture_length_error) ** 2 * nodes[LENGTH_ROW] ** 2
         worst = float(np.max(np.concatenate([roll, pitch, length])))
-        return max(-0.5, worst - (1.0 - self.options.terminal_margin))
+        return max(self.slack_floor, worst - (1.0 - self.options.terminal_margin))
+
+    @property
+    def slack_floor(self) -> float:
+        """The slack's lower bound: the capture measures may not be asked below ``MEASURE_FLOOR``."""
+        return MEASURE_FLOOR - (1.0 - self.options.terminal_margin)
+
+    def log_measure(self, slack: float) -> float:
+        """``log`` of the worst capture measure over its bound (with the margin): <= 0 where feasible."""
+        bound = 1.0 - self.options.terminal_margin
+        return math.log(max(bound + slack, 1e-12) / bound)

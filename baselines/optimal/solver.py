@@ -31,9 +31,12 @@ from tether_env import TetherParams
 from tether_env.dynamics import integrate, pitch_amplitude, roll_amplitude
 
 #: First guess of the capture time: this many orbits per e-fold of the larger libration over its bound, plus
-#: the offset (about the optimum found for a 0.2-rad roll, 1.37 orbits; a guess only, the search corrects it).
+#: the offset (fitted by eye to the first benchmark states: a guess only, the search corrects it).
 FIRST_GUESS_ORBITS_PER_EFOLD = 0.42
-FIRST_GUESS_OFFSET_ORBITS = 0.1
+FIRST_GUESS_OFFSET_ORBITS = 0.04
+#: Default fall of log(capture measure) per orbit of capture time, for a step from one solve: 3-8 per orbit
+#: on average from a first solve to the minimum time on benchmark states (steepest near it); a guess only.
+LOG_MEASURE_SLOPE_PER_ORBIT = 4.0
 
 _PROBLEMS: dict[tuple[TetherParams, OptimalParams, int], CaptureProblem] = {}
 
@@ -70,6 +73,8 @@ class OptimalSolution:
     """Env control steps per decision interval (node ``k`` is ``k * decision_steps`` steps in)."""
     solve_time_s: float
     """Wall-clock time of the whole search, the warm-start rollout included (s)."""
+    solve_cpu_s: float
+    """CPU time of this process over the same search (s): on a shared machine, the part that is ours."""
     iterations: int
     """IPOPT iterations over all solves."""
     solves: list[dict[str, Any]] = field(default_factory=list)
@@ -90,6 +95,7 @@ class OptimalSolution:
             "capture_time_orbits": self.capture_time_orbits,
             "decision_steps": self.decision_steps,
             "solve_time_s": self.solve_time_s,
+            "solve_cpu_s": self.solve_cpu_s,
             "iterations": self.iterations,
             "build_time_s": self.build_time_s,
             "max_complementarity": self.max_complementarity,
@@ -116,10 +122,11 @@ def solve_min_time(
         raise ValueError("params must be a TetherParams and options an OptimalParams")
     state0 = check_state(initial_state)
     started = time.perf_counter()
+    cpu_started = time.process_time()
     guess = policy_guess(state0, params, options, warm_start_actions)
     search = _Search(state0, params, options, started)
     best = search.run(guess)
-    return _solution(state0, params, options, search, best, started)
+    return _solution(state0, params, options, search, best, (started, cpu_started))
 
 
 @dataclass
@@ -172,7 +179,12 @@ def policy_guess(
 
 
 class _Search:
-    """Bracketing search for the smallest feasible capture node."""
+    """Bracketing search for the smallest feasible capture node.
+
+    ``lo`` is the largest node proven infeasible (a converged solve with a positive slack; 0: capture at the
+    start is not asked), ``hi`` the smallest proven feasible.  A solve that stopped unconverged without a
+    feasible point proves neither: its node stays open and its slack only steers the next guess.
+    """
 
     def __init__(self, state0: npt.NDArray[np.float64], params: TetherParams, options: OptimalParams, t0: float):
         self.state0 = state0
@@ -181,6 +193,9 @@ class _Search:
         self.t0 = t0
         self.top = max_capture_node(params, options)
         self.results: dict[int, SolveResult] = {}
+        """The latest solve at each node."""
+        self.history: list[SolveResult] = []
+        """Every solve, in order."""
         self.status = ""
         self.build_time_s = 0.0
 
@@ -196,24 +211,29 @@ class _Search:
         z0 = problem.scale.to_scaled(self.state0)
         res = problem.solve(z0, problem.scale.to_scaled(start.states).T, start.shares)
         self.results[node] = res
+        self.history.append(res)
         return res
 
     def _guess_for(self, node: int, lo: int, hi: int | None, policy: Guess) -> Guess:
         """Warm start: the infeasible solve below ``node`` held on (it is feasible with its own slack there),
-        else the feasible one above, cut at ``node``."""
-        source = lo if lo in self.results else hi
-        if source is None:
+        else the feasible one above cut at ``node``, else the latest solve, else the policy's trajectory."""
+        if lo in self.results:
+            source = self.results[lo]
+        elif hi is not None:
+            source = self.results[hi]
+        elif self.history:
+            source = self.history[-1]
+        else:
             return policy
-        res = self.results[source]
+        keep = min(source.capture_node, node)
         scale = StateScale.of(self.params)
-        keep = min(source, node)
-        return Guess(scale.to_physical(res.z[:, : keep + 1].T), res.u[:, :keep])
+        return Guess(scale.to_physical(source.z[:, : keep + 1].T), source.u[:, :keep])
 
     def run(self, policy: Guess) -> SolveResult | None:
         node = self._first_node(policy)
-        lo, hi = 0, None  # lo: largest node known infeasible (0: capture at the start is not asked)
-        while len(self.results) < self.options.max_searches:
-            if self.results and self._time_left() < 0.0:
+        lo, hi = 0, None
+        while len(self.history) < self.options.max_searches:
+            if self.history and self._time_left() < 0.0:
                 self.status = "time_limit"
                 break
             res = self._solve(node, self._guess_for(node, lo, hi, policy))
@@ -224,15 +244,18 @@ class _Search:
                 # cannot be kept from it): no capture node can help.
                 self.status = "infeasible"
                 return None
-            else:
+            elif res.converged:
                 lo = node
                 if hi is None and node >= self.top:
-                    self.status = "not_captured_in_horizon" if res.converged else _failure(res)
+                    self.status = "not_captured_in_horizon"
                     return None
+            elif hi is None and node >= self.top and len(self.history) >= 2 and self.history[-2].capture_node == node:
+                self.status = _failure(res)  # the longest capture twice unsolved
+                return None
             if hi is not None and hi - lo <= 1:
                 self.status = "optimal"
                 break
-            node = self._next(lo, hi)
+            node = self._next(lo, hi, res)
         if hi is None:
             self.status = self.status or "time_limit"
             return None
@@ -254,17 +277,38 @@ class _Search:
             node = min(node, policy.capture_node)
         return int(min(self.top, max(1, node)))
 
-    def _next(self, lo: int, hi: int | None) -> int:
-        """Regula falsi on s(c) inside (lo, hi), kept a quarter of the bracket off its ends."""
-        if hi is None:
-            return min(self.top, max(lo + 1, math.ceil(1.25 * lo)))
-        if lo not in self.results:
-            return max(1, min(hi - 1, math.floor(0.85 * hi)))
-        s_lo, s_hi = self.results[lo].slack, self.results[hi].slack
-        width = hi - lo
-        guess = lo + width * s_lo / (s_lo - s_hi) if s_lo > s_hi else lo + width / 2
-        guess = min(max(guess, lo + 0.25 * width), hi - 0.25 * width)
-        return int(min(hi - 1, max(lo + 1, round(guess))))
+    def _next(self, lo: int, hi: int | None, last: SolveResult) -> int:
+        """The next capture node inside (lo, hi): the root of the log capture measure, by secant.
+
+        ``log(measure)`` of the optimal slack falls about linearly with the capture node (the libration
+        decays about exponentially), so a secant through ``lo`` and ``hi``, or a step from one solve with
+        the slope of a second on the same side (or :data:`LOG_MEASURE_SLOPE_PER_ORBIT`), predicts the
+        smallest feasible node; the node at or above the prediction is tried next.
+        """
+        upper = self.top if hi is None else hi - 1
+        if hi is not None and lo in self.results:
+            f_lo, f_hi = self._log_measure(self.results[lo]), self._log_measure(self.results[hi])
+            root = lo + (hi - lo) * f_lo / (f_lo - f_hi) if f_lo > f_hi else 0.5 * (lo + hi)
+        else:
+            anchor = self.results[hi] if hi is not None else self.results.get(lo, last)
+            root = anchor.capture_node - self._log_measure(anchor) / self._slope(anchor)
+        return int(min(upper, max(lo + 1, math.ceil(root - 1e-9))))
+
+    def _log_measure(self, res: SolveResult) -> float:
+        return capture_problem(self.params, self.options, res.capture_node).log_measure(res.slack)
+
+    def _slope(self, anchor: SolveResult) -> float:
+        """d log(measure) / d node near ``anchor``: a secant through the nearest converged solve on the same
+        side, else (or where that is flatter than a quarter of it) the default; always negative."""
+        nodes_per_orbit = self.params.orbit_period / (self.options.decision_steps * self.params.control_interval)
+        default = -LOG_MEASURE_SLOPE_PER_ORBIT / nodes_per_orbit
+        node = anchor.capture_node
+        same_side = [c for c, r in self.results.items() if c != node and r.converged and r.feasible == anchor.feasible]
+        if not same_side:
+            return default
+        other = min(same_side, key=lambda c: abs(c - node))
+        slope = (self._log_measure(anchor) - self._log_measure(self.results[other])) / (node - other)
+        return slope if slope < 0.25 * default else default
 
 
 def _failure(res: SolveResult) -> str:
@@ -279,9 +323,10 @@ def _solution(
     options: OptimalParams,
     search: _Search,
     best: SolveResult | None,
-    started: float,
+    clocks: tuple[float, float],
 ) -> OptimalSolution:
     k = options.decision_steps
+    started, cpu_started = clocks
     interval_s = k * params.control_interval
     records = [
         {
@@ -293,14 +338,14 @@ def _solution(
             "solve_time_s": r.solve_time_s,
             "constraint_violation": r.constraint_violation,
         }
-        for c, r in search.results.items()
+        for c, r in ((r.capture_node, r) for r in search.history)
     ]
-    iterations = sum(r.iterations for r in search.results.values())
+    iterations = sum(r.iterations for r in search.history)
     if best is None:
         return OptimalSolution(
             status=search.status, success=False, actions=np.zeros(0), capture_step=None, capture_time_orbits=None,
             node_states=np.zeros((0, 6)), decision_steps=k, solve_time_s=time.perf_counter() - started,
-            iterations=iterations,
+            solve_cpu_s=time.process_time() - cpu_started, iterations=iterations,
             solves=records, build_time_s=search.build_time_s,
         )  # fmt: skip
     c = best.capture_node
@@ -320,6 +365,7 @@ def _solution(
         node_states=states,
         decision_steps=k,
         solve_time_s=elapsed,
+        solve_cpu_s=time.process_time() - cpu_started,
         iterations=iterations,
         solves=records,
         build_time_s=search.build_time_s,
