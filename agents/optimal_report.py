@@ -153,7 +153,9 @@ def plot_ratios(results: dict[str, Any], path: Path) -> Path:
             if r is not None and math.isfinite(r):
                 top = max(top, r)
     for i, name in enumerate(results["policies"]):
-        xs, ys, fx = [], [], []
+        xs: list[float] = []
+        ys: list[float] = []
+        fx: list[float] = []
         for e in results["episodes"]:
             r = e["ratio_to_optimal"][name]
             if r is None:
@@ -254,5 +256,5 @@ def optimal_note(comparison: dict[str, Any]) -> str:
         f"{comparison['reference_episodes']} episodes, {comparison['reference_unsolved']} unsolved)"
     )
     if n < m:
-        text += f"; **{m - n} episodes have no optimum and are not in this column**"
+        text += f"; **not in this column: {m - n} episodes without an optimum**"
     return text + "; a policy failure counts as infinitely slow."

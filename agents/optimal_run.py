@@ -42,7 +42,7 @@ from tether_env.dynamics import STATE_FIELDS
 
 DEFAULT_POLICIES = ("yoyo", "ppo")
 #: Bumped whenever the solver's search changes what it returns for the same key.
-CACHE_VERSION = 2
+CACHE_VERSION = 3
 
 __all__ = ["OptimalInterrupted", "load_policies", "run_optimal", "summary_table"]
 

@@ -25,13 +25,21 @@ def _require_casadi() -> None:
         raise UserError(str(exc)) from None
 
 
-def _options(args: argparse.Namespace) -> Any:
+def _options(args: argparse.Namespace, episode_orbits: float) -> Any:
+    """The solver's options; the latest capture considered leaves the hold window inside the episode."""
     from baselines.optimal import OptimalParams
 
+    room = episode_orbits - OptimalParams.hold_orbits
+    latest = args.max_capture_orbits if args.max_capture_orbits is not None else min(OptimalParams.horizon_orbits, room)
+    if latest > room or latest <= 0:
+        raise UserError(
+            f"--max-capture-orbits {latest:g}: a capture and its {OptimalParams.hold_orbits:g}-orbit hold must fit "
+            f"in the episode ({episode_orbits:g} orbits)"
+        )
     try:
         return OptimalParams(
             decision_steps=args.decision_steps,
-            horizon_orbits=args.max_capture_orbits,
+            horizon_orbits=latest,
             max_total_time_s=args.max_solve_time,
             max_solve_time_s=min(args.max_solve_time, OptimalParams.max_solve_time_s),
         )
@@ -46,12 +54,7 @@ def cmd_optimal(args: argparse.Namespace) -> int:
     out = check_output_dir(args.out)
     _require_casadi()
     params = env_params(args)
-    options = _options(args)
-    if options.horizon_orbits > params.horizon_orbits:
-        raise UserError(
-            f"--max-capture-orbits {options.horizon_orbits:g} is longer than the episode "
-            f"({params.horizon_orbits:g} orbits): the env could not judge such a capture"
-        )
+    options = _options(args, params.horizon_orbits)
     single_thread_torch()
     policies = load_policies(args.policies, params)  # every policy checked before any solve
     started = time.perf_counter()
@@ -107,8 +110,9 @@ def register(sub: Any) -> None:
         help="env control steps (10 s) per decision interval of the solver",
     )  # fmt: skip
     op.add_argument(
-        "--max-capture-orbits", type=positive_float, default=OptimalParams.horizon_orbits,
-        help="latest capture the solver considers (orbits); a state needing longer is a failure",
+        "--max-capture-orbits", type=positive_float, default=None,
+        help=f"latest capture the solver considers (orbits); a state needing longer is a failure (default "
+        f"{OptimalParams.horizon_orbits:g}, or less where the episode is too short for it and its hold window)",
     )  # fmt: skip
     op.add_argument(
         "--max-solve-time", type=positive_float, default=OptimalParams.max_total_time_s,

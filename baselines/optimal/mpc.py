@@ -11,6 +11,7 @@ import numpy.typing as npt
 from baselines.optimal.options import OptimalParams
 from baselines.optimal.solver import OptimalSolution, solve_min_time
 from tether_env import TetherParams, observation_to_state
+from tether_env.dynamics import pitch_amplitude, roll_amplitude
 
 
 class MPCPolicy:
@@ -21,6 +22,9 @@ class MPCPolicy:
     from the observed state every ``replan_every_s`` seconds of episode time
     (and at an episode start), and acts from the latest plan in between; after
     the plan's last action, or when no solve succeeded, it holds (action 0).
+    Each re-solve starts from what is left of the current plan (its capture
+    time is then the search's first guess); once the plan is done and the
+    observed state is inside the capture bounds it holds without solving.
     The observation is float32, so the state it solves from is rounded to
     about 1e-7 of each scale; the replanning corrects that.  ``decision_times_s``
     records the wall-clock cost of every re-solve.
@@ -40,6 +44,7 @@ class MPCPolicy:
         self.plan = np.zeros(0)
         self.step = 0
         self.plan_start = 0
+        self.solved_at = 0
         self.decision_times_s: list[float] = []
         self.solutions: list[OptimalSolution] = []
 
@@ -58,7 +63,9 @@ class MPCPolicy:
             self.step = 0
             self.plan = np.zeros(0)
             self.plan_start = 0
-        if self.step == 0 or self.step - self.plan_start >= self.replan_steps:
+            self.solved_at = 0
+        due = self.step - self.solved_at >= self.replan_steps
+        if self.step == 0 or (due and not self._holding(obs.reshape(6))):
             self._replan(obs.reshape(6))
         offset = self.step - self.plan_start
         action = float(self.plan[offset]) if offset < self.plan.size else 0.0
@@ -66,10 +73,25 @@ class MPCPolicy:
         out = np.array([action], dtype=np.float32)
         return (out if single else out.reshape(1, 1)), state
 
+    def _holding(self, obs: npt.NDArray[np.float64]) -> bool:
+        """The plan is done and the observed state is captured: nothing to solve."""
+        if self.step - self.plan_start < self.plan.size:
+            return False
+        p = self.params
+        s = observation_to_state(obs, p)
+        return bool(
+            roll_amplitude(s.phi, s.phi_dot, p.orbit_rate) <= p.capture_roll_amplitude
+            and pitch_amplitude(s.theta, s.theta_dot, p.orbit_rate) <= p.capture_pitch_amplitude
+            and abs(s.length - p.nominal_length) <= p.capture_length_error
+        )
+
     def _replan(self, obs: npt.NDArray[np.float64]) -> None:
         physical = np.asarray(observation_to_state(obs, self.params), dtype=np.float64)
+        offset = self.step - self.plan_start
+        remaining = self.plan[offset:] if offset < self.plan.size else None
         started = time.perf_counter()
-        solution = solve_min_time(physical, self.params, options=self.options)
+        self.solved_at = self.step
+        solution = solve_min_time(physical, self.params, warm_start_actions=remaining, options=self.options)
         self.decision_times_s.append(time.perf_counter() - started)
         self.solutions.append(solution)
         if solution.success:

@@ -160,8 +160,13 @@ class CaptureProblem:
     def join(self, z: npt.NDArray[np.float64], u: npt.NDArray[np.float64], s: float) -> npt.NDArray[np.float64]:
         return np.concatenate([z.T.reshape(-1), u.T.reshape(-1), [s]])
 
-    def bounds(self, z0: npt.NDArray[np.float64]) -> dict[str, npt.NDArray[np.float64]]:
-        """lbx, ubx, lbg, ubg for the initial scaled state ``z0``."""
+    def bounds(self, z0: npt.NDArray[np.float64], limits_only: bool = False) -> dict[str, npt.NDArray[np.float64]]:
+        """lbx, ubx, lbg, ubg for the initial scaled state ``z0``.
+
+        ``limits_only``: without the capture (no hold, no rest at the capture node, no bounds on the
+        measures): only the env's limits from ``z0`` over the horizon, to tell an infeasible start apart
+        from a capture node that is too early.
+        """
         n, p, o = self.n_intervals, self.params, self.options
         capture_node = self.capture_node
         z_lo = np.full((6, n + 1), -np.inf)
@@ -171,10 +176,11 @@ class CaptureProblem:
         z_lo[LENGTH_ROW, :] = (p.min_length + o.length_margin - p.nominal_length) / OBS_LENGTH_SCALE
         z_hi[LENGTH_ROW, :] = (p.max_length - o.length_margin - p.nominal_length) / OBS_LENGTH_SCALE
         z_lo[:, 0] = z_hi[:, 0] = z0
-        z_lo[RATE_ROW, capture_node] = z_hi[RATE_ROW, capture_node] = 0.0
         u_lo = np.zeros((2, n))
         u_hi = np.ones((2, n))
-        u_hi[:, capture_node:] = 0.0
+        if not limits_only:
+            z_lo[RATE_ROW, capture_node] = z_hi[RATE_ROW, capture_node] = 0.0
+            u_hi[:, capture_node:] = 0.0
         lbx = self.join(z_lo, u_lo, self.slack_floor)
         ubx = self.join(z_hi, u_hi, np.inf)
         # Tension rows then length rows of each interval's path output (column-major: interval by interval).
@@ -185,7 +191,8 @@ class CaptureProblem:
         path_lo[n_sub + 1 :] = z_lo[LENGTH_ROW, 1]
         path_hi[n_sub + 1 :] = z_hi[LENGTH_ROW, 1]
         meas_hi = np.full((3, n), np.inf)
-        meas_hi[:, capture_node - 1 :] = 1.0 - o.terminal_margin
+        if not limits_only:
+            meas_hi[:, capture_node - 1 :] = 1.0 - o.terminal_margin
         lbg = np.concatenate([np.zeros(6 * n), path_lo.T.reshape(-1), np.full(3 * n, -np.inf)])
         ubg = np.concatenate([np.zeros(6 * n), path_hi.T.reshape(-1), meas_hi.T.reshape(-1)])
         return {"lbx": lbx, "ubx": ubx, "lbg": lbg, "ubg": ubg}
@@ -193,16 +200,20 @@ class CaptureProblem:
     # -- solving ------------------------------------------------------------------------------
 
     def solve(
-        self, z0: npt.NDArray[np.float64], z_guess: npt.NDArray[np.float64], u_guess: npt.NDArray[np.float64]
+        self,
+        z0: npt.NDArray[np.float64],
+        z_guess: npt.NDArray[np.float64],
+        u_guess: npt.NDArray[np.float64],
+        limits_only: bool = False,
     ) -> SolveResult:
-        """Best capture margin at the capture node from ``z0``.
+        """Best capture margin at the capture node from ``z0`` (``limits_only``: see :meth:`bounds`).
 
         Warm-started from ``z_guess`` (6, N + 1) scaled states and ``u_guess`` (2, N) shares.
         """
         capture_node = self.capture_node
         if z_guess.shape != (6, self.n_intervals + 1) or u_guess.shape != (2, self.n_intervals):
             raise ValueError(f"warm start must have shapes (6, {self.n_intervals + 1}) and (2, {self.n_intervals})")
-        b = self.bounds(z0)
+        b = self.bounds(z0, limits_only)
         u_start = np.clip(u_guess, 0.0, 1.0).copy()
         u_start[:, capture_node:] = 0.0
         z_start = z_guess.copy()

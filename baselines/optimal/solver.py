@@ -123,10 +123,23 @@ def solve_min_time(
     state0 = check_state(initial_state)
     started = time.perf_counter()
     cpu_started = time.process_time()
+    if state0[5] == 0.0 and rollout(state0, params, actions=np.zeros(0)).capture_step == 0:
+        return _already_captured(state0, options, started, cpu_started)
     guess = policy_guess(state0, params, options, warm_start_actions)
     search = _Search(state0, params, options, started)
     best = search.run(guess)
     return _solution(state0, params, options, search, best, (started, cpu_started))
+
+
+def _already_captured(
+    state0: npt.NDArray[np.float64], options: OptimalParams, started: float, cpu_started: float
+) -> OptimalSolution:
+    """A start at rest inside the capture bounds that zero control keeps there: captured at step 0."""
+    return OptimalSolution(
+        status="optimal", success=True, actions=np.zeros(0), capture_step=0, capture_time_orbits=0.0,
+        node_states=state0.reshape(1, 6), decision_steps=options.decision_steps,
+        solve_time_s=time.perf_counter() - started, solve_cpu_s=time.process_time() - cpu_started, iterations=0,
+    )  # fmt: skip
 
 
 @dataclass
@@ -214,6 +227,15 @@ class _Search:
         self.history.append(res)
         return res
 
+    def _start_infeasible(self, node: int) -> bool:
+        """IPOPT finds the env's limits alone (no capture asked) infeasible from the start at this size."""
+        problem = capture_problem(self.params, self.options, node)
+        res = self.results[node]
+        z0 = problem.scale.to_scaled(self.state0)
+        check = problem.solve(z0, res.z, res.u, limits_only=True)
+        self.history.append(check)
+        return check.status == "Infeasible_Problem_Detected"
+
     def _guess_for(self, node: int, lo: int, hi: int | None, policy: Guess) -> Guess:
         """Warm start: the infeasible solve below ``node`` held on (it is feasible with its own slack there),
         else the feasible one above cut at ``node``, else the latest solve, else the policy's trajectory."""
@@ -240,10 +262,13 @@ class _Search:
             if res.feasible:
                 hi = node
             elif res.status == "Infeasible_Problem_Detected":
-                # The slack absorbs any capture shortfall, so this is the start itself (a stop or the tension
-                # cannot be kept from it): no capture node can help.
-                self.status = "infeasible"
-                return None
+                # The slack absorbs any capture shortfall, so either the start itself is infeasible (a stop or
+                # the tension cannot be kept from it) or this node is too early for the rest (nulling a fast
+                # retraction at the deployment limit takes minutes): the latest node tells which.
+                if self._start_infeasible(node):
+                    self.status = "infeasible"
+                    return None
+                lo = node
             elif res.converged:
                 lo = node
                 if hi is None and node >= self.top:
@@ -281,17 +306,25 @@ class _Search:
         """The next capture node inside (lo, hi): the root of the log capture measure, by secant.
 
         ``log(measure)`` of the optimal slack falls about linearly with the capture node (the libration
-        decays about exponentially), so a secant through ``lo`` and ``hi``, or a step from one solve with
-        the slope of a second on the same side (or :data:`LOG_MEASURE_SLOPE_PER_ORBIT`), predicts the
-        smallest feasible node; the node at or above the prediction is tried next.
+        decays about exponentially), so a secant through ``lo`` and ``hi`` (kept a quarter of the bracket
+        off its ends), or a step from one solve with the slope of a second on the same side (or
+        :data:`LOG_MEASURE_SLOPE_PER_ORBIT`), predicts the smallest feasible node; the node at or above
+        the prediction is tried next.
         """
         upper = self.top if hi is None else hi - 1
         if hi is not None and lo in self.results:
             f_lo, f_hi = self._log_measure(self.results[lo]), self._log_measure(self.results[hi])
-            root = lo + (hi - lo) * f_lo / (f_lo - f_hi) if f_lo > f_hi else 0.5 * (lo + hi)
+            usable = self.results[lo].converged and f_lo > f_hi  # an infeasible solve has no meaningful slack
+            root = lo + (hi - lo) * f_lo / (f_lo - f_hi) if usable else 0.5 * (lo + hi)
+            # A quarter of the bracket off its ends: the slack is unbounded above and floored below, so a
+            # secant through a far point can creep (regula falsi's stall).
+            root = min(max(root, lo + 0.25 * (hi - lo)), hi - 0.25 * (hi - lo))
         else:
             anchor = self.results[hi] if hi is not None else self.results.get(lo, last)
-            root = anchor.capture_node - self._log_measure(anchor) / self._slope(anchor)
+            if anchor.converged or anchor.feasible:
+                root = anchor.capture_node - self._log_measure(anchor) / self._slope(anchor)
+            else:  # an infeasible solve's slack means nothing: double the capture time
+                root = 2.0 * anchor.capture_node
         return int(min(upper, max(lo + 1, math.ceil(root - 1e-9))))
 
     def _log_measure(self, res: SolveResult) -> float:

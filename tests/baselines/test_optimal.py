@@ -1,7 +1,8 @@
 """The minimum-time capture reference (issue 11) on a small case, judged by the env.
 
 Small case: a 0.015-rad roll, no pitch, at rest at 1,000 m, 2-minute decision intervals,
-half an orbit of horizon (one search is about 10 s here).
+captures up to half an orbit considered, episodes of 3 orbits (the yo-yo law captures this state in
+1.75; one search is a few seconds here).
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ from baselines.optimal.model import StateScale, env_action, import_casadi, inter
 from tether_env import TetherLibrationEnv, TetherParams
 from tether_env.dynamics import STATE_FIELDS, linear_mode_state
 
-PARAMS = TetherParams()
+PARAMS = TetherParams(horizon_orbits=3.0)
 OPTIONS = OptimalParams(decision_steps=12, horizon_orbits=0.5, hold_orbits=0.05, jit=False)
 STATE = linear_mode_state(0.015, 0.5, 0.0, 0.0, 1000.0, PARAMS.orbit_rate)
 #: Replay against the solver's node states, in units of the observation scales (0.2 rad, the 0.2-rad
@@ -89,6 +90,24 @@ def test_infeasible_start_gives_a_clear_status_quickly():
     assert time.perf_counter() - started < OPTIONS.max_total_time_s
 
 
+def test_a_capture_node_too_early_for_the_limits_is_not_an_infeasible_start():
+    """Reeling in at 1 m/s: nulling it at the deployment limit takes 8 minutes, so IPOPT finds the first
+    (3-node) problem infeasible; the start is not, and the search goes on (this retraction spins the pitch
+    up to about 0.4 rad: no capture within half an orbit)."""
+    state = np.array(linear_mode_state(0.005, 0.5, 0.0, 0.0, 1000.0, PARAMS.orbit_rate))
+    state[5] = -1.0
+    solution = solve_min_time(state, PARAMS, options=OPTIONS)
+    assert solution.status == "not_captured_in_horizon"
+    assert len(solution.solves) >= 2
+
+
+def test_a_captured_start_at_rest_is_captured_at_step_0():
+    state = linear_mode_state(0.005, 0.5, 0.004, 1.0, 1001.0, PARAMS.orbit_rate)
+    solution = solve_min_time(state, PARAMS, options=OPTIONS)
+    assert solution.success and solution.capture_step == 0 and solution.actions.size == 0
+    assert replay(solution, state, PARAMS).capture_step == 0
+
+
 def test_time_limit_stops_a_solve():
     options = OptimalParams(
         decision_steps=12, horizon_orbits=0.5, hold_orbits=0.05, jit=False, max_solve_time_s=0.2, max_total_time_s=0.5
@@ -118,3 +137,19 @@ def test_missing_casadi_names_the_extra(monkeypatch):
     monkeypatch.setitem(sys.modules, "casadi", None)
     with pytest.raises(ImportError, match=r"tether-rl\[optimal\]"):
         import_casadi()
+
+
+@pytest.mark.slow
+def test_mpc_captures_in_the_env(solved):
+    """The MPC policy re-solving every 10 minutes from the float32 observation captures no later than the
+    yo-yo law, within two decision intervals of the open-loop optimum, and stops solving once captured."""
+    from baselines.optimal import MPCPolicy
+
+    _, run = solved
+    policy = MPCPolicy(PARAMS, OPTIONS, replan_every_s=600.0)
+    mpc = rollout(STATE, PARAMS, policy=policy)
+    assert mpc.termination_reason == "" and mpc.capture_step is not None
+    assert mpc.capture_step <= rollout(STATE, PARAMS, policy=YoYoPolicy(PARAMS)).capture_step
+    assert mpc.capture_step <= run.capture_step + 2 * OPTIONS.decision_steps
+    replans_to_capture = mpc.capture_step * PARAMS.control_interval / 600.0 + 1
+    assert 1 <= len(policy.decision_times_s) <= replans_to_capture + 1

@@ -1,0 +1,141 @@
+"""`tether-rl optimal` and `tether-rl benchmark --optimal`: bad input before any solve, a real (tiny) solve,
+the cache, Ctrl-C, progress lines, and the "x optimal" column."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+from types import SimpleNamespace
+from typing import Any
+
+import numpy as np
+import pytest
+
+pytest.importorskip("casadi")
+
+import agents.optimal_run as optimal_run
+
+SHORT = ["--env", "horizon_orbits=0.3"]
+#: A tiny search: 2-minute decisions, captures up to 0.05 orbit considered (the default in a 0.3-orbit
+#: episode; a paper state needs about one orbit: the search ends "not_captured_in_horizon" after a small solve).
+TINY = ["--decision-steps", "12", "--no-progress"]
+
+
+@pytest.fixture
+def no_solver(monkeypatch: pytest.MonkeyPatch) -> None:
+    def refuse(*args: Any, **kwargs: Any) -> Any:
+        raise AssertionError("the solver ran before the input was checked")
+
+    monkeypatch.setattr(optimal_run, "solve_min_time", refuse)
+
+
+@pytest.mark.parametrize(
+    ("extra", "fragments"),
+    [
+        (["--policies", "yoyo,foo"], ["unknown policy 'foo'"]),
+        (["--episodes", "0"], ["--episodes", "must be a positive integer"]),
+        (["--max-capture-orbits", "0.2"], ["--max-capture-orbits 0.2: a capture and its 0.25-orbit hold", "(0.3"]),
+        (["--decision-steps", "nan"], ["--decision-steps", "must be finite"]),
+    ],
+)
+def test_bad_input_is_one_line(cli: Any, one_line_error: Any, tmp_path: Path, no_solver: None, extra: list[str],
+                               fragments: list[str]) -> None:  # fmt: skip
+    result = cli("optimal", *SHORT, "--out", tmp_path / "o", *extra)
+    one_line_error(result, *fragments)
+    assert not (tmp_path / "o").exists()
+
+
+def test_unwritable_out_is_one_line(cli: Any, one_line_error: Any, tmp_path: Path, no_solver: None) -> None:
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    one_line_error(cli("optimal", "--out", blocker / "o"), "--out", "is a file, not a directory")
+
+
+def test_missing_casadi_names_the_extra(cli: Any, one_line_error: Any, tmp_path: Path, no_solver: None,
+                                       monkeypatch: pytest.MonkeyPatch) -> None:  # fmt: skip
+    monkeypatch.setitem(sys.modules, "casadi", None)
+    one_line_error(cli("optimal", "--out", tmp_path / "o"), "tether-rl[optimal]")
+
+
+def test_a_tiny_real_run_counts_its_failure(cli: Any, tmp_path: Path) -> None:
+    out = tmp_path / "o"
+    result = cli("optimal", "--episodes", "1", "--policies", "zero", *SHORT, *TINY, "--out", out)
+    assert result.code == 0, result.err
+    data = json.loads((out / "results.json").read_text())
+    (e,) = data["episodes"]
+    assert e["solver_status"] == "not_captured_in_horizon" and e["optimal_capture_time_orbits"] is None
+    assert data["summary"]["n_failed"] == 1 and data["options"]["decision_steps"] == 12
+    assert "| optimal | 0 of 1 (1 failed) |" in result.out
+    assert data["command"].startswith("tether-rl optimal --episodes 1")
+
+
+def fake_solver(calls: list[int], interrupt_at: int | None = None) -> Any:
+    """Zero actions; Ctrl-C at call ``interrupt_at``."""
+
+    def solve(state: Any, params: Any, warm_start_actions: Any = None, options: Any = None) -> Any:
+        if interrupt_at is not None and len(calls) == interrupt_at:
+            raise KeyboardInterrupt
+        calls.append(1)
+        return SimpleNamespace(
+            actions=np.zeros(3), success=True, capture_time_orbits=0.1,
+            to_dict=lambda: {"status": "optimal", "success": True, "solve_time_s": 1.0, "solve_cpu_s": 1.0},
+        )  # fmt: skip
+
+    return solve
+
+
+def test_ctrl_c_keeps_finished_solutions_and_exits_130(cli: Any, tmp_path: Path,
+                                                       monkeypatch: pytest.MonkeyPatch) -> None:  # fmt: skip
+    calls: list[int] = []
+    monkeypatch.setattr(optimal_run, "solve_min_time", fake_solver(calls, interrupt_at=1))
+    out = tmp_path / "o"
+    args = ["optimal", "--episodes", "2", "--policies", "zero", *SHORT, "--out", out]
+    result = cli(*args)
+    assert result.code == 130 and "Traceback" not in result.err
+    assert "1 of 2 episodes" in result.err and "episode 1/2: optimal - orbits (optimal, 1 s)" in result.err
+    assert json.loads((out / "results.json").read_text())["partial"] is True
+    monkeypatch.setattr(optimal_run, "solve_min_time", fake_solver(calls))
+    result = cli(*args)
+    assert result.code == 0 and len(calls) == 2  # episode 1 from the cache, episode 2 solved
+    assert "episode 1/2: optimal - orbits (optimal, cached)" in result.err
+
+
+def test_benchmark_shows_x_optimal(cli: Any, one_line_error: Any, tmp_path: Path) -> None:
+    """A hand-written optimal run of two episodes against a three-episode benchmark."""
+    bench_env = ["--env", "horizon_orbits=8"]
+    first = tmp_path / "plain"
+    assert cli("benchmark", "--policies", "yoyo", "--episodes", "3", *bench_env, "--out", first,
+               "--no-progress").code == 0  # fmt: skip
+    bench = json.loads((first / "results.json").read_text())
+    records = bench["policies"]["yoyo"]["episodes"]
+    yoyo = [r["capture_time_orbits"] for r in records]
+    assert yoyo[0] is not None and yoyo[1] is not None
+    reference = {
+        "seed": bench["benchmark"]["seed"], "scenario": "paper", "params": bench["benchmark"]["env_params"],
+        "episodes": [
+            {"index": 0, "success": True, "optimal_capture_time_orbits": yoyo[0] / 4,
+             "initial_state": records[0]["initial_state"]},
+            {"index": 1, "success": True, "optimal_capture_time_orbits": yoyo[1] / 2,
+             "initial_state": records[1]["initial_state"]},
+        ],
+    }  # fmt: skip
+    ref_dir = tmp_path / "opt"
+    ref_dir.mkdir()
+    (ref_dir / "results.json").write_text(json.dumps(reference))
+    out = tmp_path / "b"
+    result = cli("benchmark", "--policies", "yoyo", "--episodes", "3", *bench_env, "--optimal", ref_dir,
+                 "--out", out, "--no-progress")  # fmt: skip
+    assert result.code == 0, result.err
+    assert "| median vs yo-yo | x optimal |" in result.out and "| 1.00x | 2.00x |" in result.out
+    assert (
+        "on the 2 of 3 benchmark episodes" in result.out
+        and "not in this column: 1 episodes without an optimum" in result.out
+    )
+    vs = json.loads((out / "results.json").read_text())["comparison_vs_optimal"]
+    assert vs["policies"]["yoyo"]["ratio_median"] == pytest.approx(2.0) and vs["policies"]["yoyo"]["episodes"] == 2
+    assert "x optimal" in (out / "summary.md").read_text()
+    wrong = cli("benchmark", "--policies", "yoyo", "--episodes", "3", "--seed", "3", *bench_env, "--optimal",
+                ref_dir, "--out", tmp_path / "c", "--no-progress")  # fmt: skip
+    one_line_error(wrong, "--optimal: that run solved seed 10000")
+    one_line_error(cli("benchmark", "--optimal", tmp_path, "--out", tmp_path / "d"), "no results.json")
