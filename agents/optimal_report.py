@@ -46,6 +46,10 @@ def summarize(episodes: list[dict[str, Any]], policies: list[str]) -> dict[str, 
         "solve_time_s_max": max((e["solve_time_s"] for e in episodes), default=None),
         "solve_cpu_s_median": median([e["solve_cpu_s"] for e in episodes if e.get("solve_cpu_s") is not None]),
         "solved_in_this_run": len(fresh),
+        "replay_later_than_predicted": sum(
+            e["optimal_capture_time_orbits"] > e["predicted_capture_time_orbits"] + 1e-9 for e in solved
+        ),
+        "replay_min_tension": min((e["replay_min_tension"] for e in solved), default=None),
         "policies": {},
     }
     for name in policies:
@@ -125,7 +129,9 @@ def summary_markdown(results: dict[str, Any]) -> str:
         f"{s['solved_in_this_run']} episodes solved in this run, the rest read from the cache with the times "
         "of their solve). An unsolved episode counts as a failure of the reference and has no ratio; a policy "
         "failure has an infinite ratio. The optimum is the env's replay of the solution: the first 10-s step "
-        "from which the capture bounds hold to the end of the episode.",
+        "from which the capture bounds hold to the end of the episode; the replay was later than the solver "
+        f"predicted on {s['replay_later_than_predicted']} of {s['n_solved']} solved episodes, and its lowest "
+        f"tension was {_fmt(s['replay_min_tension'], 7)} N/kg.",
         "",
         "| episode | optimal (orbits) | status | solve (s) | " + " | ".join(results["policies"]) + " |",
         "|---:|---:|---|---:|" + "---:|" * len(results["policies"]),

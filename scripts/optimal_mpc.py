@@ -6,7 +6,8 @@ Runs :class:`baselines.optimal.MPCPolicy` (a whole minimum-time search from the 
 ``--replan-minutes`` of episode time, and at the start; it holds once its plan is done and the state is
 captured) in the env on the first benchmark episodes (seed 10,000), and prints per episode its capture
 time, the open-loop optimum of a ``tether-rl optimal`` run on the same state (with ``--optimal``), the
-yo-yo law's, the number of decisions, the wall-clock time of each decision, and the episode's wall time.
+yo-yo law's, the number of decisions, the wall-clock (and CPU) time of the decisions, and the episode's wall
+time.
 """
 
 from __future__ import annotations
@@ -39,6 +40,7 @@ def main() -> None:
         reference = {e["index"]: e["optimal_capture_time_orbits"] for e in data["episodes"]}
     states = benchmark_states(args.episodes, args.seed, params)
     all_decisions: list[float] = []
+    all_cpu: list[float] = []
     print("episode | MPC capture (orbits) | open-loop optimum | yo-yo | decisions | decision s (median, max) | "
           "episode wall s")  # fmt: skip
     for i, state in enumerate(states):
@@ -48,16 +50,20 @@ def main() -> None:
         wall = time.perf_counter() - started
         yoyo = rollout(state, params, policy=YoYoPolicy(params)).capture_time_orbits
         times = policy.decision_times_s
+        cpu = [sol.solve_cpu_s for sol in policy.solutions]
         all_decisions += times
+        all_cpu += cpu
         statuses = ",".join(s.status for s in policy.solutions)
         print(
             f"{i} | {_fmt(run.capture_time_orbits)} ({run.termination_reason or 'no termination'}) | "
             f"{_fmt(reference.get(i))} | {_fmt(yoyo)} | {len(times)} ({statuses}) | "
-            f"{statistics.median(times):.1f}, {max(times):.1f} | {wall:.0f}",
+            f"{statistics.median(times):.1f}, {max(times):.1f} (CPU {statistics.median(cpu):.1f}, {max(cpu):.1f}) | "
+            f"{wall:.0f}",
             flush=True,
         )
     print(f"all decisions: {len(all_decisions)}, median {statistics.median(all_decisions):.1f} s, "
-          f"max {max(all_decisions):.1f} s")  # fmt: skip
+          f"max {max(all_decisions):.1f} s; CPU median {statistics.median(all_cpu):.1f} s, "
+          f"max {max(all_cpu):.1f} s")  # fmt: skip
 
 
 def _fmt(x: float | None) -> str:

@@ -17,7 +17,8 @@ def episode(index: int, optimum: float | None, yoyo: float | None) -> dict[str, 
     return {
         "index": index, "success": optimum is not None, "optimal_capture_time_orbits": optimum,
         "solver_status": "optimal" if optimum is not None else "time_limit", "solve_time_s": 10.0 * (index + 1),
-        "solve_cpu_s": 5.0, "initial_state": {"theta": float(index)}, "policy_capture_time_orbits": {"yoyo": yoyo},
+        "solve_cpu_s": 5.0, "predicted_capture_time_orbits": optimum, "replay_min_tension": 1e-6 * (index + 1),
+        "initial_state": {"theta": float(index)}, "policy_capture_time_orbits": {"yoyo": yoyo},
         "ratio_to_optimal": {"yoyo": ratio},
         "policy_beats_optimum": ["yoyo"] if optimum and yoyo and yoyo < optimum else [],
     }  # fmt: skip
@@ -35,6 +36,7 @@ def test_summary_counts_failures_and_never_drops_an_episode() -> None:
     assert y["episodes_with_ratio"] == 3 and y["ratio_median"] == 6.0 and y["ratio_min"] == 2.5
     assert y["policy_failures"] == 1 and y["beats_optimum"] == 0
     assert s["solve_time_s_median"] == 20.0  # lower median of 10, 20, 30, 40: the unsolved one counts too
+    assert s["replay_later_than_predicted"] == 0 and s["replay_min_tension"] == 1e-6
 
 
 def record(index: int, capture: float | None) -> EpisodeRecord:
