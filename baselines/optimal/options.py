@@ -19,12 +19,12 @@ class OptimalParams:
     decision_steps: int = 6
     """Env control steps (10 s each) per decision interval: one control is held
     over them.  1 is the env's own grid; 6 (60 s) costs about 1 % of the
-    capture time (see docs/optimal.md) and is six times smaller."""
+    capture time (measured: README, "The limit") and is six times smaller."""
     substeps: int = 1
     """RK4 substeps per 10-s control step in the solver's model.  The env
     integrates at 10 (1-s substeps); the solver's default of 1 (10-s RK4
     steps) costs a tenth and the replay in the env agrees with its trajectory
-    to about 1e-6 (measured, docs/optimal.md).  Tension and length are
+    to about 1e-6 (measured: README, "The limit").  Tension and length are
     constrained at the solver's RK4 nodes; the replay checks the env's."""
     horizon_orbits: float = 2.5
     """Latest capture time the problem considers (orbits).  A state that needs

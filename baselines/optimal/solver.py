@@ -3,13 +3,16 @@
 For a capture node ``c`` the NLP (:mod:`baselines.optimal.problem`) returns
 the best capture margin ``s(c)`` reachable there (``s <= 0``: the capture
 bounds can be met at node ``c`` and held).  ``s`` falls as ``c`` grows, so the
-minimum time is the smallest ``c`` with ``s(c) <= 0``; it is bracketed and
-narrowed by regula falsi with a bisection safeguard, every solve warm-started
-from the solve nearest in ``c`` (the first from a policy's trajectory, by
+minimum time is the smallest ``c`` with ``s(c) <= 0``.  ``log(1 - margin + s)``
+falls about linearly in ``c``, so the search takes secant steps on it (a
+default slope from a single solve, a quarter-bracket safeguard inside a
+bracket) until the bracket is one decision interval wide; every solve is
+warm-started from its neighbours (the first from a policy's trajectory, by
 default the yo-yo law's).  A point with ``s <= 0`` and its constraints met is a
-proof of feasibility whatever IPOPT's status; an ``s > 0`` is taken as
+proof of feasibility whatever IPOPT's status; a converged ``s > 0`` is taken as
 infeasible (a local solver cannot prove more, so the result is a local
-optimum: docs/optimal.md says how we check it against the policies).
+optimum: ``agents.optimal_run`` re-solves from any policy that captures
+earlier, and the README's "The limit" section says what that found).
 """
 
 from __future__ import annotations

@@ -5,7 +5,7 @@ the tether at its tension and deployment limits, and the conjugate of the
 damped motion grows at the same rate, so an error of 1e-8 in the state (the
 difference between the solver's RK4 at its substep and the env's at 1 s, or
 IPOPT's tolerance) doubles about every ten minutes and the plain plan ends
-slack or uncaptured when replayed (measured: docs/optimal.md).  Here the env
+slack or uncaptured when replayed (measured: README, "The limit").  Here the env
 itself is stepped from the initial state, and at every decision node the
 plan's action is corrected by ``-K_k (x_k - z_k)``, the gain of a discrete
 Riccati recursion on the plan's linearization (CasADi Jacobians of the same
