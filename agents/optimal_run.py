@@ -6,9 +6,11 @@ the same order.  For each, :func:`baselines.optimal.solve_min_time` finds the
 minimum-time capture (warm-started from the yo-yo law), the env replays its
 actions open-loop and measures the capture time, and every listed policy is
 evaluated on the same states with :func:`agents.evaluation.evaluate_policy`.
+Should the env reject the replay (the tracked actions end slack or uncaptured),
+the state is solved again with 10 and then 100 times the tension margin.
 Should a policy capture earlier than the solution, the solver has missed the
 optimum: it is solved again warm-started from that policy's own actions and
-the earlier of the two is kept (both attempts are recorded).
+the earlier of the two is kept (every attempt is recorded).
 
 ``DIR/cache/`` keeps one JSON record and one ``.npy`` of actions per solved
 state, keyed by the state, the env parameters, the options and the warm
@@ -25,7 +27,7 @@ import hashlib
 import json
 import math
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import asdict
+from dataclasses import asdict, replace
 from pathlib import Path
 from typing import Any
 
@@ -41,8 +43,12 @@ from tether_env import TetherLibrationEnv, TetherParams
 from tether_env.dynamics import STATE_FIELDS
 
 DEFAULT_POLICIES = ("yoyo", "ppo")
+DEFAULT_WARM_START = "yoyo"
+"""The first solve of every state starts from the yo-yo law's trajectory in the env."""
+MARGIN_FACTORS = (1.0, 10.0, 100.0)
+"""Tension margins tried, in units of the options' own, while the env rejects a solution's replay."""
 #: Bumped whenever the solver's search changes what it returns for the same key.
-CACHE_VERSION = 3
+CACHE_VERSION = 4
 
 __all__ = ["OptimalInterrupted", "load_policies", "run_optimal", "summary_table"]
 
@@ -194,6 +200,25 @@ def run_optimal(
     return write_outputs(out, header, episodes, partial=False)
 
 
+def _attempt(
+    cache: SolutionCache,
+    state: np.ndarray,
+    params: TetherParams,
+    options: OptimalParams,
+    warm_start: str,
+    warm_start_actions: np.ndarray | None = None,
+) -> dict[str, Any]:
+    record, actions, solved = solve_cached(cache, state, params, options, warm_start, warm_start_actions)
+    return {
+        "warm_start": warm_start, "tension_margin": options.tension_margin, "record": record, "actions": actions,
+        "solved_now": solved,
+    }  # fmt: skip
+
+
+def _capture(attempt: dict[str, Any] | None) -> float | None:
+    return None if attempt is None else attempt["record"]["optimal_capture_time_orbits"]
+
+
 def _resolve(
     index: int,
     state: np.ndarray,
@@ -203,23 +228,31 @@ def _resolve(
     captures: dict[str, list[float | None]],
     policies: Mapping[str, Any],
 ) -> tuple[list[dict[str, Any]], dict[str, Any]]:
-    """Every attempt on one state (the yo-yo warm start, then one per policy that beat the best) and the best."""
-    record, actions, solved = solve_cached(cache, state, params, options)
-    attempts: list[dict[str, Any]] = [
-        {"warm_start": "yoyo", "record": record, "actions": actions, "solved_now": solved}
-    ]
-    best = attempts[0]
+    """Every attempt on one state and the one whose replay captures earliest.
+
+    First the default warm start (the yo-yo law's trajectory); while the env rejects its replay (a solution
+    the solver found, whose tracked actions end slack or uncaptured in the env), again with a tension margin
+    :data:`MARGIN_FACTORS` times the options'.  Then, for each policy that captures earlier than the best so
+    far, a solve warm-started from that policy's own actions, with the margin that last worked.
+    """
+    attempts: list[dict[str, Any]] = []
+    opts = options
+    for factor in MARGIN_FACTORS:
+        opts = replace(options, tension_margin=options.tension_margin * factor) if factor != 1.0 else options
+        attempts.append(_attempt(cache, state, params, opts, DEFAULT_WARM_START))
+        record = attempts[-1]["record"]
+        if not (record["success"] and record["optimal_capture_time_orbits"] is None):
+            break
+    best = min(attempts, key=lambda a: math.inf if _capture(a) is None else _capture(a))
     for name in policies:
-        theirs = captures[name][index]
-        mine = best["record"]["optimal_capture_time_orbits"]
+        if name == DEFAULT_WARM_START:
+            continue  # the default warm start is the yo-yo law's own trajectory
+        theirs, mine = captures[name][index], _capture(best)
         if theirs is not None and (mine is None or theirs < mine):
             # The solver missed the optimum: start again from the policy's own trajectory.
             run = rollout(state, params, policy=policies[name])
-            rec, acts, now = solve_cached(
-                cache, state, params, options, warm_start=name, warm_start_actions=run.actions
-            )
-            attempts.append({"warm_start": name, "record": rec, "actions": acts, "solved_now": now})
-            value = rec["optimal_capture_time_orbits"]
+            attempts.append(_attempt(cache, state, params, opts, name, run.actions))
+            value = _capture(attempts[-1])
             if value is not None and (mine is None or value < mine):
                 best = attempts[-1]
     return attempts, best
@@ -253,9 +286,11 @@ def _episode(
         "solve_cpu_s": float(sum(a["record"].get("solve_cpu_s", math.nan) for a in attempts)),
         "from_cache": all(not a["solved_now"] for a in attempts),
         "warm_start": best["warm_start"],
+        "tension_margin": best["tension_margin"],
         "attempts": [
             {
                 "warm_start": a["warm_start"],
+                "tension_margin": a["tension_margin"],
                 "status": a["record"]["status"],
                 "optimal_capture_time_orbits": a["record"]["optimal_capture_time_orbits"],
                 "solve_time_s": a["record"]["solve_time_s"],

@@ -49,9 +49,10 @@ class OptimalParams:
     """Weight of the summed products of the deploy and brake shares in the
     objective: it makes the two-share control an env action (one share zero)."""
     max_solve_time_s: float = 60.0
-    """Wall-clock limit of one IPOPT solve (IPOPT's ``max_wall_time``)."""
+    """CPU-time limit of one IPOPT solve (IPOPT's ``max_cpu_time``; CPU time, so that a loaded machine
+    stops the same solves as an idle one)."""
     max_total_time_s: float = 300.0
-    """Wall-clock limit of the whole minimum-time search for one state (s)."""
+    """CPU-time limit of the whole minimum-time search for one state (s)."""
     max_iterations: int = 1000
     """IPOPT iteration limit per solve."""
     tolerance: float = 1e-6

@@ -131,7 +131,7 @@ class CaptureProblem:
         self.n_x = x.shape[0]
         self.n_g = g.shape[0]
         ipopt = {
-            "max_wall_time": float(self.options.max_solve_time_s),
+            "max_cpu_time": float(self.options.max_solve_time_s),
             "max_iter": int(self.options.max_iterations),
             "tol": float(self.options.tolerance),
             "constr_viol_tol": float(self.options.constraint_tolerance),

@@ -129,7 +129,7 @@ def solve_min_time(
     if state0[5] == 0.0 and rollout(state0, params, actions=np.zeros(0)).capture_step == 0:
         return _already_captured(state0, options, started, cpu_started)
     guess = policy_guess(state0, params, options, warm_start_actions)
-    search = _Search(state0, params, options, started)
+    search = _Search(state0, params, options, cpu_started)
     best = search.run(guess)
     return _solution(state0, params, options, search, best, (started, cpu_started))
 
@@ -202,11 +202,13 @@ class _Search:
     feasible point proves neither: its node stays open and its slack only steers the next guess.
     """
 
-    def __init__(self, state0: npt.NDArray[np.float64], params: TetherParams, options: OptimalParams, t0: float):
+    def __init__(
+        self, state0: npt.NDArray[np.float64], params: TetherParams, options: OptimalParams, cpu_t0: float
+    ) -> None:
         self.state0 = state0
         self.params = params
         self.options = options
-        self.t0 = t0
+        self.t0 = cpu_t0
         self.top = max_capture_node(params, options)
         self.results: dict[int, SolveResult] = {}
         """The latest solve at each node."""
@@ -216,7 +218,8 @@ class _Search:
         self.build_time_s = 0.0
 
     def _time_left(self) -> float:
-        return self.options.max_total_time_s - (time.perf_counter() - self.t0)
+        """CPU seconds left to the search (CPU time: the same on a loaded machine as on an idle one)."""
+        return self.options.max_total_time_s - (time.process_time() - self.t0)
 
     def _solve(self, node: int, guess: Guess) -> SolveResult:
         fresh = (self.params, self.options, node) not in _PROBLEMS
@@ -257,31 +260,34 @@ class _Search:
     def run(self, policy: Guess) -> SolveResult | None:
         node = self._first_node(policy)
         lo, hi = 0, None
+        unproven: set[int] = set()  # nodes taken as infeasible although their solve never converged
         while len(self.history) < self.options.max_searches:
             if self.history and self._time_left() < 0.0:
                 self.status = "time_limit"
                 break
             res = self._solve(node, self._guess_for(node, lo, hi, policy))
+            if not (res.feasible or res.converged or res.status == "Infeasible_Problem_Detected"):
+                # Stopped by its iteration or time limit: go on once from where it stopped.
+                res = self._solve(node, self._own_point(res))
             if res.feasible:
                 hi = node
             elif res.status == "Infeasible_Problem_Detected":
                 # The slack absorbs any capture shortfall, so either the start itself is infeasible (a stop or
                 # the tension cannot be kept from it) or this node is too early for the rest (nulling a fast
-                # retraction at the deployment limit takes minutes): the latest node tells which.
+                # retraction at the deployment limit takes minutes): the limits alone tell which.
                 if self._start_infeasible(node):
                     self.status = "infeasible"
                     return None
                 lo = node
-            elif res.converged:
+            else:
                 lo = node
+                if not res.converged:
+                    unproven.add(node)
                 if hi is None and node >= self.top:
-                    self.status = "not_captured_in_horizon"
+                    self.status = "not_captured_in_horizon" if res.converged else _failure(res)
                     return None
-            elif hi is None and node >= self.top and len(self.history) >= 2 and self.history[-2].capture_node == node:
-                self.status = _failure(res)  # the longest capture twice unsolved
-                return None
             if hi is not None and hi - lo <= 1:
-                self.status = "optimal"
+                self.status = "search_incomplete" if lo in unproven else "optimal"
                 break
             node = self._next(lo, hi, res)
         if hi is None:
@@ -290,6 +296,11 @@ class _Search:
         if self.status != "optimal":
             self.status = "search_incomplete"
         return self.results[hi]
+
+    def _own_point(self, res: SolveResult) -> Guess:
+        """The point where a solve stopped, as a warm start of the same size."""
+        scale = StateScale.of(self.params)
+        return Guess(scale.to_physical(res.z.T), res.u)
 
     def _first_node(self, policy: Guess) -> int:
         """A first capture node: the decay time of the larger libration at about half an orbit per e-fold."""
@@ -326,8 +337,10 @@ class _Search:
             anchor = self.results[hi] if hi is not None else self.results.get(lo, last)
             if anchor.converged or anchor.feasible:
                 root = anchor.capture_node - self._log_measure(anchor) / self._slope(anchor)
-            else:  # an infeasible solve's slack means nothing: double the capture time
+            elif anchor.status == "Infeasible_Problem_Detected":  # its slack means nothing: double the time
                 root = 2.0 * anchor.capture_node
+            else:  # stopped unconverged twice, taken as infeasible: its slack only says how far to step up
+                root = anchor.capture_node - max(self._log_measure(anchor), 0.0) / self._slope(anchor)
         return int(min(upper, max(lo + 1, math.ceil(root - 1e-9))))
 
     def _log_measure(self, res: SolveResult) -> float:

@@ -23,16 +23,19 @@ from tether_env.dynamics import STATE_FIELDS
 PARAMS = TetherParams(horizon_orbits=0.2)
 
 
-def stand_in(calls: list[dict[str, Any]], interrupt_at: int | None = None) -> Any:
-    """A ``solve_min_time`` that records its calls and returns zero actions (or raises Ctrl-C at a call)."""
+def stand_in(calls: list[dict[str, Any]], interrupt_at: int | None = None, success: bool = False) -> Any:
+    """A ``solve_min_time`` that records its calls and returns zero actions (or raises Ctrl-C at a call).
+
+    ``success``: whether it claims a capture (the env's replay of zero actions never captures)."""
 
     def solve(state: Any, params: Any, warm_start_actions: Any = None, options: Any = None) -> Any:
         if interrupt_at is not None and len(calls) == interrupt_at:
             raise KeyboardInterrupt
-        calls.append({"state": np.asarray(state).copy(), "warm_start_actions": warm_start_actions})
+        calls.append({"state": np.asarray(state).copy(), "warm_start_actions": warm_start_actions, "options": options})
+        status = "optimal" if success else "time_limit"
         return SimpleNamespace(
-            actions=np.zeros(5), success=True, capture_time_orbits=0.1,
-            to_dict=lambda: {"status": "optimal", "success": True, "solve_time_s": 0.25, "solve_cpu_s": 0.2},
+            actions=np.zeros(5), success=success, capture_time_orbits=0.1 if success else None,
+            to_dict=lambda: {"status": status, "success": success, "solve_time_s": 0.25, "solve_cpu_s": 0.2},
         )  # fmt: skip
 
     return solve
@@ -64,7 +67,7 @@ def test_results_layout_and_cache(tmp_path: Any, monkeypatch: pytest.MonkeyPatch
         np.testing.assert_array_equal(np.load(tmp_path / e["actions_file"]), np.zeros(5))
         # Zero control never captures a paper state: the env's replay says so, whatever the solver claimed.
         assert e["optimal_capture_time_orbits"] is None and e["success"] is False
-        assert e["solve_time_s"] == 0.25 and e["solver_status"] == "optimal"
+        assert e["solve_time_s"] == 0.25 and e["solver_status"] == "time_limit"
         assert e["policy_capture_time_orbits"] == {"zero": None} and e["ratio_to_optimal"] == {"zero": None}
     assert data["summary"]["n_failed"] == 2 and data["summary"]["failed_episodes"] == [0, 1]
     assert "| optimal | 0 of 2 (2 failed) |" in (tmp_path / "optimal.md").read_text()
@@ -91,6 +94,21 @@ def test_a_policy_earlier_than_the_solution_starts_a_second_solve(
     assert [a["warm_start"] for a in e["attempts"]] == ["yoyo", "zero"]
     assert e["solve_time_s"] == 0.5  # both attempts count
     assert results["summary"]["policies"]["zero"]["episodes_with_ratio"] == 0
+
+
+def test_a_replay_the_env_rejects_is_solved_again_with_more_tension_margin(
+    tmp_path: Any, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    calls: list[dict[str, Any]] = []
+    monkeypatch.setattr(optimal_run, "solve_min_time", stand_in(calls, success=True))
+    results = optimal_run.run_optimal(tmp_path, n_episodes=1, seed=5, params=PARAMS, policies=("yoyo",))
+    base = optimal_run.OptimalParams().tension_margin
+    margins = [c["options"].tension_margin for c in calls]
+    assert margins == pytest.approx([base * f for f in optimal_run.MARGIN_FACTORS])
+    e = results["episodes"][0]
+    assert [a["tension_margin"] for a in e["attempts"]] == pytest.approx(margins)
+    # The solver said "optimal" every time, but the env never saw a capture: a failure, counted.
+    assert e["success"] is False and results["summary"]["n_failed"] == 1
 
 
 def test_ctrl_c_keeps_the_finished_solutions(tmp_path: Any, monkeypatch: pytest.MonkeyPatch) -> None:

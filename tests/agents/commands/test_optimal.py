@@ -71,15 +71,15 @@ def test_a_tiny_real_run_counts_its_failure(cli: Any, tmp_path: Path) -> None:
 
 
 def fake_solver(calls: list[int], interrupt_at: int | None = None) -> Any:
-    """Zero actions; Ctrl-C at call ``interrupt_at``."""
+    """No capture found (status time_limit, zero actions); Ctrl-C at call ``interrupt_at``."""
 
     def solve(state: Any, params: Any, warm_start_actions: Any = None, options: Any = None) -> Any:
         if interrupt_at is not None and len(calls) == interrupt_at:
             raise KeyboardInterrupt
         calls.append(1)
         return SimpleNamespace(
-            actions=np.zeros(3), success=True, capture_time_orbits=0.1,
-            to_dict=lambda: {"status": "optimal", "success": True, "solve_time_s": 1.0, "solve_cpu_s": 1.0},
+            actions=np.zeros(3), success=False, capture_time_orbits=None,
+            to_dict=lambda: {"status": "time_limit", "success": False, "solve_time_s": 1.0, "solve_cpu_s": 1.0},
         )  # fmt: skip
 
     return solve
@@ -93,12 +93,12 @@ def test_ctrl_c_keeps_finished_solutions_and_exits_130(cli: Any, tmp_path: Path,
     args = ["optimal", "--episodes", "2", "--policies", "zero", *SHORT, "--out", out]
     result = cli(*args)
     assert result.code == 130 and "Traceback" not in result.err
-    assert "1 of 2 episodes" in result.err and "episode 1/2: optimal - orbits (optimal, 1 s)" in result.err
+    assert "1 of 2 episodes" in result.err and "episode 1/2: optimal - orbits (time_limit, 1 s)" in result.err
     assert json.loads((out / "results.json").read_text())["partial"] is True
     monkeypatch.setattr(optimal_run, "solve_min_time", fake_solver(calls))
     result = cli(*args)
     assert result.code == 0 and len(calls) == 2  # episode 1 from the cache, episode 2 solved
-    assert "episode 1/2: optimal - orbits (optimal, cached)" in result.err
+    assert "episode 1/2: optimal - orbits (time_limit, cached)" in result.err
 
 
 def test_benchmark_shows_x_optimal(cli: Any, one_line_error: Any, tmp_path: Path) -> None:
