@@ -69,6 +69,17 @@ def _capture_matrix(results: Sequence[EvaluationResult], horizon_orbits: float) 
     return np.array([[e.capture_time_orbits if e.success else horizon_orbits for e in r.episodes] for r in results])
 
 
+def probability_of_improvement(x: np.ndarray, y: np.ndarray) -> float:
+    """rliable's ``metrics.probability_of_improvement`` (P(X > Y) + P(X = Y) / 2 per task, averaged over tasks).
+
+    Computed by broadcasting over the runs x runs x tasks comparisons instead of one SciPy Mann-Whitney test per
+    task: with the 1,000 benchmark episodes as tasks, rliable's loop takes about a second per bootstrap sample.
+    ``x`` and ``y`` are (runs, tasks) scores, higher is better.
+    """
+    diff = x[:, None, :] - y[None, :, :]
+    return float(np.mean((diff > 0) + 0.5 * (diff == 0)))
+
+
 def aggregate(
     results: Sequence[EvaluationResult], reference: EvaluationResult, horizon_orbits: float, seed: int = 0
 ) -> dict[str, Any]:
@@ -92,10 +103,7 @@ def aggregate(
             point, interval = library.get_interval_estimates({"x": scores}, func, reps=BOOTSTRAP_REPS, random_state=rng)
         return {"point": float(point["x"][0]), "ci95": [float(interval["x"][0][0]), float(interval["x"][1][0])]}
 
-    def improvement_over(x: np.ndarray, y: np.ndarray) -> np.ndarray:
-        return np.array([metrics.probability_of_improvement(x, y)])
-
-    improvement = estimate([-captures, -ref_captures], improvement_over)
+    improvement = estimate([-captures, -ref_captures], lambda x, y: np.array([probability_of_improvement(x, y)]))
     return {
         "capture_time_iqm_orbits": estimate(captures, iqm),
         "success_rate_iqm": estimate(per_seed, iqm),
