@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 from gymnasium.vector import AutoresetMode
 
 from tether_env.env import TetherLibrationEnv
@@ -24,8 +26,6 @@ def capture_interface(params: TetherParams) -> AgentInterface:
 
 def capture_params(params: TetherParams | None = None) -> TetherParams:
     """``params`` (default: the defaults) with the capture env's episode end, unless they set a hold of their own."""
-    from dataclasses import replace
-
     base = params if params is not None else TetherParams()
     return base if base.capture_hold_orbits > 0 else replace(base, capture_hold_orbits=CAPTURE_HOLD_ORBITS)
 

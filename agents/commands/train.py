@@ -8,7 +8,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from agents.commands.common import nonnegative_int, positive_int
+from agents.commands.common import nonnegative_int, positive_int, single_thread_torch
 from agents.errors import UserError
 from agents.io import check_output_dir
 
@@ -118,6 +118,7 @@ def _cmd_seeds(args: argparse.Namespace) -> int:
         say=say,
     )
     say(f"trained seeds {', '.join(str(s) for s in records)}; benchmarking each seed's validation-best model")
+    single_thread_torch()  # one process evaluates; torch's own threads only contend with it
     data = report_seeds(out, seeds, episodes=args.benchmark_episodes, params=config.params(), say=say)
     from agents.seeds_report import seeds_markdown
 
