@@ -33,7 +33,12 @@ import numpy as np
 from tether_env.dynamics import STATE_FIELDS
 from tether_env.estimator import DifferenceEstimator, LibrationFilter, length_accel_law
 from tether_env.params import TetherParams
-from tether_env.sensors import Sensor, SensorParams, measured_observation, observation_to_measurement
+from tether_env.sensors import (
+    Sensor,
+    SensorParams,
+    measured_observation,
+    observation_to_measurement,
+)
 from tether_env.vector_env import TetherLibrationVectorEnv
 
 ESTIMATORS = ("kalman", "linear", "difference", "exact")
@@ -42,8 +47,11 @@ ESTIMATORS = ("kalman", "linear", "difference", "exact")
 def make_policy(name: str, params: TetherParams) -> Any:
     """The policy named ``name`` (yoyo, zero, ppo or a model path): the one place that
     imports the agents package, whose layout may move."""
+    import torch
+
     from agents.policies import load_policy
 
+    torch.set_num_threads(1)  # a 1,000-row MLP batch: more threads only contend (7x slower on 2 cores)
     return load_policy(name, params)
 
 
@@ -61,9 +69,9 @@ def true_states(env: TetherLibrationVectorEnv) -> np.ndarray:
     return np.ascontiguousarray(np.column_stack(env.state))
 
 
-def measured(sensor: Sensor, env: TetherLibrationVectorEnv, params: TetherParams, mask: np.ndarray) -> np.ndarray:
+def measured(sensor: Sensor, states: np.ndarray, params: TetherParams, mask: np.ndarray) -> np.ndarray:
     """Measure, and round through the float32 observation the estimator wrapper will see."""
-    z = sensor.sample(true_states(env), mask)
+    z = sensor.sample(states, mask)
     return observation_to_measurement(measured_observation(z, params), params)
 
 
@@ -79,7 +87,10 @@ def run_batch(policy: Any, kind: str, sensor_params: SensorParams, count: int, s
     estimator = make_estimator(kind, params, sensor_params, count)
     initial = true_states(env)
     if estimator is not None:
-        estimator.reset(measured(sensor, env, params, everyone))
+        past = sensor.sample_history(initial, everyone, params)
+        now = measured(sensor, initial, params, everyone)
+        rounded = observation_to_measurement(measured_observation(past, params), params)
+        estimator.reset(np.concatenate([rounded, now[:, None]], axis=1))
         obs = estimator.observation()
     running = everyone.copy()
     steps = np.zeros(count, dtype=np.int64)
@@ -95,7 +106,7 @@ def run_batch(policy: Any, kind: str, sensor_params: SensorParams, count: int, s
         gain, offset = length_accel_law(actions, params)
         obs, _, terminated, truncated, info = env.step(actions)
         if estimator is not None:
-            z = measured(sensor, env, params, everyone)
+            z = measured(sensor, true_states(env), params, everyone)
             if resetting.any():  # NEXT_STEP autoreset: these sub-envs started anew (finished runs only)
                 estimator.reset(z, resetting)
             estimator.update(z, gain, offset, ~resetting)
@@ -119,6 +130,7 @@ def run_batch(policy: Any, kind: str, sensor_params: SensorParams, count: int, s
                 "success": bool(success),
                 "capture_time_orbits": float((last_outside[i] + 1) * dt_orbits) if success else None,
                 "termination_reason": str(reasons[i]),
+                "steps": int(steps[i]),
                 "min_tension": float(min_tension[i]),
                 "initial_state": dict(zip(STATE_FIELDS, map(float, initial[i]), strict=True)),
             }
@@ -149,6 +161,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--episodes", type=int, default=1000)
     parser.add_argument("--batch", type=int, default=1000)
     parser.add_argument("--seed", type=int, default=10_000)
+    parser.add_argument("--history", type=float, default=300.0, help="SensorParams.history (s)")
     parser.add_argument("--json", default=None, help="write the summaries (and per-episode records) here")
     args = parser.parse_args(argv)
     kinds = args.estimators.split(",")
@@ -168,7 +181,13 @@ def main(argv: list[str] | None = None) -> int:
                 records: list[dict[str, Any]] = []
                 for first in range(0, args.episodes, args.batch):
                     count = min(args.batch, args.episodes - first)
-                    records += run_batch(policy, kind, SensorParams(angle_noise_std=noise), count, args.seed + first)
+                    records += run_batch(
+                        policy,
+                        kind,
+                        SensorParams(angle_noise_std=noise, history=args.history),
+                        count,
+                        args.seed + first,
+                    )
                 s = summarize(records)
                 wall = time.perf_counter() - start
                 print(
@@ -176,7 +195,10 @@ def main(argv: list[str] | None = None) -> int:
                     f"{s['median_capture_orbits']:7.2f} {s['tension_violations']:7d} {wall:5.0f}",
                     flush=True,
                 )
-                out.append({"policy": name, "estimator": kind, "angle_noise_std": noise, **s, "records": records})
+                out.append(
+                    {"policy": name, "estimator": kind, "angle_noise_std": noise, "history": args.history, **s,
+                     "records": records}
+                )  # fmt: skip
                 if args.json:
                     with open(args.json, "w") as f:
                         json.dump(out, f, indent=1)

@@ -343,10 +343,36 @@ def state_observation(state: npt.ArrayLike, params: TetherParams) -> npt.NDArray
     return obs
 
 
+def transition_matrix(state: npt.ArrayLike, gain: float, params: TetherParams, model: str = "extended") -> FloatArray:
+    """The filter's transition matrix over one control interval (6, 6) for the physical
+    state ``state`` (6,) at mid-step under the length law gain ``gain`` (1/s^2):
+    exp(A dt) to third order, A the Jacobian of Eqs. (1)-(2) (or (4)-(5)) there."""
+    if model not in MODELS:
+        raise ValueError(f"model must be one of {MODELS}, got {model!r}")
+    s = np.asarray(state, dtype=np.float64)
+    if s.shape != (6,):
+        raise ValueError(f"state must have shape (6,), got {s.shape}")
+    cfg = LibrationFilter(params, SensorParams(), 1, model=model).config
+    jac, phi, work = np.empty((6, 6)), np.empty((6, 6)), np.empty((6, 6))
+    _jacobian(s[0], s[1], s[2], s[3], s[4], s[5], float(gain), cfg, jac)
+    _transition(jac, cfg.step, phi, work)
+    return phi
+
+
 def _check_measurement(measurement: npt.ArrayLike, n: int) -> FloatArray:
     z = np.ascontiguousarray(measurement, dtype=np.float64)
     if z.shape != (n, 4):
         raise ValueError(f"measurement must have shape ({n}, 4), got {z.shape}")
+    return z
+
+
+def _check_history(measurement: npt.ArrayLike, n: int) -> FloatArray:
+    """Measurements (N, 4) or (N, K, 4) as a float64 (N, K, 4) array."""
+    z = np.asarray(measurement, dtype=np.float64)
+    if z.ndim == 2:
+        z = z[:, None, :]
+    if z.ndim != 3 or z.shape[0] != n or z.shape[1] < 1 or z.shape[2] != 4:
+        raise ValueError(f"measurements must have shape ({n}, 4) or ({n}, K, 4), got {np.shape(measurement)}")
     return z
 
 
@@ -437,9 +463,15 @@ class LibrationFilter:
 
     def reset(self, measurement: npt.ArrayLike, mask: npt.ArrayLike | None = None) -> FloatArray:
         """Start the masked sub-envs (all if ``mask`` is None) from their first measurement
-        ``(N, 4)``; returns the estimated state (N, 6)."""
+        ``(N, 4)``, or from their first measurements ``(N, K, 4)``, oldest first, one control
+        interval apart with the tether coasting (Lddot = 0); returns the estimated state (N, 6)."""
         n = self.num_envs
-        _reset_batch(self.config, _check_measurement(measurement, n), _check_mask(mask, n), self.mean, self.covariance)
+        history = _check_history(measurement, n)
+        m = _check_mask(mask, n)
+        _reset_batch(self.config, np.ascontiguousarray(history[:, 0]), m, self.mean, self.covariance)
+        zeros = np.zeros(n)
+        for k in range(1, history.shape[1]):
+            _update_batch(self.config, np.ascontiguousarray(history[:, k]), zeros, zeros, m, self.mean, self.covariance)
         return self.state
 
     def update(
@@ -512,12 +544,14 @@ class DifferenceEstimator:
         if not isinstance(sensor, SensorParams):
             raise ValueError(f"sensor must be a SensorParams, got {type(sensor).__name__}")
         if not (isinstance(window, (int, float)) and math.isfinite(window) and window >= params.control_interval):
-            raise ValueError(f"window must be at least one control interval ({params.control_interval} s), got {window!r}")
+            raise ValueError(
+                f"window must be at least one control interval ({params.control_interval} s), got {window!r}"
+            )
         self.num_envs = _check_positive_int("num_envs", num_envs)
         self.params = params
         self.sensor = sensor
         self.window = float(window)
-        samples = int(math.floor(window / params.control_interval + 1e-9)) + 1
+        samples = math.floor(window / params.control_interval + 1e-9) + 1
         n = self.num_envs
         self._angles = np.zeros((n, samples, 2))
         self._count = np.zeros(n, dtype=np.int64)
@@ -530,10 +564,14 @@ class DifferenceEstimator:
         return self._state.copy()
 
     def reset(self, measurement: npt.ArrayLike, mask: npt.ArrayLike | None = None) -> FloatArray:
-        """Forget the masked sub-envs' history and start from ``measurement`` (N, 4)."""
+        """Forget the masked sub-envs' history and start from ``measurement`` (N, 4), or from
+        the measurements (N, K, 4), oldest first, one control interval apart."""
         m = _check_mask(mask, self.num_envs)
+        history = _check_history(measurement, self.num_envs)
         self._count[m] = 0
-        return self._record(_check_measurement(measurement, self.num_envs), m)
+        for k in range(history.shape[1]):
+            self._record(np.ascontiguousarray(history[:, k]), m)
+        return self.state
 
     def update(
         self,

@@ -33,6 +33,7 @@ import numpy as np
 import numpy.typing as npt
 from gymnasium import spaces
 
+from tether_env.dynamics import integrate
 from tether_env.params import TetherParams
 from tether_env.task import OBS_ANGLE_SCALE, OBS_LENGTH_RATE_SCALE, OBS_LENGTH_SCALE
 
@@ -49,6 +50,9 @@ SENSOR_SPAWN_KEY = 0x53454E53
 NOISE_STREAM, BIAS_STREAM = 0, 1
 #: Standard normals drawn per sub-env and refill (one generator call per sub-env per block).
 DEFAULT_BLOCK = 64
+#: (theta, theta_dot, phi, phi_dot, L, Ldot) -> (-theta, theta_dot, phi, -phi_dot, L, -Ldot) with t -> -t
+#: maps solutions of Eqs. (1)-(2) with a constant Lddot onto solutions (derived in history_states).
+TIME_REVERSAL = np.array([-1.0, 1.0, 1.0, -1.0, 1.0, -1.0])
 
 
 @dataclass(frozen=True)
@@ -75,6 +79,11 @@ class SensorParams:
     """Standard deviation of the white noise on the measured tether length (m)."""
     reel_rate_noise_std: float = 0.0
     """Standard deviation of the white noise on the measured reel rate Ldot (m/s)."""
+    history: float = 300.0
+    """How long the sensor has been reading, one sample per control interval, before the
+    episode starts (s): the estimator starts from these readings of the libration coasting
+    into the initial state (:func:`history_states`) and the t = 0 reading.  With 0 it starts
+    from the t = 0 reading alone, with the rates unknown."""
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -89,7 +98,11 @@ class SensorParams:
     @property
     def exact(self) -> bool:
         """True when every measurement equals the true value."""
-        return all(getattr(self, f.name) == 0 for f in fields(self))
+        return all(getattr(self, f.name) == 0 for f in fields(self) if f.name != "history")
+
+    def history_samples(self, params: TetherParams) -> int:
+        """Readings before t = 0: whole control intervals in ``history``."""
+        return math.floor(self.history / params.control_interval + 1e-9)
 
     @property
     def angle_variance(self) -> float:
@@ -110,9 +123,7 @@ def sensor_seed_sequences(entropy: int) -> tuple[np.random.SeedSequence, np.rand
     )
 
 
-def measure(
-    states: FloatArray, sensor: SensorParams, normals: FloatArray, bias: FloatArray
-) -> FloatArray:
+def measure(states: FloatArray, sensor: SensorParams, normals: FloatArray, bias: FloatArray) -> FloatArray:
     """Measurements ``(N, 4)`` of true states ``(N, 6)``, given the draws.
 
     ``normals`` ``(N, 4)`` are this sample's standard normals (pitch, roll,
@@ -132,6 +143,27 @@ def measure(
     out[:, :2] = np.rint(angles / q) * q if q > 0 else angles
     out[:, 2] = states[:, 4] + sensor.length_noise_std * normals[:, 2]
     out[:, 3] = states[:, 5] + sensor.reel_rate_noise_std * normals[:, 3]
+    return out
+
+
+def history_states(initial: FloatArray, params: TetherParams, samples: int) -> FloatArray:
+    """True states ``(N, samples, 6)`` at t = -samples dt, ..., -dt (oldest first, dt the
+    control interval) of systems that coasted (Lddot = 0) into ``initial`` ``(N, 6)`` at t = 0.
+
+    The free motion is integrated backwards through a symmetry: with Lddot constant,
+    Eqs. (1)-(2) are unchanged under t -> -t with theta -> -theta, phi_dot -> -phi_dot,
+    Ldot -> -Ldot (theta_dot and phi keep their sign).  So the state at -t is the
+    mirror image of the forward RK4 solution, from the mirrored initial state, at +t.
+    """
+    if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or samples < 0:
+        raise ValueError(f"samples must be a non-negative integer, got {samples!r}")
+    x = np.ascontiguousarray(np.asarray(initial, dtype=np.float64) * TIME_REVERSAL)
+    if x.ndim != 2 or x.shape[1] != 6:
+        raise ValueError(f"initial must have shape (N, 6), got {np.shape(initial)}")
+    out = np.empty((x.shape[0], samples, 6))
+    for k in range(samples):
+        integrate(x, 0.0, 0.0, params.orbit_rate, params.control_interval, params.physics_substep, stop_on_slack=False)
+        out[:, samples - 1 - k] = x * TIME_REVERSAL
     return out
 
 
@@ -174,9 +206,19 @@ class Sensor:
     def start_episodes(self, mask: npt.NDArray[np.bool_]) -> None:
         """Draw the angle biases of the new episodes in ``mask``."""
         for i in np.flatnonzero(mask):
-            self.bias[i] = self.params.angle_bias + self.params.angle_bias_std * self._rng(self._bias_rngs, i).standard_normal(
-                NORMALS_PER_EPISODE
-            )
+            normals = self._rng(self._bias_rngs, int(i)).standard_normal(NORMALS_PER_EPISODE)
+            self.bias[i] = self.params.angle_bias + self.params.angle_bias_std * normals
+
+    def sample_history(self, initial: FloatArray, mask: npt.NDArray[np.bool_], params: TetherParams) -> FloatArray:
+        """The readings ``(N, K, 4)`` before t = 0 of the masked sub-envs, oldest first
+        (K = ``history_samples``), of the libration coasting into ``initial`` ``(N, 6)``;
+        they consume K samples' draws, in time order, before the t = 0 reading."""
+        samples = self.params.history_samples(params)
+        past = history_states(initial, params, samples)
+        out = np.full((past.shape[0], samples, 4), np.nan)
+        for k in range(samples):
+            out[:, k] = self.sample(past[:, k], mask)
+        return out
 
     def sample(self, states: FloatArray, mask: npt.NDArray[np.bool_]) -> FloatArray:
         """Measurements ``(N, 4)`` of ``states`` ``(N, 6)``; rows outside ``mask`` are NaN
@@ -184,7 +226,9 @@ class Sensor:
         draw = self._draw
         rows = np.flatnonzero(mask)
         for i in rows[self._used[rows] == self.block]:  # a refill every `block` samples
-            self._normals[i] = self._rng(self._noise_rngs, i).standard_normal((self.block, NORMALS_PER_MEASUREMENT))
+            self._normals[i] = self._rng(self._noise_rngs, int(i)).standard_normal(
+                (self.block, NORMALS_PER_MEASUREMENT)
+            )
             self._used[i] = 0
         draw[rows] = self._normals[rows, self._used[rows]]
         self._used[rows] += 1
