@@ -33,7 +33,8 @@ from typing import Any  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-from tether_env.estimator import DifferenceEstimator, LibrationFilter, length_accel_law  # noqa: E402
+from tether_env.difference_estimator import DifferenceEstimator  # noqa: E402
+from tether_env.estimator import LibrationFilter, length_accel_law  # noqa: E402
 from tether_env.params import TetherParams  # noqa: E402
 from tether_env.sensors import (  # noqa: E402
     Sensor,

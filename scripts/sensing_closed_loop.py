@@ -30,8 +30,9 @@ from typing import Any
 
 import numpy as np
 
+from tether_env.difference_estimator import DifferenceEstimator
 from tether_env.dynamics import STATE_FIELDS
-from tether_env.estimator import DifferenceEstimator, LibrationFilter, length_accel_law
+from tether_env.estimator import LibrationFilter, length_accel_law
 from tether_env.params import TetherParams
 from tether_env.sensors import (
     Sensor,

@@ -17,10 +17,10 @@ from statistics import NormalDist
 import numpy as np
 import pytest
 
+from tether_env.difference_estimator import DifferenceEstimator
 from tether_env.dynamics import integrate, linear_mode_state
 from tether_env.env import TetherLibrationEnv
 from tether_env.estimator import (
-    DifferenceEstimator,
     LibrationFilter,
     length_accel_law,
     state_observation,
@@ -249,8 +249,8 @@ CONSISTENCY = [(noise, command) for noise in (1e-4, 1e-3, 3e-3) for command in (
     ("noise", "command"), CONSISTENCY, ids=[f"{n:g}-{'reel' if c else 'free'}" for n, c in CONSISTENCY]
 )
 def test_nees_stays_in_the_chi_square_band(noise: float, command: Command | None) -> None:
-    """100 runs from "paper"-like librations over 2 orbits: at 5 times after the first 250 s
-    transient the mean NEES of the 4 libration components lies in the 99.9 % band of
+    """100 runs from "paper"-like librations over 2 orbits: every 250 steps (2,500 s, well past
+    the start-up transient), the mean NEES of the 4 libration components lies in the 99.9 % band of
     chi-square(400) / 100 (the exact encoder's L and Ldot, read at the floor noise, are left out)."""
     runs, dof = 100, 4
     low, high = chi2_band(runs * dof, 1e-3)
@@ -376,38 +376,3 @@ def test_bad_arguments_get_one_clear_error() -> None:
         filt.update(np.zeros((2, 4)), np.zeros(2), np.zeros(2), mask=np.array([1, 0]))
     with pytest.raises(ValueError, match=r"shape \(2, 4\)"):
         filt.update(np.zeros((3, 4)), np.zeros(2), np.zeros(2))
-
-
-# -- finite differences -------------------------------------------------------------------------
-
-
-def test_difference_estimator_takes_the_least_squares_slope_of_the_window() -> None:
-    est = DifferenceEstimator(PARAMS, SensorParams(), 2)  # 60 s: the last 7 readings
-    rates = np.array([[2e-4, -1e-4], [0.0, 3e-4]])
-
-    def reading(t: float) -> np.ndarray:
-        z = np.tile([0.0, 0.0, 1000.0, 0.1], (2, 1))
-        z[:, :2] = 0.01 + rates * t + 1e-5 * (t / DT) ** 2 * (t < 25.0)  # a bend that leaves the window
-        return z
-
-    est.reset(reading(0.0))
-    for k in range(1, 12):
-        state, cov = est.update(reading(k * DT), 0.0, 0.0)
-    assert cov is None
-    np.testing.assert_allclose(state[:, [1, 3]], rates, rtol=1e-9)
-    np.testing.assert_allclose(state[:, [0, 2]], 0.01 + rates * 11 * DT, rtol=1e-12)
-    np.testing.assert_array_equal(state[:, 5], 0.1)
-
-
-def test_difference_rates_have_the_least_squares_noise() -> None:
-    """Slope of m = 7 readings dt apart with noise sigma: std sigma / (dt sqrt(sum (k - 3)^2))
-    = sigma / (dt sqrt(28))."""
-    n, noise = 4000, 1e-3
-    est = DifferenceEstimator(PARAMS, SensorParams(angle_noise_std=noise), n)
-    rng = np.random.default_rng(2)
-    base = np.tile([0.0, 0.0, 1000.0, 0.0], (n, 1))
-    est.reset(base + noise * rng.standard_normal((n, 4)) * [1, 1, 0, 0])
-    for _ in range(8):
-        state, _ = est.update(base + noise * rng.standard_normal((n, 4)) * [1, 1, 0, 0], 0.0, 0.0)
-    expected = noise / (DT * math.sqrt(28.0))
-    np.testing.assert_allclose(state[:, [1, 3]].std(axis=0), expected, rtol=4.5 / math.sqrt(2 * n))
