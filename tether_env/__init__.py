@@ -7,8 +7,10 @@ from __future__ import annotations
 
 from gymnasium.envs.registration import register, registry
 
+from tether_env.difference_estimator import DifferenceEstimator
 from tether_env.dynamics import TetherState
 from tether_env.env import TetherLibrationEnv, observation_to_state
+from tether_env.estimator import LibrationFilter
 from tether_env.params import (
     DEFAULT_MAX_EPISODE_STEPS,
     SCENARIOS,
@@ -17,6 +19,7 @@ from tether_env.params import (
     TetherParams,
     get_scenario,
 )
+from tether_env.sensors import SensorParams
 from tether_env.vector_env import TetherLibrationVectorEnv
 
 __version__ = "0.1.0"
@@ -35,8 +38,11 @@ __all__ = [
     "DEFAULT_MAX_EPISODE_STEPS",
     "ENV_ID",
     "SCENARIOS",
+    "DifferenceEstimator",
+    "LibrationFilter",
     "RewardConfig",
     "Scenario",
+    "SensorParams",
     "TetherLibrationEnv",
     "TetherLibrationVectorEnv",
     "TetherParams",
