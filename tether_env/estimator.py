@@ -52,7 +52,10 @@ ANGLE_STD_FLOOR = 1e-7
 LENGTH_STD_FLOOR = 1e-3
 RATE_STD_FLOOR = 1e-4
 #: Default white-acceleration process noise on each libration angle, sqrt of its spectral
-#: density (rad/s^2/sqrt(Hz)), and on the length (m/s^2/sqrt(Hz)).  See docs/sensing.md.
+#: density (rad/s^2/sqrt(Hz)), and on the length (m/s^2/sqrt(Hz)): none, as the filter's model
+#: is the simulator's and the length law is the one the env applied (consistent, measured).
+#: Where the law may differ from the applied one, give length noise (1e-6 keeps the length
+#: estimate within metres of the encoder); with none it trusts the law alone.  See docs/sensing.md.
 DEFAULT_ANGLE_ACCEL_NOISE = 0.0
 DEFAULT_LENGTH_ACCEL_NOISE = 0.0
 
@@ -199,11 +202,11 @@ def _transition(jac: FloatArray, h: float, phi: FloatArray, work: FloatArray) ->
 
 
 @_njit
-def _propagate_covariance(cov: FloatArray, phi: FloatArray, work: FloatArray, cfg: FilterConfig) -> None:
-    """cov <- Phi cov Phi' + Q in place, Phi acting on the 6 physical components (biases constant).
+def _propagate_covariance(cov: FloatArray, phi: FloatArray, work: FloatArray, cfg: FilterConfig, n: int) -> None:
+    """cov <- Phi cov Phi' + Q in place on the first ``n`` states, Phi acting on the 6 physical
+    components (biases constant).
 
     The length block (rows 4-5 of Phi) does not depend on the angles: its sums skip them."""
-    n = cov.shape[0]
     for r in range(6):  # work = Phi cov[:6, :]
         k0 = 4 if r >= 4 else 0
         for c in range(n):
@@ -231,12 +234,13 @@ def _propagate_covariance(cov: FloatArray, phi: FloatArray, work: FloatArray, cf
 
 
 @_njit
-def _correct(x: FloatArray, cov: FloatArray, a: int, b: int, z: float, variance: float, ph: FloatArray) -> None:
-    """Scalar Kalman update with the measurement z = x[a] (+ x[b] if b >= 0) + noise."""
-    n = x.shape[0]
+def _correct(x: FloatArray, cov: FloatArray, a: int, b: int, z: float, variance: float, ph: FloatArray, n: int) -> None:
+    """Scalar Kalman update with the measurement z = x[a] (+ x[b] if b >= 0) + noise, on the
+    first ``n`` states (the others have zero covariance and stay as they are)."""
+    with_b = 0 <= b < n
     for k in range(n):
-        ph[k] = cov[k, a] + (cov[k, b] if b >= 0 else 0.0)
-    s = ph[a] + (ph[b] if b >= 0 else 0.0) + variance
+        ph[k] = cov[k, a] + (cov[k, b] if with_b else 0.0)
+    s = ph[a] + (ph[b] if with_b else 0.0) + variance
     innovation = z - x[a] - (x[b] if b >= 0 else 0.0)
     for k in range(n):
         x[k] += ph[k] / s * innovation
@@ -262,6 +266,8 @@ def _update_batch(
     work6 = np.empty((6, 6))
     ph = np.empty(N_FILTER)
     mid = np.empty(6)
+    # With known biases (no bias spread) their covariance stays zero: leave them out of the sums.
+    n = N_FILTER if cfg.bias_variance > 0.0 else 6
     for i in range(x.shape[0]):
         if not mask[i]:
             continue
@@ -273,12 +279,12 @@ def _update_batch(
             mid[k] = 0.5 * (mid[k] + xi[k])
         _jacobian(mid[0], mid[1], mid[2], mid[3], mid[4], mid[5], gain[i], cfg, jac)
         _transition(jac, cfg.step, phi, work6)
-        _propagate_covariance(cov[i], phi, work, cfg)
+        _propagate_covariance(cov[i], phi, work, cfg, n)
         z = measurement[i]
-        _correct(xi, cov[i], 0, 6, z[0], cfg.angle_variance, ph)
-        _correct(xi, cov[i], 2, 7, z[1], cfg.angle_variance, ph)
-        _correct(xi, cov[i], 4, -1, z[2], cfg.length_variance, ph)
-        _correct(xi, cov[i], 5, -1, z[3], cfg.rate_variance, ph)
+        _correct(xi, cov[i], 0, 6, z[0], cfg.angle_variance, ph, n)
+        _correct(xi, cov[i], 2, 7, z[1], cfg.angle_variance, ph, n)
+        _correct(xi, cov[i], 4, -1, z[2], cfg.length_variance, ph, n)
+        _correct(xi, cov[i], 5, -1, z[3], cfg.rate_variance, ph, n)
 
 
 @_njit

@@ -49,7 +49,7 @@ NORMALS_PER_EPISODE = 2
 SENSOR_SPAWN_KEY = 0x53454E53
 NOISE_STREAM, BIAS_STREAM = 0, 1
 #: Standard normals drawn per sub-env and refill (one generator call per sub-env per block).
-DEFAULT_BLOCK = 64
+DEFAULT_BLOCK = 256
 #: (theta, theta_dot, phi, phi_dot, L, Ldot) -> (-theta, theta_dot, phi, -phi_dot, L, -Ldot) with t -> -t
 #: maps solutions of Eqs. (1)-(2) with a constant Lddot onto solutions (derived in history_states).
 TIME_REVERSAL = np.array([-1.0, 1.0, 1.0, -1.0, 1.0, -1.0])
