@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 import time
 from typing import Any
@@ -148,7 +147,7 @@ def summarize(records: list[dict[str, Any]]) -> dict[str, Any]:
     return {
         "episodes": len(records),
         "success_rate": sum(r["success"] for r in records) / len(records),
-        "median_capture_orbits": float(np.median(times)) if times else math.nan,
+        "median_capture_orbits": float(np.median(times)) if times else None,
         "tension_violations": reasons.get("tension", 0),
         "terminations": reasons,
     }
@@ -191,9 +190,10 @@ def main(argv: list[str] | None = None) -> int:
                     )
                 s = summarize(records)
                 wall = time.perf_counter() - start
+                median = s["median_capture_orbits"]
                 print(
                     f"{name:>8} {kind:>10} {noise:8.0e} {100 * s['success_rate']:7.1f}% "
-                    f"{s['median_capture_orbits']:7.2f} {s['tension_violations']:7d} {wall:5.0f}",
+                    f"{'-' if median is None else f'{median:.2f}':>7} {s['tension_violations']:7d} {wall:5.0f}",
                     flush=True,
                 )
                 out.append(
