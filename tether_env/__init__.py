@@ -7,8 +7,10 @@ from __future__ import annotations
 
 from gymnasium.envs.registration import register, registry
 
+from tether_env.difference_estimator import DifferenceEstimator
 from tether_env.dynamics import TetherState
 from tether_env.env import TetherLibrationEnv
+from tether_env.estimator import LibrationFilter
 from tether_env.metrics import CaptureTracker
 from tether_env.params import (
     DEFAULT_MAX_EPISODE_STEPS,
@@ -19,6 +21,7 @@ from tether_env.params import (
     get_scenario,
     params_of,
 )
+from tether_env.sensors import SensorParams
 from tether_env.spaces import observation_to_state
 from tether_env.vector_env import TetherLibrationVectorEnv
 
@@ -48,8 +51,11 @@ __all__ = [
     "ENV_ID_V1",
     "SCENARIOS",
     "CaptureTracker",
+    "DifferenceEstimator",
+    "LibrationFilter",
     "RewardConfig",
     "Scenario",
+    "SensorParams",
     "TetherLibrationEnv",
     "TetherLibrationVectorEnv",
     "TetherParams",

@@ -13,9 +13,6 @@ from dataclasses import replace
 import gymnasium as gym
 import numpy as np
 import pytest
-
-import tether_env
-from baselines import LengthStrokePolicy, YoYoParams, YoYoPolicy, ZeroPolicy
 from baselines.reproduce.runs import (
     FIG4_CASE,
     FIG5_CASE,
@@ -24,6 +21,9 @@ from baselines.reproduce.runs import (
     sweep_states,
     symmetry,
 )
+
+import tether_env
+from baselines import LengthStrokePolicy, YoYoParams, YoYoPolicy, ZeroPolicy
 from tether_env import TetherLibrationVectorEnv, TetherParams
 from tether_env.dynamics import STATE_FIELDS, linear_mode_state
 
