@@ -19,8 +19,20 @@ from typing import Any
 
 import yaml
 
+from agents.sensing import Sensing
 from agents.values import as_float, as_int
-from tether_env import ENV_ID, ENV_ID_V1, SCENARIOS, RewardConfig, Scenario, TetherParams, get_scenario
+from tether_env import (
+    ENV_ID,
+    ENV_ID_V1,
+    ESTIMATORS,
+    OBSERVATION_MODES,
+    SCENARIOS,
+    RewardConfig,
+    Scenario,
+    SensorParams,
+    TetherParams,
+    get_scenario,
+)
 from tether_env.env_v1 import V1_REWARD, v1_params
 
 ENV_IDS = (ENV_ID, ENV_ID_V1)
@@ -127,6 +139,19 @@ class TrainConfig:
     """Overrides of :class:`tether_env.RewardConfig` fields (weights and scales).  The hybrid learns
     its own objective; the env's reward then only scores the validation runs (``mean_return``)."""
 
+    # -- sensing ---------------------------------------------------------------------------------
+    observation_mode: str = "state"
+    """What the agent is shown: ``"state"``, the exact state, or ``"measured"``: the env's measured
+    angles and reel encoder (``sensor``), turned back into the state observation by ``estimator``
+    (a wrapper right on the env, below the hybrid's objective and the agent interface); the
+    validation runs are measured the same way."""
+    sensor: Mapping[str, Any] = field(default_factory=dict)
+    """``"measured"`` only: overrides of :class:`tether_env.SensorParams` fields (e.g.
+    ``angle_noise_std: 1.0e-3``); the defaults are an exact sensor with a 300-s history."""
+    estimator: str = "none"
+    """``"measured"`` only: the state estimator, ``"kalman"`` (the extended Kalman filter) or
+    ``"difference"`` (60-s slopes); ``"none"`` in state mode."""
+
     def __post_init__(self) -> None:
         for f in fields(self):
             object.__setattr__(self, f.name, _coerce(f.name, getattr(self, f.name)))
@@ -145,6 +170,12 @@ class TrainConfig:
         _check(
             not (self.env_id == ENV_ID_V1 and self.base_policy != "none"),
             f"{ENV_ID_V1} carries its own learning signal: base_policy must be 'none', got {self.base_policy!r}",
+        )
+        self.sensing()
+        _check(
+            not (self.observation_mode == "measured" and self.env_id == ENV_ID_V1),
+            f"observation_mode 'measured' trains on {ENV_ID} (the hybrid or base_policy none); "
+            f"{ENV_ID_V1} has no measured mode yet",
         )
         _check(self.roll_cost >= 0, f"roll_cost must be >= 0, got {self.roll_cost}")
         _check(self.violation_penalty >= 0, f"violation_penalty must be >= 0, got {self.violation_penalty}")
@@ -202,6 +233,25 @@ class TrainConfig:
         base = V1_REWARD if self.env_id == ENV_ID_V1 else RewardConfig()
         return _build(RewardConfig, self.reward, "reward", base=base)
 
+    def sensing(self) -> Sensing:
+        """What the agent is shown (ValueError, naming the key, for an impossible combination)."""
+        _check(
+            self.observation_mode in OBSERVATION_MODES,
+            f"unknown observation_mode {self.observation_mode!r}; choose one of {list(OBSERVATION_MODES)}",
+        )
+        if self.observation_mode == "state":
+            _check(not self.sensor, "sensor settings need observation_mode: measured")
+            _check(self.estimator == "none", f"estimator {self.estimator!r} needs observation_mode: measured")
+            return Sensing()
+        _check(
+            self.estimator in ESTIMATORS,
+            f"observation_mode measured needs estimator: one of {list(ESTIMATORS)}, got {self.estimator!r}",
+        )
+        try:
+            return Sensing(self.observation_mode, _build(SensorParams, self.sensor, "sensor"), self.estimator)
+        except ValueError as exc:
+            raise ValueError(f"observation_mode: {exc}") from None
+
     def scenario_obj(self) -> Scenario:
         """The training scenario."""
         return get_scenario(self.scenario)
@@ -226,7 +276,7 @@ class TrainConfig:
     def from_dict(cls, data: Mapping[str, Any], base: TrainConfig | None = None) -> TrainConfig:
         """Build from plain data; keys left out take ``base``'s values (or the dataclass defaults).
 
-        ``env`` and ``reward`` are merged key by key over ``base``'s.
+        ``env``, ``reward`` and ``sensor`` are merged key by key over ``base``'s.
         """
         if not isinstance(data, Mapping):
             raise ValueError(f"a config must be a mapping of keys to values, got {type(data).__name__}")
@@ -236,9 +286,9 @@ class TrainConfig:
             raise ValueError(f"unknown config key(s) {unknown}; allowed keys: {names}")
         values = base.to_dict() if base is not None else {}
         for key, value in data.items():
-            if key in ("env", "reward") and isinstance(value, Mapping) and isinstance(values.get(key), Mapping):
+            if key in _TABLES and isinstance(value, Mapping) and isinstance(values.get(key), Mapping):
                 values[key] = {**values[key], **value}
-            elif key in ("env", "reward") and value is None:
+            elif key in _TABLES and value is None:
                 values[key] = {}
             else:
                 values[key] = value
@@ -318,7 +368,8 @@ _FLOAT_FIELDS = {
     "roll_cost",
 }
 _BOOL_FIELDS = {"normalize_reward"}
-_STR_FIELDS = {"scenario", "base_policy", "env_id"}
+_TABLES = ("env", "reward", "sensor")
+_STR_FIELDS = {"scenario", "base_policy", "env_id", "observation_mode", "estimator"}
 
 
 def _check(condition: bool, message: str) -> None:
@@ -343,7 +394,7 @@ def _coerce(name: str, value: Any) -> Any:
         if isinstance(value, (str, bytes)) or not isinstance(value, (list, tuple)):
             raise ValueError(f"net_arch must be a list of layer sizes, got {value!r}")
         return tuple(as_int("net_arch entry", v) for v in value)
-    if name in ("env", "reward"):
+    if name in ("env", "reward", "sensor"):
         if value is None:
             return {}
         if not isinstance(value, Mapping):

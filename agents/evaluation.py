@@ -23,7 +23,9 @@ The metrics are defined once, here:
 
 Episode ``i`` of a batch with seed ``s`` starts from the initial state a
 single env reset with ``seed=s + i`` draws, so every policy evaluated with the
-same seed sees the same initial librations.
+same seed sees the same initial librations.  With measured angles
+(:class:`~agents.sensing.Sensing`), the policy sees the state estimated from the
+readings, and every metric is still taken on the true state (the env's ``info``).
 """
 
 from __future__ import annotations
@@ -36,7 +38,8 @@ from typing import Any, Protocol
 import numpy as np
 import numpy.typing as npt
 
-from tether_env import CaptureTracker, RewardConfig, Scenario, TetherLibrationVectorEnv, TetherParams, get_scenario
+from agents.sensing import STATE, Sensing
+from tether_env import CaptureTracker, RewardConfig, Scenario, TetherParams, get_scenario
 from tether_env.dynamics import pitch_amplitude, roll_amplitude
 
 
@@ -170,8 +173,13 @@ def evaluate_policy(
     batch_size: int = 1000,
     trace_index: int = 0,
     progress: Callable[[int], None] | None = None,
+    sensing: Sensing = STATE,
 ) -> EvaluationResult:
     """Run ``n_episodes`` episodes of ``policy`` in batches of the vector env.
+
+    ``sensing``: what the policy is shown (default: the exact state); sub-env ``i``'s sensor
+    is seeded from ``seed + i`` like its initial state, so every policy and every estimator
+    gets the same readings of the same episodes.
 
     ``progress`` is called with the number of control steps done in each
     batch step (for a progress bar).  Interrupting (Ctrl-C) raises
@@ -197,6 +205,7 @@ def evaluate_policy(
                 reward=reward,
                 trace_at=trace_index - start if want_trace else None,
                 progress=progress,
+                sensing=sensing,
             )
             episodes.extend(batch)
             if want_trace:
@@ -227,10 +236,11 @@ def _run_batch(
     reward: RewardConfig | None,
     trace_at: int | None,
     progress: Callable[[int], None] | None,
+    sensing: Sensing,
 ) -> tuple[list[EpisodeRecord], dict[str, npt.NDArray[np.float64]]]:
-    env = TetherLibrationVectorEnv(num_envs=count, params=params, scenario=scenario, reward=reward)
+    env, base = sensing.vector_env(count, params, scenario, reward)
     obs, info = env.reset(seed=seed)
-    initial = env.state
+    initial = base.state
     tracker = CaptureTracker(info["captured"])
     outcome = _Outcome(count, info, initial.length)
     trace_rows: list[list[float]] = []
@@ -239,7 +249,7 @@ def _run_batch(
                            info["tension"][trace_at], 0.0, 0.0])  # fmt: skip
     episode_start = np.ones(count, dtype=np.bool_)
     state: Any = None
-    for k in range(1, env.max_episode_steps + 1):
+    for k in range(1, base.max_episode_steps + 1):
         actions, state = policy.predict(obs, state=state, episode_start=episode_start, deterministic=True)
         episode_start = np.zeros(count, dtype=np.bool_)
         actions = np.asarray(actions, dtype=np.float64).reshape(count, 1)
@@ -247,7 +257,7 @@ def _run_batch(
         # A held capture (TetherParams.capture_hold_orbits) ends an episode as a success, not a failure.
         limit = terminated & (info["termination_reason"] != "captured")
         live = tracker.update(k, info["captured"], limit, truncated | (terminated & ~limit))
-        s = env.state
+        s = base.state
         outcome.record(live, reward_k, limit, info, s.length)
         if trace_at is not None and live[trace_at]:
             i = trace_at

@@ -4,7 +4,8 @@ A model directory (format version 2) holds:
 
 * ``model.json``: what the model is and was trained for: format and version, the algorithm, the
   agent interface (:meth:`~tether_env.interface.AgentInterface.describe`), the base policy
-  (``"yoyo_finish"`` for the hybrid, ``"none"``), the policy network (hidden layers, initial log
+  (``"yoyo_finish"`` for the hybrid, ``"none"``), what it was shown (``observation_mode``, and in
+  ``"measured"`` mode its ``estimator`` and ``sensor``; absent: the exact state), the policy network (hidden layers, initial log
   std), observation/feature/action spaces, env parameters, reward config, scenario, the
   normalization, package version and the training record;
 * ``model.zip``: the Stable-Baselines3 PPO save (``PPO.load`` reads it);
@@ -34,6 +35,7 @@ from gymnasium import spaces
 from agents.errors import UserError
 from agents.io import write_json_atomic
 from agents.runinfo import package_version
+from agents.sensing import Sensing
 from tether_env import RewardConfig, TetherParams
 from tether_env.interface import AgentInterface
 from tether_env.spaces import action_space, observation_space
@@ -85,9 +87,12 @@ def model_metadata(
     scenario: str,
     normalize_reward: bool,
     training: dict[str, Any],
+    sensing: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
-    """The content of ``model.json``."""
+    """The content of ``model.json``; ``sensing``: what the agent was shown in training
+    (:meth:`agents.sensing.Sensing.describe`; default: the exact state)."""
     params = interface.params
+    shown = sensing if sensing is not None else {"observation_mode": "state", "estimator": None, "sensor": None}
     return {
         "format": MODEL_FORMAT,
         "format_version": MODEL_FORMAT_VERSION,
@@ -95,6 +100,9 @@ def model_metadata(
         "env_id": env_id,
         "interface": interface.describe(),
         "base_policy": base_policy,
+        "observation_mode": shown["observation_mode"],
+        "estimator": shown["estimator"],
+        "sensor": shown["sensor"],
         "policy": {"net_arch": list(net_arch), "log_std_init": log_std_init, "activation": "tanh"},
         "observation_space": space_to_dict(observation_space(params)),
         "policy_observation_space": space_to_dict(interface.feature_space),
@@ -280,6 +288,27 @@ def check_compatible(meta: dict[str, Any], params: TetherParams, where: str = "m
     ):
         raise UserError(f"{where} was trained with other observation bounds than this environment's")
     return notes
+
+
+def check_sensing(meta: dict[str, Any], sensing: Sensing, where: str = "model") -> list[str]:
+    """Raise UserError if a model cannot be shown what ``sensing`` shows; returns notes on the
+    allowed differences.
+
+    A model trained on the exact state runs on measured angles through an estimator (that is what
+    the estimator is for).  A model trained on measured angles is refused an env in state mode, and
+    notes tell where its estimator or sensor differ from the run's.
+    """
+    try:
+        trained = Sensing.from_description(meta)
+    except (TypeError, ValueError) as exc:
+        raise UserError(f"{where}: its {META_FILE} has a bad sensing record: {_one_line(exc)}") from None
+    if trained.measured and not sensing.measured:
+        raise UserError(
+            f"{where} was trained on measured angles (observation_mode 'measured', through the "
+            f"{trained.estimator!r} estimator, {trained.label()}); this env gives the exact state "
+            "(observation_mode 'state'): run it with --observation measured"
+        )
+    return trained.differences(sensing) if trained.measured else []
 
 
 def _same(a: Any, b: Any) -> bool:

@@ -24,10 +24,12 @@ from agents.hybrid import YoYoFinisher
 from agents.model_dir import (
     MODEL_FILE,
     check_compatible,
+    check_sensing,
     load_policy_network,
     read_model_meta,
     resolve_model_dir,
 )
+from agents.sensing import STATE, Sensing
 from baselines import YoYoPolicy, ZeroPolicy
 from tether_env import TetherParams, params_of
 from tether_env.interface import AgentInterface
@@ -159,14 +161,14 @@ def policy_label(spec: str | Path) -> str:
     return path.name or text
 
 
-def load_policy(spec: str | Path, env_or_params: Any = None) -> Any:
+def load_policy(spec: str | Path, env_or_params: Any = None, sensing: Sensing = STATE) -> Any:
     """A policy with SB3's ``predict`` interface, acting in the env's action units.
 
     ``spec``: ``"yoyo"``, ``"zero"``, ``"ppo"`` (the shipped model) or a path to a model directory or
     its ``model.zip``.  ``env_or_params``: the evaluation env (single, vector or SB3 adapter) or its
-    :class:`~tether_env.TetherParams` (default parameters if None).  Raises
-    :class:`~agents.errors.UserError` for an unknown name, a missing or corrupt model, or a model
-    trained for another env.
+    :class:`~tether_env.TetherParams` (default parameters if None).  ``sensing``: what the policy will be
+    shown (default: the exact state).  Raises :class:`~agents.errors.UserError` for an unknown name, a
+    missing or corrupt model, or a model trained for another env or on measured angles for an exact one.
     """
     params = TetherParams() if env_or_params is None else params_of(env_or_params)
     text = str(spec)
@@ -178,7 +180,7 @@ def load_policy(spec: str | Path, env_or_params: Any = None) -> Any:
                 f"the shipped PPO model is missing ({SHIPPED_MODEL_DIR}); train one with `tether-rl train` "
                 "and pass its model directory, or choose other policies (e.g. --policies yoyo,zero)"
             )
-        return load_model_dir(SHIPPED_MODEL_DIR, params, name=SHIPPED_NAME)
+        return load_model_dir(SHIPPED_MODEL_DIR, params, name=SHIPPED_NAME, sensing=sensing)
     path = Path(text).expanduser()
     if not path.exists() and not _looks_like_path(text):
         raise UserError(
@@ -186,7 +188,7 @@ def load_policy(spec: str | Path, env_or_params: Any = None) -> Any:
             f"directory or its {MODEL_FILE}"
         )
     zip_path = path if path.is_file() and path.suffix == ".zip" else None
-    return load_model_dir(resolve_model_dir(path), params, name=policy_label(text), zip_path=zip_path)
+    return load_model_dir(resolve_model_dir(path), params, name=policy_label(text), zip_path=zip_path, sensing=sensing)
 
 
 def _looks_like_path(text: str) -> bool:
@@ -194,14 +196,19 @@ def _looks_like_path(text: str) -> bool:
 
 
 def load_model_dir(
-    model_dir: Path, params: TetherParams, name: str = "ppo", zip_path: Path | None = None
+    model_dir: Path,
+    params: TetherParams,
+    name: str = "ppo",
+    zip_path: Path | None = None,
+    sensing: Sensing = STATE,
 ) -> LearnedPolicy:
-    """Load a model directory as a :class:`LearnedPolicy` for an env with ``params``.
+    """Load a model directory as a :class:`LearnedPolicy` for an env with ``params``, shown ``sensing``.
 
     ``zip_path``: the SB3 zip to read the weights from, if not the directory's ``model.zip``.
     """
     meta = read_model_meta(model_dir)
     notes = check_compatible(meta, params, where=f"model {model_dir}")
+    notes += check_sensing(meta, sensing, where=f"model {model_dir}")
     interface = interface_of(meta, params)
     network = load_policy_network(model_dir, meta, interface, zip_path)
     return LearnedPolicy(network, interface, base_policy=meta["base_policy"], name=name, meta=meta, notes=notes)

@@ -10,6 +10,7 @@ from gymnasium.envs.registration import register, registry
 from tether_env.difference_estimator import DifferenceEstimator
 from tether_env.dynamics import TetherState
 from tether_env.env import TetherLibrationEnv
+from tether_env.estimated_state import ESTIMATORS, EstimatedState
 from tether_env.estimator import LibrationFilter
 from tether_env.metrics import CaptureTracker
 from tether_env.params import (
@@ -21,7 +22,7 @@ from tether_env.params import (
     get_scenario,
     params_of,
 )
-from tether_env.sensors import SensorParams
+from tether_env.sensors import OBSERVATION_MODES, SensorParams
 from tether_env.spaces import observation_to_state
 from tether_env.vector_env import TetherLibrationVectorEnv
 
@@ -49,9 +50,12 @@ __all__ = [
     "DEFAULT_MAX_EPISODE_STEPS",
     "ENV_ID",
     "ENV_ID_V1",
+    "ESTIMATORS",
+    "OBSERVATION_MODES",
     "SCENARIOS",
     "CaptureTracker",
     "DifferenceEstimator",
+    "EstimatedState",
     "LibrationFilter",
     "RewardConfig",
     "Scenario",

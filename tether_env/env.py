@@ -12,6 +12,14 @@ import numpy.typing as npt
 from tether_env.dynamics import TetherState, tension_per_mass
 from tether_env.jit import specialize
 from tether_env.params import RewardConfig, Scenario, TetherParams
+from tether_env.sensors import (
+    Sensor,
+    SensorParams,
+    check_observation_mode,
+    measured_observation,
+    measured_observation_space,
+    sensor_entropy,
+)
 from tether_env.spaces import action_space, check_action, observation_space
 from tether_env.task import (
     EVENT_CAPTURED,
@@ -74,6 +82,32 @@ class TetherLibrationEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32
 
     On a linear libration of amplitude 0.2 rad, (obs0, obs1) and (obs2, obs3)
     trace unit circles.  :func:`tether_env.observation_to_state` inverts it.
+    That is ``observation_mode="state"``, the default: the exact state.
+
+    ``observation_mode="measured"`` (with ``sensor=SensorParams(...)``) gives what
+    the note's sensors give instead, `Box(low, high, (4,), float32)`, no angle rates:
+
+    | Num | Observation           | Value                     |
+    |-----|-----------------------|---------------------------|
+    | 0   | measured pitch angle  | theta_m / 0.2             |
+    | 1   | measured roll angle   | phi_m / 0.2               |
+    | 2   | measured length error | (L_m - 1000 m) / 100 m    |
+    | 3   | measured reel rate    | Ldot_m / (1 m/s)          |
+
+    with ``theta_m = Q(theta + b_theta + angle_noise_std n)`` (likewise roll; ``Q``
+    rounds to ``angle_quantization``, ``b`` the episode's bias, drawn at each
+    episode start) and ``L_m``, ``Ldot_m`` with the encoder's white noise
+    (:mod:`tether_env.sensors`).  One reading per control step, after the physics,
+    and one at reset.  The sensor has been reading before the episode starts:
+    ``info["measurement_history"]`` at reset holds the ``SensorParams.history`` /
+    10 s readings (30 by default) of the libration coasting (tether held) into the
+    initial state, oldest first, as measured observations (K, 4); the states before
+    t = 0 are integrated backwards, the initial state is the same as in state mode.
+    The noise comes from the env's own streams, derived from its seed and apart from
+    the stream that draws the initial states: the same seed gives the same
+    readings.  ``info`` keeps the true state's figures, so success is judged on
+    the truth.  :class:`tether_env.EstimatedState` rebuilds the state observation
+    from the readings, so every state policy runs unchanged on measured angles.
 
     ## Rewards
 
@@ -127,7 +161,9 @@ class TetherLibrationEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32
     ## Arguments
 
     ``gym.make("TetherLibration-v0", params=TetherParams(...), scenario="paper",
-    reward=RewardConfig(...), render_mode=None)``.  If ``params`` changes the
+    reward=RewardConfig(...), render_mode=None, observation_mode="state",
+    sensor=None)``; ``sensor=SensorParams(...)`` only with ``observation_mode="measured"``
+    (default there: an exact sensor with a 300-s history).  If ``params`` changes the
     horizon or the control interval, pass ``max_episode_steps=params.max_episode_steps``
     to ``gym.make`` too: otherwise gym.make's ``TimeLimit`` stays at the registered
     7,741 steps and cuts a longer horizon short.  The env cannot see that wrapper
@@ -137,7 +173,8 @@ class TetherLibrationEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32
 
     ## Version History
 
-    * v0: Initial version.
+    * v0: Initial version.  ``observation_mode="measured"`` and ``sensor`` are an
+      option of v0 (issue 9); the default ``"state"`` is the original observation.
     """
 
     metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 30}
@@ -148,14 +185,24 @@ class TetherLibrationEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32
         scenario: str | Scenario = "paper",
         reward: RewardConfig | None = None,
         render_mode: str | None = None,
+        observation_mode: str = "state",
+        sensor: SensorParams | None = None,
     ) -> None:
         self.params, self.scenario, self.reward_config = resolve_task(params, scenario, reward)
+        self.sensor = check_observation_mode(observation_mode, sensor)
+        """The sensor model in ``"measured"`` mode (None in ``"state"`` mode)."""
+        self.observation_mode = observation_mode
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
         self.render_mode = render_mode
         self.max_episode_steps = self.params.max_episode_steps
         self.action_space = action_space()  # type: ignore[assignment]
         self.observation_space = observation_space(self.params)  # type: ignore[assignment]
+        self._sensor: Sensor | None = None
+        self._sensor_seeded = False
+        if self.sensor is not None:
+            self.observation_space = measured_observation_space(self.params, self.sensor)  # type: ignore[assignment]
+            self._sensor = Sensor(self.sensor, 1)
 
         self._kernel = kernel_params(self.params, self.reward_config)
         self._buf = step_buffers(1)
@@ -196,7 +243,9 @@ class TetherLibrationEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32
         b.integration.event[0] = 0
         self._history.clear()
         self._record()
-        return b.obs[0].copy(), self._info()
+        if self._sensor is None:
+            return b.obs[0].copy(), self._info()
+        return self._start_measuring(seed is not None)
 
     def step(self, action: npt.ArrayLike) -> tuple[npt.NDArray[np.float32], SupportsFloat, bool, bool, dict[str, Any]]:
         if self._needs_reset:
@@ -220,7 +269,7 @@ class TetherLibrationEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32
         self._needs_reset = terminated or truncated
         if self.render_mode is not None:
             self._record()
-        return b.obs[0].copy(), reward, terminated, truncated, self._info()
+        return self._observation(), reward, terminated, truncated, self._info()
 
     def render(self) -> npt.NDArray[np.uint8] | None:
         if self.render_mode is None:
@@ -244,6 +293,24 @@ class TetherLibrationEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32
     def elapsed_steps(self) -> int:
         """Control steps taken in this episode."""
         return self._steps
+
+    def _observation(self) -> npt.NDArray[np.float32]:
+        if self._sensor is None:
+            return self._buf.obs[0].copy()
+        return measured_observation(self._sensor.sample(self._state, self._active), self.params)[0]
+
+    def _start_measuring(self, reseeded: bool) -> tuple[npt.NDArray[np.float32], dict[str, Any]]:
+        """Measured mode at reset: the episode's bias, the readings before t = 0, the t = 0 reading."""
+        sensor = self._sensor
+        assert sensor is not None
+        if reseeded or not self._sensor_seeded:
+            sensor.seed(0, sensor_entropy(self.np_random_seed))
+            self._sensor_seeded = True
+        sensor.start_episodes(self._active)
+        history = sensor.sample_history(self._state, self._active, self.params)
+        info = self._info()
+        info["measurement_history"] = measured_observation(history, self.params)[0]
+        return self._observation(), info
 
     def _tension_at_rest(self) -> float:
         s = self._state[0]

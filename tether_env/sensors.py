@@ -39,6 +39,8 @@ from tether_env.task import OBS_ANGLE_SCALE, OBS_LENGTH_RATE_SCALE, OBS_LENGTH_S
 
 FloatArray = npt.NDArray[np.float64]
 
+#: The env's ``observation_mode`` values: the exact state, or the sensors' measurement.
+OBSERVATION_MODES = ("state", "measured")
 #: The components of a measurement, in order (rad, rad, m, m/s).
 MEASUREMENT_FIELDS = ("theta", "phi", "length", "length_dot")
 #: Standard normals consumed per measurement and per episode start.
@@ -109,6 +111,30 @@ class SensorParams:
         """Variance of one angle reading about (angle + bias) (rad^2): the white noise
         plus the rounding error, taken as uniform over one quantization step (q^2 / 12)."""
         return self.angle_noise_std**2 + self.angle_quantization**2 / 12.0
+
+
+def check_observation_mode(observation_mode: object, sensor: object) -> SensorParams | None:
+    """The sensor of an env with ``observation_mode`` (``"state"`` or ``"measured"``):
+    ``sensor`` (default ``SensorParams()``) in measured mode, None in state mode.
+    ValueError, in one line, for an unknown mode, a sensor that is not a
+    :class:`SensorParams`, or a sensor given with the state observation (which it would not change)."""
+    if observation_mode not in OBSERVATION_MODES:
+        raise ValueError(f"observation_mode must be one of {OBSERVATION_MODES}, got {observation_mode!r}")
+    if observation_mode == "state":
+        if sensor is not None:
+            raise ValueError('sensor is used only with observation_mode="measured"; the state observation is exact')
+        return None
+    if sensor is None:
+        return SensorParams()
+    if not isinstance(sensor, SensorParams):
+        raise ValueError(f"sensor must be a tether_env.SensorParams, got {type(sensor).__name__}")
+    return sensor
+
+
+def sensor_entropy(seed: int) -> int:
+    """The entropy the sensor streams are seeded from: the env generator's seed, or fresh
+    entropy when it is unknown (-1: a generator set directly instead of through a seed)."""
+    return int(seed) if seed >= 0 else int(np.random.SeedSequence().entropy)  # type: ignore[arg-type]
 
 
 def sensor_seed_sequences(entropy: int) -> tuple[np.random.SeedSequence, np.random.SeedSequence]:
@@ -214,10 +240,13 @@ class Sensor:
         (K = ``history_samples``), of the libration coasting into ``initial`` ``(N, 6)``;
         they consume K samples' draws, in time order, before the t = 0 reading."""
         samples = self.params.history_samples(params)
-        past = history_states(initial, params, samples)
-        out = np.full((past.shape[0], samples, 4), np.nan)
+        initial = np.asarray(initial, dtype=np.float64)
+        rows = np.flatnonzero(mask)
+        past = np.zeros((initial.shape[0], samples, 6))
+        past[rows] = history_states(initial[rows], params, samples)  # only the new episodes coast back
+        out = np.full((initial.shape[0], samples, 4), np.nan)
         for k in range(samples):
-            out[:, k] = self.sample(past[:, k], mask)
+            out[:, k] = self.sample(np.ascontiguousarray(past[:, k]), mask)
         return out
 
     def sample(self, states: FloatArray, mask: npt.NDArray[np.bool_]) -> FloatArray:

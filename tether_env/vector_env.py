@@ -13,6 +13,14 @@ from gymnasium.vector.utils import batch_space
 from tether_env.dynamics import TetherState, tension_per_mass
 from tether_env.jit import specialize
 from tether_env.params import RewardConfig, Scenario, TetherParams
+from tether_env.sensors import (
+    Sensor,
+    SensorParams,
+    check_observation_mode,
+    measured_observation,
+    measured_observation_space,
+    sensor_entropy,
+)
 from tether_env.spaces import action_space, check_action, observation_space
 from tether_env.task import (
     EVENT_CAPTURED,
@@ -54,6 +62,15 @@ class TetherLibrationVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np
     ``reset(options={"reset_mask": mask})`` (a bool array) starts new episodes
     in the masked sub-envs only, as Gymnasium's own vector envs do (with
     ``seed``, the masked sub-envs are reseeded with their entries).
+
+    ``observation_mode="measured"`` with ``sensor=SensorParams(...)``: the measured
+    observation of the single env (4 values, no angle rates), sub-env ``i``'s sensor
+    streams derived from its seed (``seed + i``), so it reads what a single env
+    seeded ``seed + i`` reads.  Wherever episodes start (reset, autoreset, partial
+    reset), ``info["measurement_history"]`` (N, K, 4) holds their readings before
+    t = 0, with ``info["_measurement_history"]`` the mask of the sub-envs that started
+    (NaN elsewhere).  In ``SAME_STEP`` mode a finished sub-env is read twice in its
+    last step, as a single env is: its final state (``final_obs``), then its new one.
     """
 
     metadata: dict[str, Any] = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
@@ -67,7 +84,12 @@ class TetherLibrationVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np
         render_mode: str | None = None,
         max_episode_steps: int | None = None,
         autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
+        observation_mode: str = "state",
+        sensor: SensorParams | None = None,
     ) -> None:
+        self.sensor = check_observation_mode(observation_mode, sensor)
+        """The sensor model in ``"measured"`` mode (None in ``"state"`` mode)."""
+        self.observation_mode = observation_mode
         try:
             mode = AutoresetMode(autoreset_mode)
         except ValueError:
@@ -91,7 +113,11 @@ class TetherLibrationVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np
         self.render_mode = None
 
         self.single_action_space = action_space()
-        self.single_observation_space = observation_space(self.params)
+        self.single_observation_space = (
+            observation_space(self.params)
+            if self.sensor is None
+            else measured_observation_space(self.params, self.sensor)
+        )
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
 
@@ -109,7 +135,11 @@ class TetherLibrationVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np
         self._time = np.zeros(n)
         self._prev_done = np.zeros(n, dtype=np.bool_)
         self._all = np.ones(n, dtype=np.bool_)
-        self._rngs: list[np.random.Generator] = [seeding.np_random(None)[0] for _ in range(n)]
+        self._sensor = Sensor(self.sensor, n) if self.sensor is not None else None
+        self._measured = np.zeros((n, 4), dtype=np.float32)
+        self._started: npt.NDArray[np.bool_] | None = None
+        self._history = np.zeros((n, 0, 4), dtype=np.float32)
+        self._rngs: list[np.random.Generator] = [self._seed_sub_env(i, None) for i in range(n)]
         self._has_reset = False
 
     # -- gymnasium API -------------------------------------------------------------------------
@@ -128,7 +158,7 @@ class TetherLibrationVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np
             if len(seeds) != n:
                 raise ValueError(f"seed list must have {n} entries, got {len(seeds)}")
         if seed is not None and not (options and options.get("reset_mask") is not None):
-            self._rngs = [seeding.np_random(s)[0] for s in seeds]
+            self._rngs = [self._seed_sub_env(i, s) for i, s in enumerate(seeds)]
             self._np_random, self._np_random_seed = seeding.np_random(seeds[0])
         if options and options.get("reset_mask") is not None:
             return self._reset_masked(seeds if seed is not None else None, options)
@@ -146,7 +176,8 @@ class TetherLibrationVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np
         b.length_accel[:] = 0.0
         b.integration.event[:] = 0
         self._observe(self._all)
-        return b.obs.copy(), self._info()
+        self._measure_start(self._all)
+        return self._observation(), self._info()
 
     def step(
         self, actions: npt.ArrayLike
@@ -160,6 +191,7 @@ class TetherLibrationVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np
         resetting = self._prev_done.copy()
         stepping = ~resetting
         self._step_kernel(self._state, act, stepping, self._kernel, b)
+        self._measure(stepping)
         self._steps[stepping] += 1
         terminated = (b.integration.event != 0) & stepping
         elapsed = b.integration.elapsed[stepping]
@@ -180,20 +212,21 @@ class TetherLibrationVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np
         done = terminated | truncated
         if self.autoreset_mode is AutoresetMode.SAME_STEP:
             if not done.any():
-                return b.obs.copy(), reward.astype(np.float64), terminated, truncated, self._info()
+                return self._observation(), reward.astype(np.float64), terminated, truncated, self._info()
             step_info = self._info()
             final_obs = np.full(self.num_envs, None, dtype=object)
+            last = self._observation()
             for i in np.flatnonzero(done):
-                final_obs[i] = b.obs[i].copy()
+                final_obs[i] = last[i].copy()
             self._start_episodes(done)
             info = self._info()
             info["final_obs"] = final_obs
             info["_final_obs"] = done.copy()
             info["final_info"] = step_info
             info["_final_info"] = done.copy()
-            return b.obs.copy(), reward.astype(np.float64), terminated, truncated, info
+            return self._observation(), reward.astype(np.float64), terminated, truncated, info
         self._prev_done = done
-        return b.obs.copy(), reward.astype(np.float64), terminated, truncated, self._info()
+        return self._observation(), reward.astype(np.float64), terminated, truncated, self._info()
 
     # -- helpers -------------------------------------------------------------------------------
 
@@ -215,10 +248,10 @@ class TetherLibrationVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np
         if seeds is not None:
             for i in np.flatnonzero(mask):
                 if seeds[i] is not None:
-                    self._rngs[i] = seeding.np_random(seeds[i])[0]
+                    self._rngs[i] = self._seed_sub_env(int(i), seeds[i])
         self._start_episodes(mask)
         self._prev_done[mask] = False
-        return self._buf.obs.copy(), self._info()
+        return self._observation(), self._info()
 
     @property
     def state(self) -> TetherState:
@@ -241,6 +274,33 @@ class TetherLibrationVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np
         self._buf.length_accel[mask] = 0.0
         self._buf.integration.event[mask] = 0
         self._observe(mask)
+        self._measure_start(mask)
+
+    def _seed_sub_env(self, index: int, seed: int | None) -> np.random.Generator:
+        """Sub-env ``index``'s generator of initial states, seeded with ``seed``, and its sensor streams."""
+        rng, entropy = seeding.np_random(seed)
+        if self._sensor is not None:
+            self._sensor.seed(index, sensor_entropy(int(entropy)))  # type: ignore[arg-type]
+        return rng
+
+    def _measure(self, mask: npt.NDArray[np.bool_]) -> None:
+        """Read the sensors of the sub-envs in ``mask`` (measured mode; nothing in state mode)."""
+        if self._sensor is not None and mask.any():
+            z = self._sensor.sample(self._state, mask)
+            self._measured[mask] = measured_observation(z[mask], self.params)
+
+    def _measure_start(self, mask: npt.NDArray[np.bool_]) -> None:
+        """New episodes in ``mask``: their biases, their readings before t = 0, their first reading."""
+        if self._sensor is None:
+            return
+        self._sensor.start_episodes(mask)
+        history = self._sensor.sample_history(self._state, mask, self.params)
+        self._history = measured_observation(history, self.params)
+        self._started = mask.copy()
+        self._measure(mask)
+
+    def _observation(self) -> npt.NDArray[np.float32]:
+        return self._buf.obs.copy() if self._sensor is None else self._measured.copy()
 
     def _observe(self, mask: npt.NDArray[np.bool_]) -> None:
         b = self._buf
@@ -269,4 +329,8 @@ class TetherLibrationVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np
         mask = np.ones(self.num_envs, dtype=np.bool_)
         for key in list(info):
             info["_" + key] = mask
+        if self._started is not None:  # episodes started since the last info: their readings before t = 0
+            info["measurement_history"] = self._history
+            info["_measurement_history"] = self._started
+            self._started = None
         return info

@@ -47,3 +47,10 @@ reward:
   pitch_weight: 0.15
   length_weight: 0.1
   uncaptured_weight: 0.4
+
+# -- sensing: "state" shows the agent the exact state; "measured" the sensors' readings through an estimator
+observation_mode: state
+# -- overrides of tether_env.SensorParams fields (observation_mode measured only)
+sensor: {}
+# -- "kalman" or "difference" with observation_mode measured; "none" with state
+estimator: none

@@ -51,6 +51,7 @@ def save_model(run: RunRecord, path: Path, model: BaseAlgorithm, vecnorm: VecNor
         scenario=config.scenario,
         normalize_reward=config.normalize_reward,
         training=run.training_record(model.num_timesteps, kind),
+        sensing=config.sensing().describe(),
     )
     return save_model_dir(path, model, vecnorm, meta)
 
@@ -117,6 +118,7 @@ class EvalCheckpointCallback(BaseCallback):
             reward=config.reward_config(),
             policy_name="validation",
             batch_size=max(config.eval_episodes, 1),
+            sensing=config.sensing(),
         )
         summary = result.summary()
         capture = summary["capture_time_orbits"]

@@ -5,7 +5,12 @@ autoreset) -> the hybrid's :class:`~agents.hybrid.HandoverObjective` (``base_pol
 yoyo_finish``) -> :class:`~tether_env.wrappers.VectorAgentInterface` (features in, target-length
 output out) -> :class:`~agents.sb3_adapter.SB3VecEnvAdapter` -> SB3's ``VecNormalize`` (rewards).
 ``env_id: TetherLibration-v1`` replaces the first three by the v1 vector env, which has the interface
-and its own learning signal.
+and its own learning signal.  With ``observation_mode: measured`` the env gives measured angles and
+:func:`tether_env.EstimatedState` (the config's ``estimator``) sits right on it, so the objective,
+the hand-over test and the interface all work from the estimated state; the hybrid's simulated
+finish (:func:`agents.hybrid.finish_with_yoyo`) still starts from the true hand-over state and lets
+the law see the exact state from there (the law's own result through the filter is within 0.01
+orbit of its exact-sensing one at 1e-3 rad).
 """
 
 from __future__ import annotations
@@ -17,7 +22,7 @@ from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 from agents.config import TrainConfig
 from agents.hybrid import HandoverObjective
 from agents.sb3_adapter import SB3VecEnvAdapter
-from tether_env import ENV_ID_V1, TetherLibrationVectorEnv
+from tether_env import ENV_ID_V1
 from tether_env.env_v1 import TetherLibrationV1VectorEnv
 from tether_env.interface import AgentInterface
 from tether_env.wrappers import VectorAgentInterface
@@ -37,12 +42,9 @@ def make_training_env(config: TrainConfig) -> VecEnv:
         )  # fmt: skip
         return wrap_normalization(SB3VecEnvAdapter(v1), config)
     interface = make_interface(config)
-    venv: VectorEnv = TetherLibrationVectorEnv(
-        config.n_envs,
-        params=config.params(),
-        scenario=config.scenario,
-        reward=config.reward_config(),
-        autoreset_mode=AutoresetMode.SAME_STEP,
+    venv: VectorEnv
+    venv, _ = config.sensing().vector_env(
+        config.n_envs, config.params(), config.scenario, config.reward_config(), AutoresetMode.SAME_STEP
     )
     if config.base_policy == "yoyo_finish":
         venv = HandoverObjective(venv, interface, config.gamma, config.roll_cost, config.violation_penalty)
