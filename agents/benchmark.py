@@ -26,6 +26,7 @@ from agents.policies import SHIPPED_NAME, load_policy, policy_label
 from agents.progress import progress_bar
 from agents.report import comparison, summary_markdown
 from agents.runinfo import command_line, git_commit, library_versions, now_iso, package_version
+from agents.sensing import STATE, Sensing
 from tether_env import TetherParams, get_scenario
 
 DEFAULT_POLICIES = ("yoyo", SHIPPED_NAME, "zero")
@@ -58,6 +59,8 @@ class BenchmarkResult:
     files: list[Path] = field(default_factory=list)
     notes: dict[str, list[str]] = field(default_factory=dict)
     """Allowed differences between a model's training env and the benchmark env."""
+    sensing: Sensing = STATE
+    """What every policy was shown."""
 
 
 def unique_labels(specs: Sequence[str]) -> list[str]:
@@ -84,8 +87,12 @@ def run_benchmark(
     progress: bool = True,
     command: Sequence[str] | str | None = None,
     plots: bool = True,
+    sensing: Sensing = STATE,
 ) -> BenchmarkResult:
     """Evaluate ``policies`` on the same initial conditions and write the outputs (see the module doc).
+
+    ``sensing``: what every policy is shown (default the exact state; with measured angles every state
+    policy runs through the estimator, on the same readings of the same episodes).
 
     Every policy is loaded (and checked against the env) before any runs.
     Ctrl-C writes what is finished and raises :class:`BenchmarkInterrupted`.
@@ -100,7 +107,7 @@ def run_benchmark(
     out = check_output_dir(Path(out_dir))
     specs = [str(p) for p in policies]
     labels = unique_labels(specs)
-    loaded = {label: load_policy(spec, params) for label, spec in zip(labels, specs, strict=True)}
+    loaded = {label: load_policy(spec, params, sensing) for label, spec in zip(labels, specs, strict=True)}
     cmd = command if isinstance(command, str) else command_line(command)
     start = time.perf_counter()
     results: dict[str, EvaluationResult] = {}
@@ -112,7 +119,7 @@ def run_benchmark(
         try:
             results[label] = evaluate_policy(
                 policy, n_episodes=episodes, seed=seed, scenario=scen, params=params, policy_name=label,
-                progress=update,
+                progress=update, sensing=sensing,
             )  # fmt: skip
         except PartialEvaluation as exc:
             partial = True
@@ -132,6 +139,7 @@ def run_benchmark(
         partial=partial,
         policy_wall_time_s=timings,
         notes={label: list(getattr(p, "notes", [])) for label, p in loaded.items()},
+        sensing=sensing,
     )
     result.files = write_outputs(result, loaded, scen.name, seed, episodes, params, cmd, plots=plots)
     if partial:
@@ -167,6 +175,7 @@ def write_outputs(
         "policy_specs": result.specs,
         "partial": result.partial,
         "env_params": asdict(params),
+        "sensing": result.sensing.describe(),
         "command": command,
         "package_version": package_version(),
         "git_commit": commit["commit"],
@@ -200,7 +209,9 @@ def write_outputs(
     path.write_text(dumps(data))
     written.append(path)
     path = out / "summary.md"
-    path.write_text(summary_markdown(results, scenario, seed, episodes, command, result.partial, params))
+    path.write_text(
+        summary_markdown(results, scenario, seed, episodes, command, result.partial, params, result.sensing.label())
+    )
     written.append(path)
     if plots and results:
         written.append(figs.plot_capture_times(results, out / "capture_times.png"))

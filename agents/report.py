@@ -132,14 +132,19 @@ def summary_markdown(
     command: str,
     partial: bool,
     params: TetherParams | None = None,
+    sensing: str = "exact state",
 ) -> str:
-    """The content of ``summary.md``."""
+    """The content of ``summary.md``; ``sensing``: what the policies were shown (a label)."""
     n = {label: len(r.episodes) for label, r in results.items()}
     lines = [
         f"# Benchmark: scenario {scenario!r}, {episodes} episodes, seed {seed}",
         "",
         f"Made by `{command}`. Every policy starts from the same initial conditions "
         f"(episode i: a single env reset with seed {seed} + i).",
+        "",
+        f"Observation: {sensing}"
+        + ("." if sensing == "exact state" else " (every state policy runs through the estimator; "
+           "success and capture are judged on the true state)."),
         "",
     ]
     if partial:

@@ -7,7 +7,15 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from agents.commands.common import add_env_arguments, env_params, nonnegative_int, positive_int, single_thread_torch
+from agents.commands.common import (
+    add_env_arguments,
+    add_sensing_arguments,
+    env_params,
+    nonnegative_int,
+    positive_int,
+    sensing_of,
+    single_thread_torch,
+)
 from agents.io import check_output_dir
 
 
@@ -24,13 +32,14 @@ def cmd_benchmark(args: argparse.Namespace) -> int:
     from agents.report import summary_table, verdict
 
     check_output_dir(args.out)
+    sensing = sensing_of(args)
     single_thread_torch()
     params = env_params(args)
     policies = args.policies or list(DEFAULT_POLICIES)
     try:
         result = run_benchmark(
             policies, out_dir=args.out, episodes=args.episodes, seed=args.seed, scenario=args.scenario,
-            params=params, progress=not args.no_progress, command=args.argv,
+            params=params, progress=not args.no_progress, command=args.argv, sensing=sensing,
         )  # fmt: skip
     except BenchmarkInterrupted as exc:
         print(
@@ -69,6 +78,7 @@ def register(sub: Any) -> None:
         "--seed", type=nonnegative_int, default=DEFAULT_SEED, help="seed of episode 0 (episode i: seed + i)"
     )
     add_env_arguments(bm, "for every policy")
+    add_sensing_arguments(bm)
     bm.add_argument("--out", type=Path, default=Path("benchmark"), help="output directory")
     bm.add_argument("--no-progress", action="store_true", help="no progress bars")
     bm.set_defaults(func=cmd_benchmark)

@@ -9,7 +9,8 @@ from typing import Any, NoReturn
 
 from agents.errors import UserError
 from agents.values import as_float, as_nonnegative_int, as_positive_float, as_positive_int
-from tether_env import SCENARIOS, TetherParams, get_scenario
+from agents.sensing import Sensing
+from tether_env import ESTIMATORS, OBSERVATION_MODES, SCENARIOS, SensorParams, TetherParams, get_scenario
 
 
 class _DefaultsHelpFormatter(argparse.HelpFormatter):
@@ -53,6 +54,28 @@ finite_float = _arg_type(as_float)
 """A finite number."""
 
 
+def _as_nonnegative_float(name: str, value: Any) -> float:
+    number = as_float(name, value)
+    if number < 0:
+        raise ValueError(f"{name} must be >= 0, got {value!r}")
+    return number
+
+
+nonnegative_float = _arg_type(_as_nonnegative_float)
+"""A finite number >= 0."""
+
+#: The sensor options: flag, SensorParams field, argument type, help.
+SENSOR_OPTIONS = (
+    ("--angle-noise", "angle_noise_std", nonnegative_float, "white noise std on each angle reading (rad)"),
+    ("--angle-bias", "angle_bias", finite_float, "mean angle bias, known to the estimator (rad)"),
+    ("--angle-bias-std", "angle_bias_std", nonnegative_float, "std of the per-episode angle bias (rad)"),
+    ("--angle-quantization", "angle_quantization", nonnegative_float, "angle readout resolution (rad; 0: none)"),
+    ("--length-noise", "length_noise_std", nonnegative_float, "white noise std on the encoder length (m)"),
+    ("--reel-rate-noise", "reel_rate_noise_std", nonnegative_float, "white noise std on the reel rate (m/s)"),
+    ("--sensor-history", "history", nonnegative_float, "readings before t = 0 (s; default 300)"),
+)
+
+
 def env_override(text: str) -> tuple[str, float]:
     """``NAME=VALUE``: a TetherParams field and its value."""
     name, sep, value = text.partition("=")
@@ -74,6 +97,54 @@ def add_env_arguments(parser: argparse.ArgumentParser, what: str) -> None:
         "--env", type=env_override, action="append", metavar="NAME=VALUE",
         help=f"override a TetherParams field {what}, e.g. --env control_interval=1 (repeatable)",
     )  # fmt: skip
+
+
+def add_sensor_arguments(parser: argparse.ArgumentParser, what: str, with_noise: bool = True) -> None:
+    """The sensor options (``with_noise=False``: all but ``--angle-noise``, for a command that sweeps it)."""
+    for flag, _, kind, text in SENSOR_OPTIONS:
+        if with_noise or flag != "--angle-noise":
+            parser.add_argument(flag, type=kind, default=None, help=f"{what}{text}")
+
+
+def add_sensing_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--observation``, ``--estimator`` and the sensor options."""
+    parser.add_argument(
+        "--observation", choices=OBSERVATION_MODES, default="state",
+        help="what the policies see: the exact state, or measured angles through --estimator",
+    )  # fmt: skip
+    parser.add_argument(
+        "--estimator", choices=ESTIMATORS, default=None,
+        help="with --observation measured: the state estimator every state policy runs through (default kalman)",
+    )  # fmt: skip
+    add_sensor_arguments(parser, "with --observation measured: ")
+
+
+def sensor_fields(args: argparse.Namespace) -> dict[str, float]:
+    """The SensorParams fields given on the command line."""
+    return {field: value for flag, field, _, _ in SENSOR_OPTIONS
+            if (value := getattr(args, flag[2:].replace("-", "_"), None)) is not None}  # fmt: skip
+
+
+def sensor_params(fields_given: dict[str, float]) -> SensorParams:
+    """SensorParams of the given fields; UserError naming the field if a value is impossible."""
+    try:
+        return SensorParams(**fields_given)
+    except ValueError as exc:
+        raise UserError(f"sensor: {exc}") from None
+
+
+def sensing_of(args: argparse.Namespace) -> Sensing:
+    """The :class:`~agents.sensing.Sensing` of ``--observation``, ``--estimator`` and the sensor options;
+    UserError for sensor options without ``--observation measured`` or an impossible value."""
+    given = sensor_fields(args)
+    if args.observation != "measured":
+        flags = [flag for flag, field, _, _ in SENSOR_OPTIONS if field in given]
+        if args.estimator is not None:
+            flags.insert(0, "--estimator")
+        if flags:
+            raise UserError(f"{', '.join(flags)} {'needs' if len(flags) == 1 else 'need'} --observation measured")
+        return Sensing()
+    return Sensing("measured", sensor_params(given), args.estimator or "kalman")
 
 
 def env_params(args: argparse.Namespace) -> TetherParams:

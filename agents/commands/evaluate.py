@@ -8,7 +8,15 @@ import time
 from pathlib import Path
 from typing import Any
 
-from agents.commands.common import add_env_arguments, env_params, nonnegative_int, positive_int, single_thread_torch
+from agents.commands.common import (
+    add_env_arguments,
+    add_sensing_arguments,
+    env_params,
+    nonnegative_int,
+    positive_int,
+    sensing_of,
+    single_thread_torch,
+)
 from agents.errors import UserError
 from agents.io import check_output_file, dumps, write_text
 
@@ -62,9 +70,12 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     from agents.runinfo import command_line, git_commit, package_version
 
     _check_outputs(args)
+    sensing = sensing_of(args)
+    if sensing.measured and args.video is not None:
+        raise UserError("--video records an exact-state episode; leave out --observation measured")
     single_thread_torch()
     params = env_params(args)
-    policy = load_policy(args.policy, params)
+    policy = load_policy(args.policy, params, sensing)
     label = policy_label(args.policy)
     for note in getattr(policy, "notes", []):
         print(f"tether-rl: note: {label} was trained with {note}", file=sys.stderr)
@@ -74,7 +85,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     try:
         result = evaluate_policy(
             policy, n_episodes=args.episodes, seed=args.seed, scenario=args.scenario, params=params,
-            policy_name=label, progress=update,
+            policy_name=label, progress=update, sensing=sensing,
         )  # fmt: skip
     except PartialEvaluation as exc:
         partial = True
@@ -94,6 +105,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
             "package_version": package_version(),
             "git_commit": git_commit()["commit"],
             "wall_time_s": round(time.perf_counter() - start, 3),
+            "sensing": sensing.describe(),
             **result.to_dict(),
         }
         print(f"wrote {write_text(args.json, dumps(data))}")
@@ -131,6 +143,7 @@ def register(sub: Any) -> None:
         "--seed", type=nonnegative_int, default=DEFAULT_SEED, help="seed of episode 0 (episode i: seed + i)"
     )
     add_env_arguments(ev, "")
+    add_sensing_arguments(ev)
     ev.add_argument("--json", type=Path, default=None, help="write the metrics and per-episode records here")
     ev.add_argument("--plot", type=Path, default=None, help="PNG of episode 0: roll, pitch, length, tension, action")
     ev.add_argument(

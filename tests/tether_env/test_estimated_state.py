@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import dataclasses
+import math
+from statistics import NormalDist
 
 import gymnasium as gym
 import numpy as np
@@ -90,17 +92,72 @@ def test_next_step_autoreset_and_partial_reset_start_the_filter_from_the_new_rea
     assert np.abs(obs[0] - truth[0]).max() < 0.05  # started anew near the truth (noisy readings)
 
 
+class ReadingsOnly(gym.Wrapper):
+    """Passes the measured env's observations and info on, and hides its true state: ``state`` and the
+    internal arrays of the unwrapped env raise if anything above reads them."""
+
+    @property
+    def unwrapped(self) -> object:  # what EstimatedState inspects: the mode, params, sensor only
+        inner = self.env.unwrapped
+
+        class View:
+            observation_mode = inner.observation_mode
+            params = inner.params
+            sensor = inner.sensor
+
+            @property
+            def state(self) -> None:
+                raise AssertionError("the estimator looked at the true state")
+
+        return View()
+
+
 def test_it_never_sees_the_true_state() -> None:
-    """Two envs with the same readings but other true states give the same estimate: the readings are
-    all the wrapper uses."""
-    env = EstimatedState(TetherLibrationEnv(SHORT, observation_mode="measured", sensor=NOISY))
-    obs, info = env.reset(seed=1)
-    base = env.unwrapped
-    base._state[0] += 0.01  # the truth moves; the readings it already gave do not
-    again = EstimatedState(TetherLibrationEnv(SHORT, observation_mode="measured", sensor=NOISY))
-    obs2, _ = again.reset(seed=1)
-    np.testing.assert_array_equal(obs, obs2)
-    assert env.observation_space == TetherLibrationEnv(SHORT).observation_space
+    """The wrapper gives the same estimates over an env whose true state it cannot read."""
+    acts = actions(30, 1)
+    hidden = EstimatedState(ReadingsOnly(TetherLibrationEnv(SHORT, observation_mode="measured", sensor=NOISY)))
+    plain = EstimatedState(TetherLibrationEnv(SHORT, observation_mode="measured", sensor=NOISY))
+    np.testing.assert_array_equal(hidden.reset(seed=1)[0], plain.reset(seed=1)[0])
+    for a in acts:
+        np.testing.assert_array_equal(hidden.step(a[0])[0], plain.step(a[0])[0])
+    assert plain.observation_space == TetherLibrationEnv(SHORT).observation_space
+
+
+def chi2_band(dof: int, tail: float) -> tuple[float, float]:
+    """Two-sided chi-square quantiles (Wilson-Hilferty; 0.1 % accurate for dof >= 100)."""
+    z = NormalDist().inv_cdf(1 - tail / 2)
+    c = 2.0 / (9.0 * dof)
+    return dof * (1 - c - z * math.sqrt(c)) ** 3, dof * (1 - c + z * math.sqrt(c)) ** 3
+
+
+@pytest.mark.parametrize("noise", [1e-4, 3e-3])
+def test_through_the_wrapper_the_filter_is_consistent_from_its_300_s_history(noise: float) -> None:
+    """The default pipeline (300 s of readings before t = 0, then the episode): over 200 "paper"
+    episodes under random reeling commands (none ends: a terminating step stops the physics
+    mid-step, where the filter's full-step prediction is not meant to follow), the mean NEES of the 4 libration states after 10 steps
+    and after half an orbit lies in the 99.9 % band of chi-square(800) / 200 of the filter's own covariance."""
+    n, dof = 200, 4
+    venv = TetherLibrationVectorEnv(n, observation_mode="measured", sensor=SensorParams(angle_noise_std=noise))
+    wrapped = EstimatedState(venv)
+    wrapped.reset(seed=500 + round(noise * 1e5))
+    # Zero-mean commands: a random walk of the reel rate that keeps the tether between its stops,
+    # as often out as in, with accelerations up to a fifth of the deployment limit either way.
+    p = venv.params
+    rng = np.random.default_rng(2)
+    size = rng.uniform(0.0, 0.2, (330, n, 1))
+    inward = size * p.deploy_accel_gain * p.nominal_length / p.brake_accel_limit
+    acts = np.where(rng.random((330, n, 1)) < 0.5, size, -inward).astype(np.float32)
+    low, high = chi2_band(n * dof, 1e-3)
+    means = []
+    for k, a in enumerate(acts, start=1):
+        _, _, terminated, truncated, _ = wrapped.step(a)
+        assert not (terminated | truncated).any()
+        if k in (10, 330):
+            err = wrapped.estimator.mean[:, :dof] - np.column_stack(venv.state)[:, :dof]
+            cov = wrapped.estimator.covariance[:, :dof, :dof]
+            means.append(float(np.einsum("ni,nij,nj->n", err, np.linalg.inv(cov), err).mean()))
+    for value in means:
+        assert low / n < value < high / n, (means, (low / n, high / n))
 
 
 def test_a_state_mode_env_and_an_unknown_estimator_are_refused() -> None:
