@@ -5,8 +5,8 @@ A model directory (format version 2) holds:
 * ``model.json``: what the model is and was trained for: format and version, the algorithm, the
   agent interface (:meth:`~tether_env.interface.AgentInterface.describe`), the base policy
   (``"yoyo_finish"`` for the hybrid, ``"none"``), what it was shown (``observation_mode``, and in
-  ``"measured"`` mode its ``estimator`` and ``sensor``; absent: the exact state), the policy network (hidden layers, initial log
-  std), observation/feature/action spaces, env parameters, reward config, scenario, the
+  ``"measured"`` mode its ``estimator`` and ``sensor``; absent: the exact state), the policy network
+  (hidden layers, initial log std), observation/feature/action spaces, env parameters, reward config, scenario, the
   normalization, package version and the training record;
 * ``model.zip``: the Stable-Baselines3 PPO save (``PPO.load`` reads it);
 * ``normalization.json``: the running reward statistics of SB3's VecNormalize (for resuming), when

@@ -143,8 +143,11 @@ def summary_markdown(
         f"(episode i: a single env reset with seed {seed} + i).",
         "",
         f"Observation: {sensing}"
-        + ("." if sensing == "exact state" else " (every state policy runs through the estimator; "
-           "success and capture are judged on the true state)."),
+        + (
+            "."
+            if sensing == "exact state"
+            else " (every state policy runs through the estimator; success and capture are judged on the true state)."
+        ),
         "",
     ]
     if partial:

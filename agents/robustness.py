@@ -184,25 +184,17 @@ def _run_record(label: str, sensing: Sensing, summary: dict[str, Any], wall: flo
 
 
 def break_points(runs: list[dict[str, Any]]) -> dict[str, dict[str, dict[str, float | None]]]:
-    """Per policy and estimator: the lowest noise whose success is below 90 % (None: none in the sweep)
-    and the highest noise below that one with success at or above 90 %."""
+    """Per policy and estimator: ``below_90``, the lowest noise whose success is below 90 % (None: none
+    in the sweep), and ``last_at_or_above_90``, the highest noise under it with success at or above 90 %."""
+    levels: dict[tuple[str, str], list[tuple[float, float]]] = {}
+    for r in runs:
+        if r["estimator"] != EXACT:
+            levels.setdefault((r["policy"], r["estimator"]), []).append((r["angle_noise_std"], r["success_rate"]))
     out: dict[str, dict[str, dict[str, float | None]]] = {}
-    for r in runs:
-        if r["estimator"] == EXACT:
-            continue
-        entry = out.setdefault(r["policy"], {}).setdefault(r["estimator"], {"below_90": None, "last_at_or_above_90": None})
-        noise = r["angle_noise_std"]
-        if r["success_rate"] < BREAK_SUCCESS:
-            if entry["below_90"] is None or noise < entry["below_90"]:
-                entry["below_90"] = noise
-    for r in runs:
-        if r["estimator"] == EXACT:
-            continue
-        entry = out[r["policy"]][r["estimator"]]
-        below = entry["below_90"]
-        if r["success_rate"] >= BREAK_SUCCESS and (below is None or r["angle_noise_std"] < below):
-            best = entry["last_at_or_above_90"]
-            entry["last_at_or_above_90"] = r["angle_noise_std"] if best is None else max(best, r["angle_noise_std"])
+    for (policy, estimator), points in levels.items():
+        below = min((n for n, s in points if s < BREAK_SUCCESS), default=None)
+        held = [n for n, s in points if s >= BREAK_SUCCESS and (below is None or n < below)]
+        out.setdefault(policy, {})[estimator] = {"below_90": below, "last_at_or_above_90": max(held, default=None)}
     return out
 
 
@@ -217,10 +209,11 @@ def write_outputs(sweep: Sweep, out: Path, plot: bool = True) -> list[Path]:
         "command": sweep.command, "package_version": package_version(), "git_commit": commit["commit"],
         "git_dirty": commit["dirty"], "libraries": library_versions(), "created_at": now_iso(),
     }  # fmt: skip
-    data = {"robustness": header, "runs": sweep.runs, "break_points": break_points(sweep.runs), "notes": sweep.notes}
+    breaks = break_points(sweep.runs)
+    data = {"robustness": header, "runs": sweep.runs, "break_points": breaks, "notes": sweep.notes}
     written = [out / "results.json", out / "robustness.md"]
     written[0].write_text(dumps(data))
-    written[1].write_text(robustness_markdown(sweep.runs, sweep.noises, header, data["break_points"]))
+    written[1].write_text(robustness_markdown(sweep.runs, sweep.noises, header, breaks))
     if plot and sweep.runs:
         written.append(plot_robustness(sweep.runs, out / "robustness.png"))
     return written

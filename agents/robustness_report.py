@@ -47,7 +47,9 @@ def robustness_markdown(
     policies = list(dict.fromkeys(r["policy"] for r in runs))
     for policy in policies:
         exact = next((r for r in runs if r["policy"] == policy and r["estimator"] == EXACT), None)
-        estimators = list(dict.fromkeys(r["estimator"] for r in runs if r["policy"] == policy and r["estimator"] != EXACT))
+        estimators = list(
+            dict.fromkeys(r["estimator"] for r in runs if r["policy"] == policy and r["estimator"] != EXACT)
+        )
         for estimator in estimators:
             cells = [
                 _cell(next((r for r in runs if r["policy"] == policy and r["estimator"] == estimator
@@ -87,7 +89,12 @@ def plot_robustness(runs: list[dict[str, Any]], path: Path) -> Path:
                           key=lambda r: r["angle_noise_std"])  # fmt: skip
             x = [r["angle_noise_std"] or zero_at for r in rows]
             medians = [r["capture_time_orbits"]["median"] for r in rows]
-            kw = {"color": colors[policy], "linestyle": styles.get(r_est, ":"), "marker": "o", "label": f"{policy}, {r_est}"}
+            kw = {
+                "color": colors[policy],
+                "linestyle": styles.get(r_est, ":"),
+                "marker": "o",
+                "label": f"{policy}, {r_est}",
+            }
             axes[0].plot(x, [100 * r["success_rate"] for r in rows], **kw)
             axes[1].plot(x, [math.nan if m is None else m for m in medians], **kw)
         if exact is not None:

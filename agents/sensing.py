@@ -72,7 +72,7 @@ class Sensing:
             num_envs, params=params, scenario=scenario, reward=reward, autoreset_mode=autoreset_mode,
             observation_mode=self.observation_mode, sensor=self.sensor,
         )  # fmt: skip
-        return (EstimatedState(base, self.estimator) if self.measured else base), base
+        return (EstimatedState(base, self.estimator or "kalman") if self.measured else base), base
 
     def describe(self) -> dict[str, Any]:
         """Plain data for results.json and model.json: ``observation_mode``, ``estimator``, ``sensor``."""

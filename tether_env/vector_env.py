@@ -280,7 +280,7 @@ class TetherLibrationVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np
         """Sub-env ``index``'s generator of initial states, seeded with ``seed``, and its sensor streams."""
         rng, entropy = seeding.np_random(seed)
         if self._sensor is not None:
-            self._sensor.seed(index, sensor_entropy(int(entropy)))  # type: ignore[arg-type]
+            self._sensor.seed(index, sensor_entropy(int(entropy)))
         return rng
 
     def _measure(self, mask: npt.NDArray[np.bool_]) -> None:

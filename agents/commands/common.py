@@ -8,8 +8,8 @@ from dataclasses import fields
 from typing import Any, NoReturn
 
 from agents.errors import UserError
-from agents.values import as_float, as_nonnegative_int, as_positive_float, as_positive_int
 from agents.sensing import Sensing
+from agents.values import as_float, as_nonnegative_int, as_positive_float, as_positive_int
 from tether_env import ESTIMATORS, OBSERVATION_MODES, SCENARIOS, SensorParams, TetherParams, get_scenario
 
 

@@ -88,6 +88,19 @@ def test_replace_validates_again() -> None:
         ("env: [1, 2]\n", "env must be a mapping"),
         ("[1, 2]\n", "must hold a mapping"),
         ("gamma: [\n", "is not valid YAML"),
+        ("observation_mode: noisy\n", "unknown observation_mode 'noisy'"),
+        ("observation_mode: measured\n", "observation_mode measured needs estimator: one of"),
+        ("sensor: {angle_noise_std: 1.0e-3}\n", "sensor settings need observation_mode: measured"),
+        ("estimator: kalman\n", "estimator 'kalman' needs observation_mode: measured"),
+        (
+            "observation_mode: measured\nestimator: kalman\nsensor: {angle_noise_std: -1}\n",
+            "SensorParams.angle_noise_std must be >= 0",
+        ),
+        ("observation_mode: measured\nestimator: kalman\nsensor: {noise: 1}\n", "unknown sensor key(s) ['noise']"),
+        (
+            "observation_mode: measured\nestimator: kalman\nenv_id: TetherLibration-v1\nbase_policy: none\n",
+            "has no measured mode yet",
+        ),
     ],
 )
 def test_bad_config_files_raise_clear_errors(tmp_path: Path, yaml_text: str, message: str) -> None:
@@ -114,3 +127,16 @@ def test_to_dict_is_plain_data() -> None:
     d = TrainConfig().to_dict()
     assert isinstance(d["net_arch"], list) and isinstance(d["env"], dict)
     assert all(not (isinstance(v, float) and math.isnan(v)) for v in d.values())
+
+
+def test_the_measured_config_is_the_shipped_one_on_measured_angles() -> None:
+    from agents.config import DEFAULT_CONFIG_PATH
+
+    measured = load_config(DEFAULT_CONFIG_PATH.parent / "ppo_measured.yaml", base=default_config())
+    assert measured.sensing().describe() == {
+        "observation_mode": "measured", "estimator": "kalman",
+        "sensor": {"angle_noise_std": 1e-3, "angle_bias": 0.0, "angle_bias_std": 0.0, "angle_quantization": 0.0,
+                   "length_noise_std": 0.0, "reel_rate_noise_std": 0.0, "history": 300.0},
+    }  # fmt: skip
+    differ = {k for k, v in measured.to_dict().items() if v != default_config().to_dict()[k]}
+    assert differ == {"observation_mode", "sensor", "estimator"}

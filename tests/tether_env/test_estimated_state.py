@@ -67,7 +67,7 @@ def test_next_step_autoreset_and_partial_reset_start_the_filter_from_the_new_rea
     obs, _ = wrapped.reset(seed=7)
     seen = [obs]
     for a in acts:
-        obs, _, terminated, truncated, _ = wrapped.step(a)
+        obs, *_ = wrapped.step(a)
         seen.append(obs)
     for i in range(n):
         env = EstimatedState(TetherLibrationEnv(SHORT, observation_mode="measured", sensor=NOISY))
@@ -134,8 +134,9 @@ def chi2_band(dof: int, tail: float) -> tuple[float, float]:
 def test_through_the_wrapper_the_filter_is_consistent_from_its_300_s_history(noise: float) -> None:
     """The default pipeline (300 s of readings before t = 0, then the episode): over 200 "paper"
     episodes under random reeling commands (none ends: a terminating step stops the physics
-    mid-step, where the filter's full-step prediction is not meant to follow), the mean NEES of the 4 libration states after 10 steps
-    and after half an orbit lies in the 99.9 % band of chi-square(800) / 200 of the filter's own covariance."""
+    mid-step, where the filter's full-step prediction is not meant to follow), the mean NEES of
+    the 4 libration states after 10 steps and after half an orbit lies in the 99.9 % band of
+    chi-square(800) / 200 of the filter's own covariance."""
     n, dof = 200, 4
     venv = TetherLibrationVectorEnv(n, observation_mode="measured", sensor=SensorParams(angle_noise_std=noise))
     wrapped = EstimatedState(venv)
