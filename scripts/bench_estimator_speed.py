@@ -2,18 +2,17 @@
 """Speed of the libration state estimator on the vector env (issue 9).
 
 Measured side by side in one process (trials interleaved, medians), at N = 1,000 sub-envs
-on one core, each figure in microseconds per vector step:
+on one core, each figure in microseconds per vector step of the env as a user builds it:
 
-* ``env``: the native vector env's ``step()`` (state observation), the reference;
-* ``env + sensor``: plus sampling the measurements of all sub-envs and scaling them to the
-  measured observation, what ``observation_mode="measured"`` adds to the env;
-* ``... + <estimator>``: plus what the ``EstimatedState`` wrapper does each step: the length
-  law of the forwarded action, the measured observation back to SI units, the estimator
-  update and the estimated state observation.
+* ``state env``: ``TetherLibrationVectorEnv(N)``, the exact state observation;
+* ``measured env``: ``observation_mode="measured"`` (1e-3 rad angle noise): the env plus its
+  sensor sampling and the measured observation, the bare measured step;
+* ``EstimatedState(kalman)``, ``EstimatedState(difference)``: that env wrapped in
+  :func:`tether_env.EstimatedState` (the length law of the forwarded action, the readings back to
+  SI units, the estimator update and the estimated state observation);
+* ``kalman update alone``: the filter's update on recorded readings.
 
-It prints the ratio (env + sensor + estimator) / (env + sensor): the wrapped step over the
-bare measured step (target <= 2.0), the estimator update alone over the env step, and the
-same for the linear filter and the finite-difference estimator.
+It prints the ratio wrapped / bare measured step (target <= 2.0) and the other ratios.
 
 Run: ``python scripts/bench_estimator_speed.py`` (about a minute; ``--quick`` for a smoke run).
 """
@@ -33,18 +32,12 @@ from typing import Any  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-from tether_env.difference_estimator import DifferenceEstimator  # noqa: E402
-from tether_env.estimator import LibrationFilter, length_accel_law  # noqa: E402
+from tether_env import EstimatedState, SensorParams, TetherLibrationVectorEnv  # noqa: E402
+from tether_env.estimator import LibrationFilter  # noqa: E402
 from tether_env.params import TetherParams  # noqa: E402
-from tether_env.sensors import (  # noqa: E402
-    Sensor,
-    SensorParams,
-    measured_observation,
-    observation_to_measurement,
-)
-from tether_env.vector_env import TetherLibrationVectorEnv  # noqa: E402
 
 TARGET_RATIO = 2.0
+SENSOR = SensorParams(angle_noise_std=1e-3)
 
 
 def pin_to_one_core() -> str:
@@ -55,55 +48,17 @@ def pin_to_one_core() -> str:
     return "not pinned (no sched_setaffinity)"
 
 
-class Pipeline:
-    """One vector env, its sensor and one estimator, stepped with a fixed action sequence."""
+def stepper(env: Any, actions: np.ndarray) -> Callable[[], float]:
+    """Microseconds per ``env.step`` over the action block, from a fresh reset each trial."""
 
-    def __init__(self, n: int, estimator: str | None, actions: np.ndarray) -> None:
-        self.params = TetherParams()
-        self.sensor_params = SensorParams(angle_noise_std=1e-3)
-        self.env = TetherLibrationVectorEnv(n, params=self.params)
-        self.sensor = Sensor(self.sensor_params, n)
-        self.everyone = np.ones(n, dtype=np.bool_)
-        self.actions = actions
-        self.estimator: Any = None
-        if estimator == "kalman":
-            self.estimator = LibrationFilter(self.params, self.sensor_params, n)
-        elif estimator == "linear":
-            self.estimator = LibrationFilter(self.params, self.sensor_params, n, model="linear")
-        elif estimator == "difference":
-            self.estimator = DifferenceEstimator(self.params, self.sensor_params, n)
-
-    def start(self, with_sensor: bool) -> None:
-        self.env.reset(seed=0)
-        for i in range(self.env.num_envs):
-            self.sensor.seed(i, i)
-        self.sensor.start_episodes(self.everyone)
-        if self.estimator is not None:
-            self.estimator.reset(self._measured_obs_as_si())
-        self.with_sensor = with_sensor
-
-    def _states(self) -> np.ndarray:
-        # the public copy of the true state (~10 us at N = 1,000): the env itself will measure its own array
-        return np.column_stack(self.env.state)
-
-    def _measured_obs_as_si(self) -> np.ndarray:
-        obs = measured_observation(self.sensor.sample(self._states(), self.everyone), self.params)
-        return observation_to_measurement(obs, self.params)
-
-    def trial(self) -> float:
-        """Microseconds per vector step over the action block."""
+    def trial() -> float:
+        env.reset(seed=0)
         start = time.perf_counter_ns()
-        for a in self.actions:
-            self.env.step(a)
-            if not self.with_sensor:
-                continue
-            obs = measured_observation(self.sensor.sample(self._states(), self.everyone), self.params)
-            if self.estimator is None:
-                continue
-            gain, offset = length_accel_law(a, self.params)
-            self.estimator.update(observation_to_measurement(obs, self.params), gain, offset)
-            self.estimator.observation()
-        return (time.perf_counter_ns() - start) / len(self.actions) / 1e3
+        for a in actions:
+            env.step(a)
+        return (time.perf_counter_ns() - start) / len(actions) / 1e3
+
+    return trial
 
 
 def interleaved(methods: dict[str, Callable[[], float]], trials: int) -> dict[str, float]:
@@ -118,7 +73,7 @@ def interleaved(methods: dict[str, Callable[[], float]], trials: int) -> dict[st
 
 def filter_only(n: int, model: str, steps: int) -> Callable[[], float]:
     """Microseconds per estimator update alone, on recorded measurements."""
-    params, sensor_params = TetherParams(), SensorParams(angle_noise_std=1e-3)
+    params, sensor_params = TetherParams(), SENSOR
     rng = np.random.default_rng(0)
     base = np.tile([0.05, -0.1, 1000.0, 0.0], (n, 1))
     readings = base + 1e-3 * rng.standard_normal((steps, n, 4)) * [1, 1, 0, 0]
@@ -147,42 +102,33 @@ def main(argv: list[str] | None = None) -> int:
     pinned = pin_to_one_core()
     n = args.envs
     # small random commands keep every sub-env librating inside its limits for the whole trial
-    actions = np.random.default_rng(1).uniform(-0.001, 0.05, (args.steps, n, 1))
-    pipes = {
-        "env": Pipeline(n, None, actions),
-        "env + sensor": Pipeline(n, None, actions),
-        "env + sensor + kalman": Pipeline(n, "kalman", actions),
-        "env + sensor + linear": Pipeline(n, "linear", actions),
-        "env + sensor + difference": Pipeline(n, "difference", actions),
+    actions = np.random.default_rng(1).uniform(-0.001, 0.05, (args.steps, n, 1)).astype(np.float32)
+
+    def measured() -> TetherLibrationVectorEnv:
+        return TetherLibrationVectorEnv(n, observation_mode="measured", sensor=SENSOR)
+
+    methods: dict[str, Callable[[], float]] = {
+        "state env": stepper(TetherLibrationVectorEnv(n), actions),
+        "measured env": stepper(measured(), actions),
+        "EstimatedState(kalman)": stepper(EstimatedState(measured(), "kalman"), actions),
+        "EstimatedState(difference)": stepper(EstimatedState(measured(), "difference"), actions),
+        "kalman update alone": filter_only(n, "extended", args.steps),
     }
-    methods: dict[str, Callable[[], float]] = {}
-    for name, pipe in pipes.items():
-        with_sensor = name != "env"
-
-        def run(pipe: Pipeline = pipe, with_sensor: bool = with_sensor) -> float:
-            pipe.start(with_sensor)
-            return pipe.trial()
-
-        run()  # warm up: JIT compile or cache load
-        methods[name] = run
-    methods["kalman update alone"] = filter_only(n, "extended", args.steps)
-    methods["linear update alone"] = filter_only(n, "linear", args.steps)
-    for m in ("kalman update alone", "linear update alone"):
-        methods[m]()
+    for method in methods.values():
+        method()  # warm up: JIT compile or cache load
     t = interleaved(methods, args.trials)
 
     print(f"# estimator speed, N = {n:,} sub-envs, {pinned}, {args.trials} interleaved trials of {args.steps} steps")
     for name, value in t.items():
         print(f"    {name:<28} {value:9.1f} us per vector step")
-    bare = t["env + sensor"]
-    for kind in ("kalman", "linear", "difference"):
-        ratio = t[f"env + sensor + {kind}"] / bare
+    bare = t["measured env"]
+    for kind in ("kalman", "difference"):
+        ratio = t[f"EstimatedState({kind})"] / bare
         verdict = "meets" if ratio <= TARGET_RATIO else "MISSES"
         print(f"    wrapped / bare measured step, {kind:<10}: {ratio:.2f}  ({verdict} the target <= {TARGET_RATIO})")
-    print(f"    wrapped (kalman) / state-mode env step   : {t['env + sensor + kalman'] / t['env']:.2f}")
-    print(f"    sensor sampling / env step               : {(bare - t['env']) / t['env']:.2f}")
-    print(f"    kalman update alone / env step           : {t['kalman update alone'] / t['env']:.2f}")
-    print(f"    linear update alone / env step           : {t['linear update alone'] / t['env']:.2f}")
+    print(f"    wrapped (kalman) / state-mode env step   : {t['EstimatedState(kalman)'] / t['state env']:.2f}")
+    print(f"    measured / state-mode env step           : {bare / t['state env']:.2f}")
+    print(f"    kalman update alone / state-mode step    : {t['kalman update alone'] / t['state env']:.2f}")
     return 0
 
 

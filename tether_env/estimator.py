@@ -56,7 +56,7 @@ RATE_STD_FLOOR = 1e-4
 #: density (rad/s^2/sqrt(Hz)), and on the length (m/s^2/sqrt(Hz)): none, as the filter's model
 #: is the simulator's and the length law is the one the env applied (consistent, measured).
 #: Where the law may differ from the applied one, give length noise (1e-6 keeps the length
-#: estimate within metres of the encoder); with none it trusts the law alone.  See docs/sensing.md.
+#: estimate within metres of the encoder); with none it trusts the law alone (README, "Sensing").
 DEFAULT_ANGLE_ACCEL_NOISE = 0.0
 DEFAULT_LENGTH_ACCEL_NOISE = 0.0
 

@@ -17,9 +17,9 @@ from agents.sensing import STATE, Sensing
 from tether_env import SensorParams, TetherParams
 
 #: Benchmark episodes 5 and 6 (seeds 10,005 and 10,006): the yo-yo law captures them in 3.9 and 4.8 orbits, the
-#: shipped PPO in 3.3 and 2.5; a horizon of 5.5 orbits holds both.
+#: shipped PPO in 3.3 and 2.5; horizons of 5.5 and 4 orbits hold them.
 SEED = 10_005
-SHORT = dataclasses.replace(TetherParams(), horizon_orbits=5.5)
+SHORT = {name: dataclasses.replace(TetherParams(), horizon_orbits=h) for name, h in (("yoyo", 5.5), ("ppo", 4.0))}
 
 
 @pytest.fixture(autouse=True)
@@ -71,8 +71,8 @@ def test_through_the_filter_at_zero_noise_a_policy_flies_its_exact_state_episode
         ("zero noise", Sensing("measured", SensorParams(), "kalman")),
         ("1e-3", Sensing("measured", SensorParams(angle_noise_std=1e-3), "kalman")),
     ):
-        policy = load_policy(name, SHORT, sensing)
-        runs[label] = evaluate_policy(policy, n_episodes=2, seed=SEED, params=SHORT, sensing=sensing).episodes
+        policy = load_policy(name, SHORT[name], sensing)
+        runs[label] = evaluate_policy(policy, n_episodes=2, seed=SEED, params=SHORT[name], sensing=sensing).episodes
     for exact, zero, noisy in zip(runs["exact"], runs["zero noise"], runs["1e-3"], strict=True):
         assert exact.success and zero.success and noisy.success
         assert exact.initial_state == zero.initial_state == noisy.initial_state
@@ -81,7 +81,8 @@ def test_through_the_filter_at_zero_noise_a_policy_flies_its_exact_state_episode
 
 def test_the_difference_estimator_collapses_where_the_filter_holds() -> None:
     sensing = Sensing("measured", SensorParams(angle_noise_std=1e-3), "difference")
-    episodes = evaluate_policy(load_policy("yoyo", SHORT, sensing), n_episodes=2, seed=SEED, params=SHORT,
+    params = SHORT["yoyo"]
+    episodes = evaluate_policy(load_policy("yoyo", params, sensing), n_episodes=2, seed=SEED, params=params,
                                sensing=sensing).episodes  # fmt: skip
     assert not any(e.success for e in episodes)
 
