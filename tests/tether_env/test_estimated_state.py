@@ -183,3 +183,14 @@ def test_through_gym_make_and_make_vec() -> None:
     wrapped = EstimatedState(venv)
     obs, _ = wrapped.reset(seed=0)
     assert obs.shape == (3, 6) and wrapped.single_observation_space.shape == (6,)
+
+
+def test_the_wrapped_env_passes_gymnasiums_env_checker() -> None:
+    import warnings
+
+    from gymnasium.utils.env_checker import check_env
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        warnings.filterwarnings("ignore", message=".*is different from the unwrapped version")  # it is a wrapper
+        check_env(EstimatedState(TetherLibrationEnv(observation_mode="measured", sensor=NOISY)), skip_render_check=True)
