@@ -61,6 +61,8 @@ class BenchmarkResult:
     """Allowed differences between a model's training env and the benchmark env."""
     sensing: Sensing = STATE
     """What every policy was shown."""
+    vs_optimal: dict[str, Any] | None = None
+    """Each policy against a ``tether-rl optimal`` run (:func:`agents.optimal_report.compare_with_optimal`)."""
 
 
 def unique_labels(specs: Sequence[str]) -> list[str]:
@@ -88,11 +90,14 @@ def run_benchmark(
     command: Sequence[str] | str | None = None,
     plots: bool = True,
     sensing: Sensing = STATE,
+    optimal: dict[str, Any] | None = None,
 ) -> BenchmarkResult:
     """Evaluate ``policies`` on the same initial conditions and write the outputs (see the module doc).
 
     ``sensing``: what every policy is shown (default the exact state; with measured angles every state
     policy runs through the estimator, on the same readings of the same episodes).
+    ``optimal``: the results of a ``tether-rl optimal`` run (:func:`agents.optimal_report.read_reference`)
+    with the same seed, scenario and env; each policy's median ratio to its optimum is added.
 
     Every policy is loaded (and checked against the env) before any runs.
     Ctrl-C writes what is finished and raises :class:`BenchmarkInterrupted`.
@@ -105,6 +110,10 @@ def run_benchmark(
     params = params or TetherParams()
     scen.check_fits(params)
     out = check_output_dir(Path(out_dir))
+    if optimal is not None:
+        from agents.optimal_report import check_reference
+
+        check_reference(optimal, seed, scen.name, asdict(params))
     specs = [str(p) for p in policies]
     labels = unique_labels(specs)
     loaded = {label: load_policy(spec, params, sensing) for label, spec in zip(labels, specs, strict=True)}
@@ -141,6 +150,10 @@ def run_benchmark(
         notes={label: list(getattr(p, "notes", [])) for label, p in loaded.items()},
         sensing=sensing,
     )
+    if optimal is not None:
+        from agents.optimal_report import compare_with_optimal
+
+        result.vs_optimal = compare_with_optimal({k: r.episodes for k, r in results.items()}, optimal)
     result.files = write_outputs(result, loaded, scen.name, seed, episodes, params, cmd, plots=plots)
     if partial:
         raise BenchmarkInterrupted(out, list(results))
@@ -204,13 +217,25 @@ def write_outputs(
             entry["notes"] = notes
         policies[label] = entry
     data = {"benchmark": header, "policies": policies, "comparison_vs_yoyo": comparison(results)}
+    if result.vs_optimal is not None:
+        data["comparison_vs_optimal"] = result.vs_optimal
     written = []
     path = out / "results.json"
     path.write_text(dumps(data))
     written.append(path)
     path = out / "summary.md"
     path.write_text(
-        summary_markdown(results, scenario, seed, episodes, command, result.partial, params, result.sensing.label())
+        summary_markdown(
+            results,
+            scenario,
+            seed,
+            episodes,
+            command,
+            result.partial,
+            params,
+            result.sensing.label(),
+            result.vs_optimal,
+        )
     )
     written.append(path)
     if plots and results:

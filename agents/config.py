@@ -23,7 +23,7 @@ from agents.sensing import Sensing
 from agents.values import as_float, as_int
 from tether_env import (
     ENV_ID,
-    ENV_ID_V1,
+    ENV_ID_CAPTURE,
     ESTIMATORS,
     OBSERVATION_MODES,
     SCENARIOS,
@@ -33,9 +33,11 @@ from tether_env import (
     TetherParams,
     get_scenario,
 )
-from tether_env.env_v1 import V1_REWARD, v1_params
+from tether_env.env_capture import CAPTURE_REWARD, capture_params
 
-ENV_IDS = (ENV_ID, ENV_ID_V1)
+ENV_IDS = (ENV_ID, ENV_ID_CAPTURE)
+KICKSTART_TEACHERS = ("none", "pump")
+"""``TrainConfig.kickstart`` values."""
 """``TrainConfig.env_id`` values."""
 
 DEFAULT_CONFIG_PATH = Path(__file__).resolve().parent / "configs" / "ppo_default.yaml"
@@ -57,7 +59,7 @@ class TrainConfig:
     """
 
     # -- run ---------------------------------------------------------------------------------
-    total_timesteps: int = 30_000_000
+    total_timesteps: int = 2_000_000
     """Environment steps (summed over the parallel sub-envs) to train for.  SB3 trains whole
     rollouts, so a run stops at the first multiple of ``n_steps * n_envs`` at or above this."""
     seed: int = 0
@@ -69,7 +71,7 @@ class TrainConfig:
     """Named scenario of initial librations to train on (``tether_env.SCENARIOS``)."""
     env_id: str = "TetherLibration-v0"
     """The registered env to train on: ``TetherLibration-v0`` (the hybrid: its objective is the
-    ``yoyo_finish`` wrapper) or ``TetherLibration-v1`` (the end-to-end problem: the env's own capture-time
+    ``yoyo_finish`` wrapper) or ``TetherLibrationCapture-v0`` (the end-to-end problem: the env's own capture-time
     reward and held-capture episode end; ``base_policy`` must be ``"none"``).  ``env`` and ``reward`` are
     overrides of that env's own defaults."""
     base_policy: str = "yoyo_finish"
@@ -85,6 +87,14 @@ class TrainConfig:
     tether, length stop, angle limit), on top of the remaining horizon it then loses."""
     torch_threads: int = 1
     """torch intra-op threads; 1 is fastest for this small MLP on a 2-core machine."""
+    kickstart: str = "pump"
+    """``"pump"``: before the first PPO update, fit the policy's mean to the smooth pump law
+    (:class:`baselines.PumpPolicy`) and the value to its returns on the training env, then learn from the
+    env's reward alone (``agents.training.kickstart``); ``"none"``: PPO from scratch."""
+    kickstart_steps: int = 4096
+    """Control steps per sub-env of each of the two kickstart rollouts (teacher, then student)."""
+    kickstart_epochs: int = 20
+    """Passes of the kickstart fits over their samples."""
 
     # -- PPO -------------------------------------------------------------------------------------
     n_steps: int = 512
@@ -122,14 +132,14 @@ class TrainConfig:
     penalty (in units of the return's std), so keep it large enough for that."""
 
     # -- evaluation and checkpoints --------------------------------------------------------------
-    eval_every: int = 1_000_000
+    eval_every: int = 250_000
     """Evaluate on the validation set every this many timesteps (0: never)."""
     eval_episodes: int = 100
     """Size of the fixed validation set of initial conditions."""
     eval_seed: int = 900_000
     """Seed of the validation set: episode ``i`` starts from the state a single env
     draws with ``seed=eval_seed + i``.  Must not overlap the training seeds."""
-    checkpoint_every: int = 5_000_000
+    checkpoint_every: int = 500_000
     """Save a checkpoint every this many timesteps (0: only at the end or on Ctrl-C)."""
 
     # -- environment -----------------------------------------------------------------------------
@@ -168,18 +178,24 @@ class TrainConfig:
         )
         _check(self.env_id in ENV_IDS, f"unknown env_id {self.env_id!r}; choose one of {list(ENV_IDS)}")
         _check(
-            not (self.env_id == ENV_ID_V1 and self.base_policy != "none"),
-            f"{ENV_ID_V1} carries its own learning signal: base_policy must be 'none', got {self.base_policy!r}",
+            not (self.env_id == ENV_ID_CAPTURE and self.base_policy != "none"),
+            f"{ENV_ID_CAPTURE} carries its own learning signal: base_policy must be 'none', got {self.base_policy!r}",
         )
         self.sensing()
         _check(
-            not (self.observation_mode == "measured" and self.env_id == ENV_ID_V1),
+            not (self.observation_mode == "measured" and self.env_id == ENV_ID_CAPTURE),
             f"observation_mode 'measured' trains on {ENV_ID} (the hybrid or base_policy none); "
-            f"{ENV_ID_V1} has no measured mode yet",
+            f"{ENV_ID_CAPTURE} has no measured mode yet",
         )
         _check(self.roll_cost >= 0, f"roll_cost must be >= 0, got {self.roll_cost}")
         _check(self.violation_penalty >= 0, f"violation_penalty must be >= 0, got {self.violation_penalty}")
         _check(self.torch_threads >= 1, f"torch_threads must be >= 1, got {self.torch_threads}")
+        _check(
+            self.kickstart in KICKSTART_TEACHERS,
+            f"unknown kickstart {self.kickstart!r}; choose one of {list(KICKSTART_TEACHERS)}",
+        )
+        _check(self.kickstart_steps >= 1, f"kickstart_steps must be >= 1, got {self.kickstart_steps}")
+        _check(self.kickstart_epochs >= 1, f"kickstart_epochs must be >= 1, got {self.kickstart_epochs}")
         _check(self.n_steps >= 1, f"n_steps must be >= 1, got {self.n_steps}")
         _check(self.batch_size >= 2, f"batch_size must be >= 2, got {self.batch_size}")
         _check(
@@ -215,6 +231,11 @@ class TrainConfig:
         )
         # Build the env objects once: their own validation reports bad overrides.
         params = self.params()
+        _check(
+            not (self.observation_mode == "measured" and params.is_elastic),
+            "observation_mode 'measured' models the rigid tether only; with env.tether_model: elastic "
+            "use observation_mode: state",
+        )
         self.reward_config()
         try:
             get_scenario(self.scenario).check_fits(params)
@@ -226,11 +247,11 @@ class TrainConfig:
     def params(self) -> TetherParams:
         """The environment parameters: the env id's defaults with ``env`` overrides."""
         params = _build(TetherParams, self.env, "env")
-        return v1_params(params) if self.env_id == ENV_ID_V1 else params
+        return capture_params(params) if self.env_id == ENV_ID_CAPTURE else params
 
     def reward_config(self) -> RewardConfig:
         """The reward: the env id's default with ``reward`` overrides."""
-        base = V1_REWARD if self.env_id == ENV_ID_V1 else RewardConfig()
+        base = CAPTURE_REWARD if self.env_id == ENV_ID_CAPTURE else RewardConfig()
         return _build(RewardConfig, self.reward, "reward", base=base)
 
     def sensing(self) -> Sensing:
@@ -353,6 +374,8 @@ _INT_FIELDS = {
     "eval_episodes",
     "eval_seed",
     "checkpoint_every",
+    "kickstart_steps",
+    "kickstart_epochs",
 }
 _FLOAT_FIELDS = {
     "gamma",
@@ -369,7 +392,7 @@ _FLOAT_FIELDS = {
 }
 _BOOL_FIELDS = {"normalize_reward"}
 _TABLES = ("env", "reward", "sensor")
-_STR_FIELDS = {"scenario", "base_policy", "env_id", "observation_mode", "estimator"}
+_STR_FIELDS = {"scenario", "base_policy", "env_id", "kickstart", "observation_mode", "estimator"}
 
 
 def _check(condition: bool, message: str) -> None:

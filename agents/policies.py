@@ -5,8 +5,14 @@
 normalized action, float32, shape ``(n, 1)`` (or ``(1,)`` for one observation):
 
 * ``"yoyo"``: the note's yo-yo law (:class:`baselines.YoYoPolicy`);
+* ``"pump"``: the smooth pump law (:class:`baselines.PumpPolicy`);
+* ``"yoyo"``: the note's yo-yo law (:class:`baselines.YoYoPolicy`; on an elastic tether with its
+  stretch limits, the fix of issue 12);
+* ``"yoyo_unlimited"``, ``"yoyo_limited"``: the law without / with the stretch limits on either tether;
 * ``"zero"``: no reeling (:class:`baselines.ZeroPolicy`);
-* ``"ppo"``: the shipped PPO hybrid, ``agents/models/ppo_default/``;
+* ``"ppo"``: the shipped PPO hybrid, ``agents/models/ppo_default/``; ``"ppo_e2e"``: the shipped end-to-end
+  PPO policy, ``agents/models/ppo_e2e/``; ``"ppo_elastic"``: the hybrid trained on the elastic tether,
+  ``agents/models/ppo_elastic/``;
 * a path to a model directory (:mod:`agents.model_dir`), or to the ``model.zip`` inside one.
 """
 
@@ -30,19 +36,36 @@ from agents.model_dir import (
     resolve_model_dir,
 )
 from agents.sensing import STATE, Sensing
-from baselines import YoYoPolicy, ZeroPolicy
+from baselines import PumpPolicy, YoYoPolicy, ZeroPolicy
 from tether_env import TetherParams, params_of
 from tether_env.interface import AgentInterface
 
 if TYPE_CHECKING:
     from stable_baselines3.common.policies import ActorCriticPolicy
 
-SHIPPED_MODEL_DIR = Path(__file__).resolve().parent / "models" / "ppo_default"
-"""Where the shipped PPO model lives (the ``"ppo"`` policy)."""
+MODELS_DIR = Path(__file__).resolve().parent / "models"
+SHIPPED_MODELS = {"ppo": "ppo_default", "ppo_e2e": "ppo_e2e", "ppo_elastic": "ppo_elastic"}
+"""The shipped learned policies by name: their model directories under ``agents/models/``."""
 
-BASELINES: dict[str, Callable[[Any], Any]] = {"yoyo": YoYoPolicy, "zero": ZeroPolicy}
+
+def _yoyo_unlimited(env: Any) -> YoYoPolicy:
+    return YoYoPolicy(env, stretch_limits=False)
+
+
+def _yoyo_limited(env: Any) -> YoYoPolicy:
+    return YoYoPolicy(env, stretch_limits=True)
+
+
+BASELINES: dict[str, Callable[[Any], Any]] = {
+    "yoyo": YoYoPolicy,
+    "yoyo_unlimited": _yoyo_unlimited,
+    "yoyo_limited": _yoyo_limited,
+    "pump": PumpPolicy,
+    "zero": ZeroPolicy,
+}
 SHIPPED_NAME = "ppo"
-POLICY_NAMES = (*BASELINES, SHIPPED_NAME)
+POLICY_NAMES = ("yoyo", "pump", "zero", *SHIPPED_MODELS, "yoyo_unlimited", "yoyo_limited")
+"""Every policy name, the common ones first."""
 
 
 class LearnedPolicy:
@@ -140,6 +163,7 @@ def interface_of(meta: dict[str, Any], params: TetherParams) -> AgentInterface:
             target_range=float(spec["target_range_m"]),
             tracking_rate=float(spec["tracking_rate_rad_s"]),
             cap_share=float(spec["cap_share"]),
+            target_shape=str(spec.get("target_shape", "linear")),
         )
     except (KeyError, TypeError, ValueError) as exc:
         raise UserError(f"model.json: bad agent interface {spec!r} ({exc})") from None
@@ -164,7 +188,7 @@ def policy_label(spec: str | Path) -> str:
 def load_policy(spec: str | Path, env_or_params: Any = None, sensing: Sensing = STATE) -> Any:
     """A policy with SB3's ``predict`` interface, acting in the env's action units.
 
-    ``spec``: ``"yoyo"``, ``"zero"``, ``"ppo"`` (the shipped model) or a path to a model directory or
+    ``spec``: a name of :data:`POLICY_NAMES` (a baseline or a shipped model) or a path to a model directory or
     its ``model.zip``.  ``env_or_params``: the evaluation env (single, vector or SB3 adapter) or its
     :class:`~tether_env.TetherParams` (default parameters if None).  ``sensing``: what the policy will be
     shown (default: the exact state).  Raises :class:`~agents.errors.UserError` for an unknown name, a
@@ -174,13 +198,14 @@ def load_policy(spec: str | Path, env_or_params: Any = None, sensing: Sensing = 
     text = str(spec)
     if text in BASELINES:
         return BaselinePolicy(text, BASELINES[text], params)
-    if text == SHIPPED_NAME:
-        if not (SHIPPED_MODEL_DIR / MODEL_FILE).is_file():
+    if text in SHIPPED_MODELS:
+        model_dir = MODELS_DIR / SHIPPED_MODELS[text]
+        if not (model_dir / MODEL_FILE).is_file():
             raise UserError(
-                f"the shipped PPO model is missing ({SHIPPED_MODEL_DIR}); train one with `tether-rl train` "
+                f"the shipped {text} model is missing ({model_dir}); train one with `tether-rl train` "
                 "and pass its model directory, or choose other policies (e.g. --policies yoyo,zero)"
             )
-        return load_model_dir(SHIPPED_MODEL_DIR, params, name=SHIPPED_NAME, sensing=sensing)
+        return load_model_dir(model_dir, params, name=text, sensing=sensing)
     path = Path(text).expanduser()
     if not path.exists() and not _looks_like_path(text):
         raise UserError(

@@ -9,7 +9,15 @@ import gymnasium as gym
 import numpy as np
 import numpy.typing as npt
 
-from tether_env.dynamics import TetherState, tension_per_mass
+from tether_env.dynamics import TetherState
+from tether_env.elastic import ElasticTetherState
+from tether_env.elastic_task import (
+    draw_initial_state,
+    initial_state_from_spec,
+    physical_state,
+    task_kernels,
+    tension_at_rest,
+)
 from tether_env.jit import specialize
 from tether_env.params import RewardConfig, Scenario, TetherParams
 from tether_env.sensors import (
@@ -24,14 +32,9 @@ from tether_env.spaces import action_space, check_action, observation_space
 from tether_env.task import (
     EVENT_CAPTURED,
     check_reset_options,
-    kernel_params,
     observe_batch,
-    parse_initial_state,
     resolve_task,
     safety_cost,
-    sample_initial_state,
-    step_batch,
-    step_buffers,
     termination_cost,
     termination_reason,
 )
@@ -108,6 +111,8 @@ class TetherLibrationEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32
     readings.  ``info`` keeps the true state's figures, so success is judged on
     the truth.  :class:`tether_env.EstimatedState` rebuilds the state observation
     from the readings, so every state policy runs unchanged on measured angles.
+    The measured mode models the rigid tether (the readings before t = 0 and the
+    estimators integrate Eqs. (1)-(3)): with ``tether_model="elastic"`` it raises ValueError.
 
     ## Rewards
 
@@ -158,6 +163,22 @@ class TetherLibrationEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32
     ``length_error`` (m), ``captured`` (all three capture bounds, 0.01 rad,
     0.01 rad and 2 m, hold now) and ``termination_reason``.
 
+    ## Elastic tether
+
+    ``params=TetherParams(tether_model="elastic")`` replaces the rigid rod by a massless spring-damper
+    paid out by the reel (:mod:`tether_env.elastic`; k = EA/m = ``axial_stiffness``, 1,570 m/s^2,
+    damping ratio ``axial_damping_ratio``, 0.05): the state has eight fields (an
+    :class:`~tether_env.elastic.ElasticTetherState`, the reel's length l and rate after the six),
+    the action's map drives the reel (+1 is c omega^2 l), and the observation, reward and capture
+    use the reel length and rate, what the reel encoder measures, so every policy runs unchanged.
+    A six-field ``initial_state`` (and every drawn start) begins in static axial equilibrium (the
+    spring carries the Eq. (3) tension at rest, reel rate = length rate); all eight fields may be
+    given.  "tension" ends the episode when the spring-damper force is negative at any of the
+    split integrator's nodes (40 per axial period); "length" is the reel length at the stops.
+    ``info`` adds ``stretch`` (L - l, m); ``length_accel`` is the reel's acceleration: commanded at
+    the start of the step, or with the reel's slew limit ``reel_jerk_limit`` (m/s^3; 0: none) where
+    it got to at the end of the step.
+
     ## Arguments
 
     ``gym.make("TetherLibration-v0", params=TetherParams(...), scenario="paper",
@@ -189,7 +210,7 @@ class TetherLibrationEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32
         sensor: SensorParams | None = None,
     ) -> None:
         self.params, self.scenario, self.reward_config = resolve_task(params, scenario, reward)
-        self.sensor = check_observation_mode(observation_mode, sensor)
+        self.sensor = check_observation_mode(observation_mode, sensor, self.params)
         """The sensor model in ``"measured"`` mode (None in ``"state"`` mode)."""
         self.observation_mode = observation_mode
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
@@ -204,12 +225,17 @@ class TetherLibrationEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32
             self.observation_space = measured_observation_space(self.params, self.sensor)  # type: ignore[assignment]
             self._sensor = Sensor(self.sensor, 1)
 
-        self._kernel = kernel_params(self.params, self.reward_config)
-        self._buf = step_buffers(1)
+        kernels = task_kernels(self.params, self.reward_config, 1)
+        self._kernel = kernels.params
+        self._buffers = kernels.buffers
+        self._task = kernels.task
+        self._buf = kernels.task_buffers
         self._active = np.ones(1, dtype=np.bool_)
-        self._state = np.zeros((1, 6))
-        self._step_kernel = specialize(step_batch, self._state, np.zeros(1), self._active, self._kernel, self._buf)
-        self._observe_kernel = specialize(observe_batch, self._state, self._active, self._kernel, self._buf)
+        self._state = np.zeros((1, kernels.width))
+        self._step_kernel = specialize(
+            kernels.step, self._state, np.zeros(1), self._active, self._kernel, self._buffers
+        )
+        self._observe_kernel = specialize(observe_batch, self._state, self._active, self._task, self._buf)
         self._state[0, 4] = self.params.nominal_length
         self._steps = 0
         self._held = 0
@@ -228,19 +254,22 @@ class TetherLibrationEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32
         self._check_spec()
         check_reset_options(options, ("initial_state",))
         if options and options.get("initial_state") is not None:
-            initial = parse_initial_state(options["initial_state"], self.params)
+            initial = initial_state_from_spec(options["initial_state"], self.params)
         else:
-            initial = sample_initial_state(self.np_random, self.scenario, self.params)
+            initial = draw_initial_state(self.np_random, self.scenario, self.params)
         self._state[0] = initial
         self._steps = 0
         self._held = 0
         self._time = 0.0
         self._needs_reset = False
         b = self._buf
-        self._observe_kernel(self._state, self._active, self._kernel, b)
-        b.integration.min_tension[0] = self._tension_at_rest()
+        self._observe_kernel(self._state, self._active, self._task, b)
+        b.integration.min_tension[0] = float(tension_at_rest(self._state[0], self.params))
         b.length_accel[0] = 0.0
         b.integration.event[0] = 0
+        if self.params.is_elastic:
+            self._buffers.reel_accel[0] = 0.0  # type: ignore[union-attr]
+            self._buffers.stretch[0] = self._state[0, 4] - self._state[0, 6]  # type: ignore[union-attr]
         self._history.clear()
         self._record()
         if self._sensor is None:
@@ -252,13 +281,13 @@ class TetherLibrationEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32
             raise RuntimeError("call reset() before step() (and after an episode ends)")
         act = check_action(action)
         b = self._buf
-        self._step_kernel(self._state, act, self._active, self._kernel, b)
+        self._step_kernel(self._state, act, self._active, self._kernel, self._buffers)
         self._steps += 1
         event = int(b.integration.event[0])
         self._time += float(b.integration.elapsed[0]) if event else self.params.control_interval
         terminated = event != 0
         if terminated:
-            reward = -float(termination_cost(self._kernel, self.reward_config, self.max_episode_steps - self._steps))
+            reward = -float(termination_cost(self._task, self.reward_config, self.max_episode_steps - self._steps))
         else:
             reward = -float(b.cost[0])
             self._held = self._held + 1 if b.captured[0] else 0
@@ -284,10 +313,10 @@ class TetherLibrationEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32
     # -- helpers -------------------------------------------------------------------------------
 
     @property
-    def state(self) -> TetherState:
-        """The physical state, SI units."""
-        s = self._state[0]
-        return TetherState(float(s[0]), float(s[1]), float(s[2]), float(s[3]), float(s[4]), float(s[5]))
+    def state(self) -> TetherState | ElasticTetherState:
+        """The physical state, SI units: a :class:`TetherState`, or for the elastic tether an
+        :class:`~tether_env.elastic.ElasticTetherState` (eight fields, the reel's last)."""
+        return physical_state(self._state[0], self.params)
 
     @property
     def elapsed_steps(self) -> int:
@@ -312,13 +341,9 @@ class TetherLibrationEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32
         info["measurement_history"] = measured_observation(history, self.params)[0]
         return self._observation(), info
 
-    def _tension_at_rest(self) -> float:
-        s = self._state[0]
-        return float(tension_per_mass(s[0], s[1], s[2], s[3], s[4], 0.0, self.params.orbit_rate))
-
     def _info(self) -> dict[str, Any]:
         b = self._buf
-        return {
+        info = {
             "tension": float(b.integration.min_tension[0]),
             "length_accel": float(b.length_accel[0]),
             "time": self._time,
@@ -331,6 +356,9 @@ class TetherLibrationEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32
             "termination_reason": termination_reason(b.integration.event[0]),
             "cost": float(safety_cost(b.integration.min_tension[0], self.params, self.reward_config)),
         }
+        if self.params.is_elastic:
+            info["stretch"] = float(self._buffers.stretch[0])  # type: ignore[union-attr]
+        return info
 
     def _record(self) -> None:
         s = self._state[0]

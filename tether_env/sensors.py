@@ -113,17 +113,24 @@ class SensorParams:
         return self.angle_noise_std**2 + self.angle_quantization**2 / 12.0
 
 
-def check_observation_mode(observation_mode: object, sensor: object) -> SensorParams | None:
-    """The sensor of an env with ``observation_mode`` (``"state"`` or ``"measured"``):
+def check_observation_mode(observation_mode: object, sensor: object, params: TetherParams) -> SensorParams | None:
+    """The sensor of an env with ``observation_mode`` (``"state"`` or ``"measured"``) and ``params``:
     ``sensor`` (default ``SensorParams()``) in measured mode, None in state mode.
     ValueError, in one line, for an unknown mode, a sensor that is not a
-    :class:`SensorParams`, or a sensor given with the state observation (which it would not change)."""
+    :class:`SensorParams`, a sensor given with the state observation (which it would not change),
+    or measured mode on the elastic tether (the readings before t = 0 and the estimators
+    integrate the rigid tether's Eqs. (1)-(3))."""
     if observation_mode not in OBSERVATION_MODES:
         raise ValueError(f"observation_mode must be one of {OBSERVATION_MODES}, got {observation_mode!r}")
     if observation_mode == "state":
         if sensor is not None:
             raise ValueError('sensor is used only with observation_mode="measured"; the state observation is exact')
         return None
+    if params.is_elastic:
+        raise ValueError(
+            'observation_mode="measured" models the rigid tether only (its history and estimators integrate '
+            "Eqs. (1)-(3)); use tether_model='rigid' or the state observation"
+        )
     if sensor is None:
         return SensorParams()
     if not isinstance(sensor, SensorParams):

@@ -23,7 +23,7 @@ from tether_env.dynamics import (
     integrate_batch,
     linear_mode_state,
 )
-from tether_env.jit import njit
+from tether_env.jit import jitable, njit
 from tether_env.params import RewardConfig, Scenario, TetherParams, as_real_array, get_scenario
 
 #: Observation scales: obs = (theta / A, theta_dot / (sqrt(3) omega A), phi / A,
@@ -78,6 +78,9 @@ class KernelParams(NamedTuple):
     """ln(angle_limit / capture_pitch)."""
     length_log_cap: float
     """ln(largest distance to a stop / capture_length)."""
+    length_column: int
+    """Column of the state holding the length the observation and capture use (its rate follows):
+    4 (L) for the rigid tether, 6 (the reel length l, what the reel encoder measures) for the elastic one."""
 
 
 def kernel_params(params: TetherParams, reward: RewardConfig) -> KernelParams:
@@ -119,6 +122,7 @@ def kernel_params(params: TetherParams, reward: RewardConfig) -> KernelParams:
             max(params.max_length - params.nominal_length, params.nominal_length - params.min_length)
             / params.capture_length_error
         ),
+        length_column=6 if params.is_elastic else 4,
     )
 
 
@@ -209,7 +213,7 @@ def observe_batch(state: FloatArray, active: npt.NDArray[np.bool_], p: KernelPar
         pitch_amp = math.sqrt(e_pitch) / (sqrt3 * omega)
         buf.roll_amplitude[i] = roll_amp
         buf.pitch_amplitude[i] = pitch_amp
-        err = state[i, 4] - p.nominal_length
+        err = state[i, p.length_column] - p.nominal_length
         buf.length_error[i] = err
         buf.captured[i] = roll_amp <= p.capture_roll and pitch_amp <= p.capture_pitch and abs(err) <= p.capture_length
         obs[i, 0] = theta / OBS_ANGLE_SCALE
@@ -217,7 +221,19 @@ def observe_batch(state: FloatArray, active: npt.NDArray[np.bool_], p: KernelPar
         obs[i, 2] = phi / OBS_ANGLE_SCALE
         obs[i, 3] = phi_dot / (2.0 * omega * OBS_ANGLE_SCALE)
         obs[i, 4] = err / OBS_LENGTH_SCALE
-        obs[i, 5] = state[i, 5] / OBS_LENGTH_RATE_SCALE
+        obs[i, 5] = state[i, p.length_column + 1] / OBS_LENGTH_RATE_SCALE
+
+
+@jitable
+def action_law(action: float, p: KernelParams) -> tuple[float, float, float]:
+    """The normalized action, clipped to [-1, 1], and the length law it commands over the step,
+    Lddot = gain * L + offset: (clipped action, gain, offset)."""
+    a = min(1.0, max(-1.0, action))
+    # Asymmetric map: +1 is the tension-safe deployment limit c omega^2 L (it
+    # follows L through the step), -1 the reel's braking limit.
+    if a >= 0.0:
+        return a, a * p.deploy_gain, 0.0
+    return a, 0.0, a * p.brake
 
 
 @njit
@@ -229,23 +245,16 @@ def step_batch(
     for i in range(n):
         if not active[i]:
             continue
-        a = action[i]
-        a = min(1.0, max(-1.0, a))
+        a, gain, offset = action_law(action[i], p)
         action[i] = a
-        # Asymmetric map: +1 is the tension-safe deployment limit c omega^2 L (it
-        # follows L through the step), -1 the reel's braking limit.
-        if a >= 0.0:
-            buf.gain[i] = a * p.deploy_gain
-            buf.offset[i] = 0.0
-        else:
-            buf.gain[i] = 0.0
-            buf.offset[i] = a * p.brake
+        buf.gain[i] = gain
+        buf.offset[i] = offset
         buf.length_accel[i] = buf.gain[i] * state[i, 4] + buf.offset[i]
     integrate_batch(state, buf.gain, buf.offset, active, p.integrator, buf.integration)
     observe_batch(state, active, p, buf)
     for i in range(n):
         if active[i]:
-            buf.cost[i] = _step_cost(i, action[i], p, buf)
+            buf.cost[i] = step_cost(i, action[i], p, buf)
 
 
 @njit
@@ -255,7 +264,8 @@ def _log_excess(value: float, bound: float, cap: float) -> float:
 
 
 @njit
-def _step_cost(i: int, action: float, p: KernelParams, buf: StepBuffers) -> float:
+def step_cost(i: int, action: float, p: KernelParams, buf: StepBuffers) -> float:
+    """The cost of row i's step (the reward is its negative), from the observed amplitudes and length error."""
     if p.capture_time:
         c = 0.0 if buf.captured[i] else 1.0
         c += p.roll_cost * _log_excess(buf.roll_amplitude[i], p.capture_roll, p.roll_log_cap)
@@ -326,7 +336,7 @@ def parse_initial_state(spec: Any, params: TetherParams, n: int | None = None) -
     if missing:
         raise ValueError(f"initial_state lacks {missing}: give all six fields {list(STATE_FIELDS)} (SI units)")
     shape = () if n is None else (n,)
-    columns = [_state_column(name, spec[name], shape, n) for name in STATE_FIELDS]
+    columns = [state_column(name, spec[name], shape, n) for name in STATE_FIELDS]
     state = np.stack(columns, axis=-1).astype(np.float64)
     lengths = state[..., 4]
     if np.any(lengths <= params.min_length) or np.any(lengths >= params.max_length):
@@ -336,8 +346,8 @@ def parse_initial_state(spec: Any, params: TetherParams, n: int | None = None) -
     return np.ascontiguousarray(state)
 
 
-def _state_column(name: str, raw: Any, shape: tuple[int, ...], n: int | None) -> FloatArray:
-    """One field of an initial state as a float64 array of ``shape``."""
+def state_column(name: str, raw: Any, shape: tuple[int, ...], n: int | None) -> FloatArray:
+    """One field of an initial state as a float64 array of ``shape`` (ValueError if not real, finite, broadcastable)."""
     value = as_real_array(raw, f"initial_state[{name!r}]")
     try:
         value = np.broadcast_to(value, shape)

@@ -10,7 +10,15 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from tether_env.dynamics import TetherState, tension_per_mass
+from tether_env.dynamics import TetherState
+from tether_env.elastic import ElasticTetherState
+from tether_env.elastic_task import (
+    draw_initial_state,
+    initial_state_from_spec,
+    physical_state,
+    task_kernels,
+    tension_at_rest,
+)
 from tether_env.jit import specialize
 from tether_env.params import RewardConfig, Scenario, TetherParams
 from tether_env.sensors import (
@@ -26,14 +34,9 @@ from tether_env.task import (
     EVENT_CAPTURED,
     TERMINATION_NAMES,
     check_reset_options,
-    kernel_params,
     observe_batch,
-    parse_initial_state,
     resolve_task,
     safety_cost,
-    sample_initial_state,
-    step_batch,
-    step_buffers,
     termination_cost,
 )
 
@@ -87,9 +90,6 @@ class TetherLibrationVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np
         observation_mode: str = "state",
         sensor: SensorParams | None = None,
     ) -> None:
-        self.sensor = check_observation_mode(observation_mode, sensor)
-        """The sensor model in ``"measured"`` mode (None in ``"state"`` mode)."""
-        self.observation_mode = observation_mode
         try:
             mode = AutoresetMode(autoreset_mode)
         except ValueError:
@@ -104,6 +104,9 @@ class TetherLibrationVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np
             raise ValueError("the vector env does not render; render a single TetherLibration-v0 env instead")
         self.num_envs = int(num_envs)
         self.params, self.scenario, self.reward_config = resolve_task(params, scenario, reward)
+        self.sensor = check_observation_mode(observation_mode, sensor, self.params)
+        """The sensor model in ``"measured"`` mode (None in ``"state"`` mode)."""
+        self.observation_mode = observation_mode
         self.max_episode_steps = self.params.max_episode_steps
         if max_episode_steps is not None and max_episode_steps != self.max_episode_steps:
             raise ValueError(
@@ -122,12 +125,15 @@ class TetherLibrationVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
 
         n = self.num_envs
-        self._kernel = kernel_params(self.params, self.reward_config)
-        self._buf = step_buffers(n)
-        self._state = np.zeros((n, 6))
+        kernels = task_kernels(self.params, self.reward_config, n)
+        self._kernel = kernels.params
+        self._buffers = kernels.buffers
+        self._task = kernels.task
+        self._buf = kernels.task_buffers
+        self._state = np.zeros((n, kernels.width))
         mask = np.ones(n, dtype=np.bool_)
-        self._step_kernel = specialize(step_batch, self._state, np.zeros(n), mask, self._kernel, self._buf)
-        self._observe_kernel = specialize(observe_batch, self._state, mask, self._kernel, self._buf)
+        self._step_kernel = specialize(kernels.step, self._state, np.zeros(n), mask, self._kernel, self._buffers)
+        self._observe_kernel = specialize(observe_batch, self._state, mask, self._task, self._buf)
         self._state[:, 4] = self.params.nominal_length
         self._steps = np.zeros(n, dtype=np.int64)
         self._held = np.zeros(n, dtype=np.int64)
@@ -163,10 +169,10 @@ class TetherLibrationVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np
         if options and options.get("reset_mask") is not None:
             return self._reset_masked(seeds if seed is not None else None, options)
         if options and options.get("initial_state") is not None:
-            self._state[:] = parse_initial_state(options["initial_state"], self.params, n)
+            self._state[:] = initial_state_from_spec(options["initial_state"], self.params, n)
         else:
             for i in range(n):
-                self._state[i] = sample_initial_state(self._rngs[i], self.scenario, self.params)
+                self._state[i] = draw_initial_state(self._rngs[i], self.scenario, self.params)
         self._steps[:] = 0
         self._held[:] = 0
         self._time[:] = 0.0
@@ -190,14 +196,14 @@ class TetherLibrationVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np
         b = self._buf
         resetting = self._prev_done.copy()
         stepping = ~resetting
-        self._step_kernel(self._state, act, stepping, self._kernel, b)
+        self._step_kernel(self._state, act, stepping, self._kernel, self._buffers)
         self._measure(stepping)
         self._steps[stepping] += 1
         terminated = (b.integration.event != 0) & stepping
         elapsed = b.integration.elapsed[stepping]
         self._time[stepping] += np.where(terminated[stepping], elapsed, self.params.control_interval)
         steps_left = self.max_episode_steps - self._steps
-        reward = np.where(terminated, -termination_cost(self._kernel, self.reward_config, steps_left), -b.cost)
+        reward = np.where(terminated, -termination_cost(self._task, self.reward_config, steps_left), -b.cost)
         if self._hold_steps:
             self._held = np.where(stepping, np.where(b.captured & ~terminated, self._held + 1, 0), self._held)
             held = stepping & ~terminated & (self._held >= self._hold_steps)
@@ -254,10 +260,18 @@ class TetherLibrationVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np
         return self._observation(), self._info()
 
     @property
-    def state(self) -> TetherState:
-        """The physical state of every sub-env, arrays of shape (num_envs,), SI units."""
-        s = self._state.copy()
-        return TetherState(*(s[:, i] for i in range(6)))
+    def state(self) -> TetherState | ElasticTetherState:
+        """The physical state of every sub-env, arrays of shape (num_envs,), SI units (eight fields for
+        the elastic tether: :class:`~tether_env.elastic.ElasticTetherState`)."""
+        return physical_state(self._state, self.params)
+
+    @property
+    def reel_accel(self) -> npt.NDArray[np.float64]:
+        """Per sub-env, the elastic reel's acceleration now (m/s^2): the state of its slew limit
+        (``TetherParams.reel_jerk_limit``); zeros for the rigid tether."""
+        if self.params.is_elastic:
+            return self._buffers.reel_accel.copy()  # type: ignore[union-attr]
+        return np.zeros(self.num_envs)
 
     @property
     def elapsed_steps(self) -> npt.NDArray[np.int64]:
@@ -267,7 +281,7 @@ class TetherLibrationVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np
     def _start_episodes(self, mask: npt.NDArray[np.bool_]) -> None:
         """Autoreset: new initial states for the sub-envs in ``mask``, from their own generators."""
         for i in np.flatnonzero(mask):
-            self._state[i] = sample_initial_state(self._rngs[i], self.scenario, self.params)
+            self._state[i] = draw_initial_state(self._rngs[i], self.scenario, self.params)
         self._steps[mask] = 0
         self._held[mask] = 0
         self._time[mask] = 0.0
@@ -303,13 +317,15 @@ class TetherLibrationVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np
         return self._buf.obs.copy() if self._sensor is None else self._measured.copy()
 
     def _observe(self, mask: npt.NDArray[np.bool_]) -> None:
+        """Observation and reset tension of new episodes (and the elastic reel's acceleration and stretch)."""
         b = self._buf
         mask = np.ascontiguousarray(mask, dtype=np.bool_)  # the specialized kernel takes C-contiguous arrays
-        self._observe_kernel(self._state, mask, self._kernel, b)
+        self._observe_kernel(self._state, mask, self._task, b)
         s = self._state[mask]
-        b.integration.min_tension[mask] = tension_per_mass(
-            s[:, 0], s[:, 1], s[:, 2], s[:, 3], s[:, 4], 0.0, self.params.orbit_rate
-        )
+        b.integration.min_tension[mask] = tension_at_rest(s, self.params)
+        if self.params.is_elastic:
+            self._buffers.reel_accel[mask] = 0.0  # type: ignore[union-attr]
+            self._buffers.stretch[mask] = s[:, 4] - s[:, 6]  # type: ignore[union-attr]
 
     def _info(self) -> dict[str, Any]:
         b = self._buf
@@ -326,6 +342,8 @@ class TetherLibrationVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np
             "termination_reason": _REASONS[b.integration.event],
             "cost": safety_cost(b.integration.min_tension, self.params, self.reward_config),
         }
+        if self.params.is_elastic:
+            info["stretch"] = self._buffers.stretch.copy()  # type: ignore[union-attr]
         mask = np.ones(self.num_envs, dtype=np.bool_)
         for key in list(info):
             info["_" + key] = mask

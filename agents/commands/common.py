@@ -76,14 +76,17 @@ SENSOR_OPTIONS = (
 )
 
 
-def env_override(text: str) -> tuple[str, float]:
-    """``NAME=VALUE``: a TetherParams field and its value."""
+def env_override(text: str) -> tuple[str, float | str]:
+    """``NAME=VALUE``: a TetherParams field and its value (a number, or the text of a string field such as
+    ``tether_model``, which TetherParams checks)."""
     name, sep, value = text.partition("=")
     names = [f.name for f in fields(TetherParams)]
     if not sep or not name:
         raise argparse.ArgumentTypeError(f"expected NAME=VALUE, got {text!r}")
     if name not in names:
         raise argparse.ArgumentTypeError(f"unknown env parameter {name!r}; choose from {', '.join(names)}")
+    if isinstance(getattr(TetherParams, name, None), str):
+        return name, value
     try:
         return name, as_float(name, value)
     except ValueError as exc:
@@ -95,7 +98,8 @@ def add_env_arguments(parser: argparse.ArgumentParser, what: str) -> None:
     parser.add_argument("--scenario", choices=sorted(SCENARIOS), default="paper", help="initial conditions")
     parser.add_argument(
         "--env", type=env_override, action="append", metavar="NAME=VALUE",
-        help=f"override a TetherParams field {what}, e.g. --env control_interval=1 (repeatable)",
+        help=f"override a TetherParams field {what}, e.g. --env control_interval=1 or --env tether_model=elastic "
+        "(repeatable)",
     )  # fmt: skip
 
 
@@ -133,9 +137,10 @@ def sensor_params(fields_given: dict[str, float]) -> SensorParams:
         raise UserError(f"sensor: {exc}") from None
 
 
-def sensing_of(args: argparse.Namespace) -> Sensing:
-    """The :class:`~agents.sensing.Sensing` of ``--observation``, ``--estimator`` and the sensor options;
-    UserError for sensor options without ``--observation measured`` or an impossible value."""
+def sensing_of(args: argparse.Namespace, params: TetherParams) -> Sensing:
+    """The :class:`~agents.sensing.Sensing` of ``--observation``, ``--estimator`` and the sensor options, for an
+    env with ``params``; UserError for sensor options without ``--observation measured``, an impossible value
+    or measured angles on the elastic tether."""
     given = sensor_fields(args)
     if args.observation != "measured":
         flags = [flag for flag, field, _, _ in SENSOR_OPTIONS if field in given]
@@ -144,7 +149,18 @@ def sensing_of(args: argparse.Namespace) -> Sensing:
         if flags:
             raise UserError(f"{', '.join(flags)} {'needs' if len(flags) == 1 else 'need'} --observation measured")
         return Sensing()
+    check_rigid_tether(params)
     return Sensing("measured", sensor_params(given), args.estimator or "kalman")
+
+
+def check_rigid_tether(params: TetherParams) -> None:
+    """UserError for measured angles on the elastic tether (the sensors' history and the estimators model the
+    rigid one)."""
+    if params.is_elastic:
+        raise UserError(
+            "measured angles model the rigid tether only (the estimators integrate Eqs. (1)-(3)); "
+            "leave out --env tether_model=elastic"
+        )
 
 
 def env_params(args: argparse.Namespace) -> TetherParams:

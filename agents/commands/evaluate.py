@@ -70,11 +70,11 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     from agents.runinfo import command_line, git_commit, package_version
 
     _check_outputs(args)
-    sensing = sensing_of(args)
+    params = env_params(args)
+    sensing = sensing_of(args, params)
     if sensing.measured and args.video is not None:
         raise UserError("--video records an exact-state episode; leave out --observation measured")
     single_thread_torch()
-    params = env_params(args)
     policy = load_policy(args.policy, params, sensing)
     label = policy_label(args.policy)
     for note in getattr(policy, "notes", []):

@@ -11,6 +11,7 @@ from agents.commands.benchmark import policy_list
 from agents.commands.common import (
     add_env_arguments,
     add_sensor_arguments,
+    check_rigid_tether,
     env_params,
     nonnegative_int,
     positive_int,
@@ -51,6 +52,7 @@ def cmd_robustness(args: argparse.Namespace) -> int:
     sensor = sensor_params(given)
     single_thread_torch()
     params = env_params(args)
+    check_rigid_tether(params)
     try:
         sweep = run_robustness(
             args.policies, out_dir=args.out, episodes=args.episodes, seed=args.seed, noises=args.noise,

@@ -4,13 +4,13 @@ The stack, from the physics out: :class:`~tether_env.TetherLibrationVectorEnv` (
 autoreset) -> the hybrid's :class:`~agents.hybrid.HandoverObjective` (``base_policy:
 yoyo_finish``) -> :class:`~tether_env.wrappers.VectorAgentInterface` (features in, target-length
 output out) -> :class:`~agents.sb3_adapter.SB3VecEnvAdapter` -> SB3's ``VecNormalize`` (rewards).
-``env_id: TetherLibration-v1`` replaces the first three by the v1 vector env, which has the interface
+``env_id: TetherLibrationCapture-v0`` replaces the first three by its own vector env, which has the interface
 and its own learning signal.  With ``observation_mode: measured`` the env gives measured angles and
 :func:`tether_env.EstimatedState` (the config's ``estimator``) sits right on it, so the objective,
 the hand-over test and the interface all work from the estimated state; the hybrid's simulated
 finish (:func:`agents.hybrid.finish_with_yoyo`) still starts from the true hand-over state and lets
 the law see the exact state from there (the law's own result through the filter is within 0.01
-orbit of its exact-sensing one at 1e-3 rad).
+orbit of its exact-sensing one at 1e-3 rad).  A ``kickstart`` teacher labels the estimated state too.
 """
 
 from __future__ import annotations
@@ -22,25 +22,26 @@ from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 from agents.config import TrainConfig
 from agents.hybrid import HandoverObjective
 from agents.sb3_adapter import SB3VecEnvAdapter
-from tether_env import ENV_ID_V1
-from tether_env.env_v1 import TetherLibrationV1VectorEnv
+from tether_env import ENV_ID_CAPTURE
+from tether_env.env_capture import TetherLibrationCaptureVectorEnv, capture_interface
 from tether_env.interface import AgentInterface
 from tether_env.wrappers import VectorAgentInterface
 
 
 def make_interface(config: TrainConfig) -> AgentInterface:
-    """The agent interface of a run (the target-length action and the phase features)."""
-    return AgentInterface(config.params())
+    """The agent interface of a run (the target-length action and the phase features): the capture env's, or the
+    default (linear) one on v0."""
+    return capture_interface(config.params()) if config.env_id == ENV_ID_CAPTURE else AgentInterface(config.params())
 
 
 def make_training_env(config: TrainConfig) -> VecEnv:
     """The batched SB3 env of the config (see the module docs)."""
-    if config.env_id == ENV_ID_V1:
-        v1 = TetherLibrationV1VectorEnv(
+    if config.env_id == ENV_ID_CAPTURE:
+        capture = TetherLibrationCaptureVectorEnv(
             config.n_envs, params=config.params(), scenario=config.scenario, reward=config.reward_config(),
             autoreset_mode=AutoresetMode.SAME_STEP,
         )  # fmt: skip
-        return wrap_normalization(SB3VecEnvAdapter(v1), config)
+        return wrap_normalization(SB3VecEnvAdapter(capture), config)
     interface = make_interface(config)
     venv: VectorEnv
     venv, _ = config.sensing().vector_env(

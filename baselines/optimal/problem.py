@@ -41,6 +41,10 @@ from tether_env import TetherParams
 from tether_env.task import OBS_ANGLE_SCALE, OBS_LENGTH_SCALE
 
 LENGTH_ROW, RATE_ROW = 4, 5
+#: Lowest value the slack may give the capture measures (a share of the squared bounds).  It only has
+#: to be low enough that the optimal slack says how far a node is from the minimum time: the search
+#: reads ``log(measure)``, which falls about linearly with the capture node.
+MEASURE_FLOOR = 0.3
 
 
 @dataclass
@@ -67,8 +71,9 @@ class SolveResult:
 
     @property
     def feasible(self) -> bool:
-        """A converged solve whose capture margin is met (``s <= 0``) with the constraints satisfied."""
-        return self.converged and self.slack <= 1e-9 and self.constraint_violation <= 1e-6
+        """The returned point meets the capture margin (``s <= 0``) and the constraints: a proof of
+        feasibility, whether or not IPOPT converged from there."""
+        return self.slack <= 1e-9 and self.constraint_violation <= 1e-6
 
 
 def hold_nodes(params: TetherParams, options: OptimalParams) -> int:
@@ -126,7 +131,7 @@ class CaptureProblem:
         self.n_x = x.shape[0]
         self.n_g = g.shape[0]
         ipopt = {
-            "max_wall_time": float(self.options.max_solve_time_s),
+            "max_cpu_time": float(self.options.max_solve_time_s),
             "max_iter": int(self.options.max_iterations),
             "tol": float(self.options.tolerance),
             "constr_viol_tol": float(self.options.constraint_tolerance),
@@ -155,8 +160,13 @@ class CaptureProblem:
     def join(self, z: npt.NDArray[np.float64], u: npt.NDArray[np.float64], s: float) -> npt.NDArray[np.float64]:
         return np.concatenate([z.T.reshape(-1), u.T.reshape(-1), [s]])
 
-    def bounds(self, z0: npt.NDArray[np.float64]) -> dict[str, npt.NDArray[np.float64]]:
-        """lbx, ubx, lbg, ubg for the initial scaled state ``z0``."""
+    def bounds(self, z0: npt.NDArray[np.float64], limits_only: bool = False) -> dict[str, npt.NDArray[np.float64]]:
+        """lbx, ubx, lbg, ubg for the initial scaled state ``z0``.
+
+        ``limits_only``: without the capture (no hold, no rest at the capture node, no bounds on the
+        measures): only the env's limits from ``z0`` over the horizon, to tell an infeasible start apart
+        from a capture node that is too early.
+        """
         n, p, o = self.n_intervals, self.params, self.options
         capture_node = self.capture_node
         z_lo = np.full((6, n + 1), -np.inf)
@@ -166,11 +176,12 @@ class CaptureProblem:
         z_lo[LENGTH_ROW, :] = (p.min_length + o.length_margin - p.nominal_length) / OBS_LENGTH_SCALE
         z_hi[LENGTH_ROW, :] = (p.max_length - o.length_margin - p.nominal_length) / OBS_LENGTH_SCALE
         z_lo[:, 0] = z_hi[:, 0] = z0
-        z_lo[RATE_ROW, capture_node] = z_hi[RATE_ROW, capture_node] = 0.0
         u_lo = np.zeros((2, n))
         u_hi = np.ones((2, n))
-        u_hi[:, capture_node:] = 0.0
-        lbx = self.join(z_lo, u_lo, -0.5)
+        if not limits_only:
+            z_lo[RATE_ROW, capture_node] = z_hi[RATE_ROW, capture_node] = 0.0
+            u_hi[:, capture_node:] = 0.0
+        lbx = self.join(z_lo, u_lo, self.slack_floor)
         ubx = self.join(z_hi, u_hi, np.inf)
         # Tension rows then length rows of each interval's path output (column-major: interval by interval).
         n_sub = self.steps * o.substeps
@@ -180,7 +191,8 @@ class CaptureProblem:
         path_lo[n_sub + 1 :] = z_lo[LENGTH_ROW, 1]
         path_hi[n_sub + 1 :] = z_hi[LENGTH_ROW, 1]
         meas_hi = np.full((3, n), np.inf)
-        meas_hi[:, capture_node - 1 :] = 1.0 - o.terminal_margin
+        if not limits_only:
+            meas_hi[:, capture_node - 1 :] = 1.0 - o.terminal_margin
         lbg = np.concatenate([np.zeros(6 * n), path_lo.T.reshape(-1), np.full(3 * n, -np.inf)])
         ubg = np.concatenate([np.zeros(6 * n), path_hi.T.reshape(-1), meas_hi.T.reshape(-1)])
         return {"lbx": lbx, "ubx": ubx, "lbg": lbg, "ubg": ubg}
@@ -188,16 +200,20 @@ class CaptureProblem:
     # -- solving ------------------------------------------------------------------------------
 
     def solve(
-        self, z0: npt.NDArray[np.float64], z_guess: npt.NDArray[np.float64], u_guess: npt.NDArray[np.float64]
+        self,
+        z0: npt.NDArray[np.float64],
+        z_guess: npt.NDArray[np.float64],
+        u_guess: npt.NDArray[np.float64],
+        limits_only: bool = False,
     ) -> SolveResult:
-        """Best capture margin at the capture node from ``z0``.
+        """Best capture margin at the capture node from ``z0`` (``limits_only``: see :meth:`bounds`).
 
         Warm-started from ``z_guess`` (6, N + 1) scaled states and ``u_guess`` (2, N) shares.
         """
         capture_node = self.capture_node
         if z_guess.shape != (6, self.n_intervals + 1) or u_guess.shape != (2, self.n_intervals):
             raise ValueError(f"warm start must have shapes (6, {self.n_intervals + 1}) and (2, {self.n_intervals})")
-        b = self.bounds(z0)
+        b = self.bounds(z0, limits_only)
         u_start = np.clip(u_guess, 0.0, 1.0).copy()
         u_start[:, capture_node:] = 0.0
         z_start = z_guess.copy()
@@ -236,4 +252,14 @@ class CaptureProblem:
         pitch = (OBS_ANGLE_SCALE / p.capture_pitch_amplitude) ** 2 * (nodes[0] ** 2 + nodes[1] ** 2)
         length = (OBS_LENGTH_SCALE / p.capture_length_error) ** 2 * nodes[LENGTH_ROW] ** 2
         worst = float(np.max(np.concatenate([roll, pitch, length])))
-        return max(-0.5, worst - (1.0 - self.options.terminal_margin))
+        return max(self.slack_floor, worst - (1.0 - self.options.terminal_margin))
+
+    @property
+    def slack_floor(self) -> float:
+        """The slack's lower bound: the capture measures may not be asked below ``MEASURE_FLOOR``."""
+        return MEASURE_FLOOR - (1.0 - self.options.terminal_margin)
+
+    def log_measure(self, slack: float) -> float:
+        """``log`` of the worst capture measure over its bound (with the margin): <= 0 where feasible."""
+        bound = 1.0 - self.options.terminal_margin
+        return math.log(max(bound + slack, 1e-12) / bound)

@@ -3,13 +3,16 @@
 For a capture node ``c`` the NLP (:mod:`baselines.optimal.problem`) returns
 the best capture margin ``s(c)`` reachable there (``s <= 0``: the capture
 bounds can be met at node ``c`` and held).  ``s`` falls as ``c`` grows, so the
-minimum time is the smallest ``c`` with ``s(c) <= 0``; it is bracketed and
-narrowed by regula falsi with a bisection safeguard, every solve warm-started
-from the solve nearest in ``c`` (the first from a policy's trajectory, by
+minimum time is the smallest ``c`` with ``s(c) <= 0``.  ``log(1 - margin + s)``
+falls about linearly in ``c``, so the search takes secant steps on it (a
+default slope from a single solve, a quarter-bracket safeguard inside a
+bracket) until the bracket is one decision interval wide; every solve is
+warm-started from its neighbours (the first from a policy's trajectory, by
 default the yo-yo law's).  A point with ``s <= 0`` and its constraints met is a
-proof of feasibility whatever IPOPT's status; an ``s > 0`` is taken as
+proof of feasibility whatever IPOPT's status; a converged ``s > 0`` is taken as
 infeasible (a local solver cannot prove more, so the result is a local
-optimum: docs/optimal.md says how we check it against the policies).
+optimum: ``agents.optimal_run`` re-solves from any policy that captures
+earlier, and the README's "The limit" section says what that found).
 """
 
 from __future__ import annotations
@@ -31,9 +34,12 @@ from tether_env import TetherParams
 from tether_env.dynamics import integrate, pitch_amplitude, roll_amplitude
 
 #: First guess of the capture time: this many orbits per e-fold of the larger libration over its bound, plus
-#: the offset (about the optimum found for a 0.2-rad roll, 1.37 orbits; a guess only, the search corrects it).
+#: the offset (fitted by eye to the first benchmark states: a guess only, the search corrects it).
 FIRST_GUESS_ORBITS_PER_EFOLD = 0.42
-FIRST_GUESS_OFFSET_ORBITS = 0.1
+FIRST_GUESS_OFFSET_ORBITS = 0.04
+#: Default fall of log(capture measure) per orbit of capture time, for a step from one solve: 3-8 per orbit
+#: on average from a first solve to the minimum time on benchmark states (steepest near it); a guess only.
+LOG_MEASURE_SLOPE_PER_ORBIT = 4.0
 
 _PROBLEMS: dict[tuple[TetherParams, OptimalParams, int], CaptureProblem] = {}
 
@@ -70,6 +76,8 @@ class OptimalSolution:
     """Env control steps per decision interval (node ``k`` is ``k * decision_steps`` steps in)."""
     solve_time_s: float
     """Wall-clock time of the whole search, the warm-start rollout included (s)."""
+    solve_cpu_s: float
+    """CPU time of this process over the same search (s): on a shared machine, the part that is ours."""
     iterations: int
     """IPOPT iterations over all solves."""
     solves: list[dict[str, Any]] = field(default_factory=list)
@@ -90,6 +98,7 @@ class OptimalSolution:
             "capture_time_orbits": self.capture_time_orbits,
             "decision_steps": self.decision_steps,
             "solve_time_s": self.solve_time_s,
+            "solve_cpu_s": self.solve_cpu_s,
             "iterations": self.iterations,
             "build_time_s": self.build_time_s,
             "max_complementarity": self.max_complementarity,
@@ -116,10 +125,24 @@ def solve_min_time(
         raise ValueError("params must be a TetherParams and options an OptimalParams")
     state0 = check_state(initial_state)
     started = time.perf_counter()
+    cpu_started = time.process_time()
+    if state0[5] == 0.0 and rollout(state0, params, actions=np.zeros(0)).capture_step == 0:
+        return _already_captured(state0, options, started, cpu_started)
     guess = policy_guess(state0, params, options, warm_start_actions)
-    search = _Search(state0, params, options, started)
+    search = _Search(state0, params, options, cpu_started)
     best = search.run(guess)
-    return _solution(state0, params, options, search, best, started)
+    return _solution(state0, params, options, search, best, (started, cpu_started))
+
+
+def _already_captured(
+    state0: npt.NDArray[np.float64], options: OptimalParams, started: float, cpu_started: float
+) -> OptimalSolution:
+    """A start at rest inside the capture bounds that zero control keeps there: captured at step 0."""
+    return OptimalSolution(
+        status="optimal", success=True, actions=np.zeros(0), capture_step=0, capture_time_orbits=0.0,
+        node_states=state0.reshape(1, 6), decision_steps=options.decision_steps,
+        solve_time_s=time.perf_counter() - started, solve_cpu_s=time.process_time() - cpu_started, iterations=0,
+    )  # fmt: skip
 
 
 @dataclass
@@ -172,20 +195,31 @@ def policy_guess(
 
 
 class _Search:
-    """Bracketing search for the smallest feasible capture node."""
+    """Bracketing search for the smallest feasible capture node.
 
-    def __init__(self, state0: npt.NDArray[np.float64], params: TetherParams, options: OptimalParams, t0: float):
+    ``lo`` is the largest node proven infeasible (a converged solve with a positive slack; 0: capture at the
+    start is not asked), ``hi`` the smallest proven feasible.  A solve that stopped unconverged without a
+    feasible point proves neither: its node stays open and its slack only steers the next guess.
+    """
+
+    def __init__(
+        self, state0: npt.NDArray[np.float64], params: TetherParams, options: OptimalParams, cpu_t0: float
+    ) -> None:
         self.state0 = state0
         self.params = params
         self.options = options
-        self.t0 = t0
+        self.t0 = cpu_t0
         self.top = max_capture_node(params, options)
         self.results: dict[int, SolveResult] = {}
+        """The latest solve at each node."""
+        self.history: list[SolveResult] = []
+        """Every solve, in order."""
         self.status = ""
         self.build_time_s = 0.0
 
     def _time_left(self) -> float:
-        return self.options.max_total_time_s - (time.perf_counter() - self.t0)
+        """CPU seconds left to the search (CPU time: the same on a loaded machine as on an idle one)."""
+        return self.options.max_total_time_s - (time.process_time() - self.t0)
 
     def _solve(self, node: int, guess: Guess) -> SolveResult:
         fresh = (self.params, self.options, node) not in _PROBLEMS
@@ -196,49 +230,77 @@ class _Search:
         z0 = problem.scale.to_scaled(self.state0)
         res = problem.solve(z0, problem.scale.to_scaled(start.states).T, start.shares)
         self.results[node] = res
+        self.history.append(res)
         return res
+
+    def _start_infeasible(self, node: int) -> bool:
+        """IPOPT finds the env's limits alone (no capture asked) infeasible from the start at this size."""
+        problem = capture_problem(self.params, self.options, node)
+        res = self.results[node]
+        z0 = problem.scale.to_scaled(self.state0)
+        check = problem.solve(z0, res.z, res.u, limits_only=True)
+        self.history.append(check)
+        return check.status == "Infeasible_Problem_Detected"
 
     def _guess_for(self, node: int, lo: int, hi: int | None, policy: Guess) -> Guess:
         """Warm start: the infeasible solve below ``node`` held on (it is feasible with its own slack there),
-        else the feasible one above, cut at ``node``."""
-        source = lo if lo in self.results else hi
-        if source is None:
+        else the feasible one above cut at ``node``, else the latest solve, else the policy's trajectory."""
+        if lo in self.results:
+            source = self.results[lo]
+        elif hi is not None:
+            source = self.results[hi]
+        elif self.history:
+            source = self.history[-1]
+        else:
             return policy
-        res = self.results[source]
+        keep = min(source.capture_node, node)
         scale = StateScale.of(self.params)
-        keep = min(source, node)
-        return Guess(scale.to_physical(res.z[:, : keep + 1].T), res.u[:, :keep])
+        return Guess(scale.to_physical(source.z[:, : keep + 1].T), source.u[:, :keep])
 
     def run(self, policy: Guess) -> SolveResult | None:
         node = self._first_node(policy)
-        lo, hi = 0, None  # lo: largest node known infeasible (0: capture at the start is not asked)
-        while len(self.results) < self.options.max_searches:
-            if self.results and self._time_left() < 0.0:
+        lo, hi = 0, None
+        unproven: set[int] = set()  # nodes taken as infeasible although their solve never converged
+        while len(self.history) < self.options.max_searches:
+            if self.history and self._time_left() < 0.0:
                 self.status = "time_limit"
                 break
             res = self._solve(node, self._guess_for(node, lo, hi, policy))
+            if not (res.feasible or res.converged or res.status == "Infeasible_Problem_Detected"):
+                # Stopped by its iteration or time limit: go on once from where it stopped.
+                res = self._solve(node, self._own_point(res))
             if res.feasible:
                 hi = node
             elif res.status == "Infeasible_Problem_Detected":
-                # The slack absorbs any capture shortfall, so this is the start itself (a stop or the tension
-                # cannot be kept from it): no capture node can help.
-                self.status = "infeasible"
-                return None
+                # The slack absorbs any capture shortfall, so either the start itself is infeasible (a stop or
+                # the tension cannot be kept from it) or this node is too early for the rest (nulling a fast
+                # retraction at the deployment limit takes minutes): the limits alone tell which.
+                if self._start_infeasible(node):
+                    self.status = "infeasible"
+                    return None
+                lo = node
             else:
                 lo = node
+                if not res.converged:
+                    unproven.add(node)
                 if hi is None and node >= self.top:
                     self.status = "not_captured_in_horizon" if res.converged else _failure(res)
                     return None
             if hi is not None and hi - lo <= 1:
-                self.status = "optimal"
+                self.status = "search_incomplete" if lo in unproven else "optimal"
                 break
-            node = self._next(lo, hi)
+            node = self._next(lo, hi, res)
         if hi is None:
             self.status = self.status or "time_limit"
             return None
         if self.status != "optimal":
             self.status = "search_incomplete"
         return self.results[hi]
+
+    def _own_point(self, res: SolveResult) -> Guess:
+        """The point where a solve stopped, as a warm start of the same size."""
+        scale = StateScale.of(self.params)
+        return Guess(scale.to_physical(res.z.T), res.u)
 
     def _first_node(self, policy: Guess) -> int:
         """A first capture node: the decay time of the larger libration at about half an orbit per e-fold."""
@@ -254,17 +316,48 @@ class _Search:
             node = min(node, policy.capture_node)
         return int(min(self.top, max(1, node)))
 
-    def _next(self, lo: int, hi: int | None) -> int:
-        """Regula falsi on s(c) inside (lo, hi), kept a quarter of the bracket off its ends."""
-        if hi is None:
-            return min(self.top, max(lo + 1, math.ceil(1.25 * lo)))
-        if lo not in self.results:
-            return max(1, min(hi - 1, math.floor(0.85 * hi)))
-        s_lo, s_hi = self.results[lo].slack, self.results[hi].slack
-        width = hi - lo
-        guess = lo + width * s_lo / (s_lo - s_hi) if s_lo > s_hi else lo + width / 2
-        guess = min(max(guess, lo + 0.25 * width), hi - 0.25 * width)
-        return int(min(hi - 1, max(lo + 1, round(guess))))
+    def _next(self, lo: int, hi: int | None, last: SolveResult) -> int:
+        """The next capture node inside (lo, hi): the root of the log capture measure, by secant.
+
+        ``log(measure)`` of the optimal slack falls about linearly with the capture node (the libration
+        decays about exponentially), so a secant through ``lo`` and ``hi`` (kept a quarter of the bracket
+        off its ends), or a step from one solve with the slope of a second on the same side (or
+        :data:`LOG_MEASURE_SLOPE_PER_ORBIT`), predicts the smallest feasible node; the node at or above
+        the prediction is tried next.
+        """
+        upper = self.top if hi is None else hi - 1
+        if hi is not None and lo in self.results:
+            f_lo, f_hi = self._log_measure(self.results[lo]), self._log_measure(self.results[hi])
+            usable = self.results[lo].converged and f_lo > f_hi  # an infeasible solve has no meaningful slack
+            root = lo + (hi - lo) * f_lo / (f_lo - f_hi) if usable else 0.5 * (lo + hi)
+            # A quarter of the bracket off its ends: the slack is unbounded above and floored below, so a
+            # secant through a far point can creep (regula falsi's stall).
+            root = min(max(root, lo + 0.25 * (hi - lo)), hi - 0.25 * (hi - lo))
+        else:
+            anchor = self.results[hi] if hi is not None else self.results.get(lo, last)
+            if anchor.converged or anchor.feasible:
+                root = anchor.capture_node - self._log_measure(anchor) / self._slope(anchor)
+            elif anchor.status == "Infeasible_Problem_Detected":  # its slack means nothing: double the time
+                root = 2.0 * anchor.capture_node
+            else:  # stopped unconverged twice, taken as infeasible: its slack only says how far to step up
+                root = anchor.capture_node - max(self._log_measure(anchor), 0.0) / self._slope(anchor)
+        return int(min(upper, max(lo + 1, math.ceil(root - 1e-9))))
+
+    def _log_measure(self, res: SolveResult) -> float:
+        return capture_problem(self.params, self.options, res.capture_node).log_measure(res.slack)
+
+    def _slope(self, anchor: SolveResult) -> float:
+        """d log(measure) / d node near ``anchor``: a secant through the nearest converged solve on the same
+        side, else (or where that is flatter than a quarter of it) the default; always negative."""
+        nodes_per_orbit = self.params.orbit_period / (self.options.decision_steps * self.params.control_interval)
+        default = -LOG_MEASURE_SLOPE_PER_ORBIT / nodes_per_orbit
+        node = anchor.capture_node
+        same_side = [c for c, r in self.results.items() if c != node and r.converged and r.feasible == anchor.feasible]
+        if not same_side:
+            return default
+        other = min(same_side, key=lambda c: abs(c - node))
+        slope = (self._log_measure(anchor) - self._log_measure(self.results[other])) / (node - other)
+        return slope if slope < 0.25 * default else default
 
 
 def _failure(res: SolveResult) -> str:
@@ -279,9 +372,10 @@ def _solution(
     options: OptimalParams,
     search: _Search,
     best: SolveResult | None,
-    started: float,
+    clocks: tuple[float, float],
 ) -> OptimalSolution:
     k = options.decision_steps
+    started, cpu_started = clocks
     interval_s = k * params.control_interval
     records = [
         {
@@ -293,14 +387,14 @@ def _solution(
             "solve_time_s": r.solve_time_s,
             "constraint_violation": r.constraint_violation,
         }
-        for c, r in search.results.items()
+        for c, r in ((r.capture_node, r) for r in search.history)
     ]
-    iterations = sum(r.iterations for r in search.results.values())
+    iterations = sum(r.iterations for r in search.history)
     if best is None:
         return OptimalSolution(
             status=search.status, success=False, actions=np.zeros(0), capture_step=None, capture_time_orbits=None,
             node_states=np.zeros((0, 6)), decision_steps=k, solve_time_s=time.perf_counter() - started,
-            iterations=iterations,
+            solve_cpu_s=time.process_time() - cpu_started, iterations=iterations,
             solves=records, build_time_s=search.build_time_s,
         )  # fmt: skip
     c = best.capture_node
@@ -320,6 +414,7 @@ def _solution(
         node_states=states,
         decision_steps=k,
         solve_time_s=elapsed,
+        solve_cpu_s=time.process_time() - cpu_started,
         iterations=iterations,
         solves=records,
         build_time_s=search.build_time_s,

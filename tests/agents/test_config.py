@@ -98,8 +98,12 @@ def test_replace_validates_again() -> None:
         ),
         ("observation_mode: measured\nestimator: kalman\nsensor: {noise: 1}\n", "unknown sensor key(s) ['noise']"),
         (
-            "observation_mode: measured\nestimator: kalman\nenv_id: TetherLibration-v1\nbase_policy: none\n",
+            "observation_mode: measured\nestimator: kalman\nenv_id: TetherLibrationCapture-v0\nbase_policy: none\n",
             "has no measured mode yet",
+        ),
+        (
+            "observation_mode: measured\nestimator: kalman\nenv: {tether_model: elastic}\n",
+            "observation_mode 'measured' models the rigid tether only",
         ),
     ],
 )

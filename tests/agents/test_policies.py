@@ -38,7 +38,7 @@ def test_save_then_load_gives_identical_actions(tmp_path: Path) -> None:
     assert stochastic.shape == (64, 1) and not np.array_equal(stochastic, loaded.predict(obs)[0])
 
 
-@pytest.mark.parametrize("name", ["yoyo", "zero"])
+@pytest.mark.parametrize("name", ["yoyo", "pump", "zero"])
 def test_baselines_by_name(name: str) -> None:
     env = TetherLibrationVectorEnv(num_envs=5)
     obs, _ = env.reset(seed=0)
@@ -54,13 +54,13 @@ def test_baselines_by_name(name: str) -> None:
 
 
 def test_unknown_name() -> None:
-    with pytest.raises(UserError, match="unknown policy 'yoyoo'; choose one of yoyo, zero, ppo"):
+    with pytest.raises(UserError, match="unknown policy 'yoyoo'; choose one of yoyo, pump, zero, ppo"):
         load_policy("yoyoo")
 
 
 def test_shipped_model_missing(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(policies, "SHIPPED_MODEL_DIR", tmp_path / "ppo_default")
-    with pytest.raises(UserError, match=r"shipped PPO model is missing.*tether-rl train.*--policies yoyo,zero"):
+    monkeypatch.setattr(policies, "MODELS_DIR", tmp_path)
+    with pytest.raises(UserError, match=r"shipped ppo model is missing.*tether-rl train.*--policies yoyo,zero"):
         load_policy("ppo")
 
 

@@ -12,7 +12,7 @@ import pytest
 
 from agents.errors import UserError
 from agents.evaluation import evaluate_policy
-from agents.policies import load_policy
+from agents.policies import MODELS_DIR, SHIPPED_MODELS, load_policy
 from agents.sensing import STATE, Sensing
 from tether_env import SensorParams, TetherParams
 
@@ -88,10 +88,8 @@ def test_the_difference_estimator_collapses_where_the_filter_holds() -> None:
 
 
 def test_a_model_trained_on_measurements_is_refused_the_exact_state(tmp_path: Path) -> None:
-    from agents.policies import SHIPPED_MODEL_DIR
-
     model = tmp_path / "measured_model"
-    shutil.copytree(SHIPPED_MODEL_DIR, model)
+    shutil.copytree(MODELS_DIR / SHIPPED_MODELS["ppo"], model)
     meta = json.loads((model / "model.json").read_text())
     trained = Sensing("measured", SensorParams(angle_noise_std=1e-3), "kalman")
     (model / "model.json").write_text(json.dumps({**meta, **trained.describe()}))

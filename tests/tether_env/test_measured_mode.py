@@ -17,7 +17,7 @@ from tether_env.sensors import history_states, observation_to_measurement
 
 SHORT = dataclasses.replace(TetherParams(), horizon_orbits=0.05)  # 33 control steps
 NOISY = SensorParams(angle_noise_std=1e-3, angle_bias_std=2e-3, length_noise_std=0.1, reel_rate_noise_std=0.01)
-TRUE_KEYS = ("tension", "roll_amplitude", "pitch_amplitude", "length_error", "captured", "termination_reason")
+TRUE_KEYS = ("tension", "roll_amplitude", "pitch_amplitude", "length_error", "captured", "termination_reason", "cost")
 
 
 def actions(steps: int, n: int, seed: int = 5) -> np.ndarray:
@@ -163,3 +163,12 @@ def test_negative_or_nan_noise_is_refused(value: float) -> None:
     with pytest.raises(ValueError, match="angle_noise_std") as err:
         SensorParams(angle_noise_std=value)
     assert "\n" not in str(err.value)
+
+
+def test_the_elastic_tether_refuses_the_measured_mode_in_one_line() -> None:
+    elastic = TetherParams(tether_model="elastic")
+    for make in (TetherLibrationEnv, lambda **k: TetherLibrationVectorEnv(2, **k)):
+        with pytest.raises(ValueError, match="models the rigid tether only") as err:
+            make(params=elastic, observation_mode="measured", sensor=NOISY)
+        assert "\n" not in str(err.value)
+        assert make(params=elastic).observation_mode == "state"  # the state observation stays available

@@ -44,6 +44,7 @@ def test_benchmark_on_measured_angles_records_the_sensor(cli: Any, tmp_path: Pat
         (("--observation", "measured", "--angle-noise=-1e-3"), ("--angle-noise", "must be >= 0")),
         (("--observation", "measured", "--reel-rate-noise", "nan"), ("--reel-rate-noise", "must be finite")),
         (("--observation", "sometimes"), ("--observation", "invalid choice")),
+        (("--observation", "measured", "--env", "tether_model=elastic"), ("model the rigid tether only",)),
     ],
 )
 def test_bad_sensing_options_get_one_line_before_any_episode(
@@ -88,6 +89,7 @@ def test_break_points_name_the_first_level_below_90_percent() -> None:
         (("--estimators", "kalman,psychic"), ("--estimators", "unknown estimators")),
         (("--policies", "yoyo,nonesuch"), ("unknown policy 'nonesuch'",)),
         (("--angle-bias-std=-1",), ("--angle-bias-std", "must be >= 0")),
+        (("--env", "tether_model=elastic"), ("model the rigid tether only", "tether_model=elastic")),
     ],
 )
 def test_robustness_bad_input_gets_one_line_before_any_episode(

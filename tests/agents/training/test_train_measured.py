@@ -14,7 +14,7 @@ from tether_env.estimated_state import VectorEstimatedState
 
 MEASURED = TrainConfig(
     total_timesteps=1024, n_envs=4, n_steps=128, batch_size=256, n_epochs=1, eval_every=512, eval_episodes=2,
-    checkpoint_every=0, env={"horizon_orbits": 0.3},
+    checkpoint_every=0, env={"horizon_orbits": 0.3}, kickstart_steps=128, kickstart_epochs=2,
     observation_mode="measured", sensor={"angle_noise_std": 1e-3}, estimator="kalman",
 )  # fmt: skip
 
@@ -49,8 +49,10 @@ def test_a_smoke_run_on_measured_angles_records_them_and_refuses_the_exact_state
     meta = json.loads((tmp_path / "run" / "model" / "model.json").read_text())
     assert meta["observation_mode"] == "measured" and meta["estimator"] == "kalman"
     assert meta["sensor"]["angle_noise_std"] == 1e-3
-    rows = (tmp_path / "run" / "evaluations.jsonl").read_text().splitlines()
-    assert len(rows) == 2  # validated (on measured angles) at 512 and 1024
+    rows = [json.loads(line) for line in (tmp_path / "run" / "evaluations.jsonl").read_text().splitlines()]
+    assert [r["timesteps"] for r in rows] == [0, 512, 1024]  # validated on measured angles: kickstarted, then PPO
+    kick = json.loads((tmp_path / "run" / "run.json").read_text())["kickstart"]  # the pump law on the estimates
+    assert kick["teacher"] == "pump" and kick["samples"] == 2 * 128 * 4
     model = tmp_path / "run" / "model"
     refused = cli("evaluate", "--policy", model, "--episodes", "1", "--env", "horizon_orbits=0.3", "--no-progress")
     one_line_error(refused, "trained on measured angles", "--observation measured")
