@@ -1,5 +1,11 @@
 #!/usr/bin/env python
-"""Policies on measured angles, before the env has an observation mode for it (issue 9).
+"""Policies on measured angles in a stand-alone loop: the reference for the wired env (issue 9).
+
+The env's ``observation_mode="measured"`` with :func:`tether_env.EstimatedState` (what
+``tether-rl benchmark --observation measured`` and ``tether-rl robustness`` run) reproduces this
+loop episode for episode (checked on 40 benchmark episodes, yo-yo law, Kalman filter at 1e-3 rad
+and 60-s slopes at 1e-4 rad); this script keeps the linear filter and the exact reference in one
+place and is how the README's history and linear-filter figures were measured.
 
 Runs each state policy on the "paper" benchmark episodes (episode i starts where a
 single env reset with ``seed + i`` starts) with its observation rebuilt from
