@@ -219,6 +219,12 @@ def _capture(attempt: dict[str, Any] | None) -> float | None:
     return None if attempt is None else attempt["record"]["optimal_capture_time_orbits"]
 
 
+def _capture_or_inf(attempt: dict[str, Any]) -> float:
+    """The attempt's capture time, infinite when it found none (to order attempts by)."""
+    time = _capture(attempt)
+    return math.inf if time is None else time
+
+
 def _resolve(
     index: int,
     state: np.ndarray,
@@ -243,7 +249,7 @@ def _resolve(
         record = attempts[-1]["record"]
         if not (record["success"] and record["optimal_capture_time_orbits"] is None):
             break
-    best = min(attempts, key=lambda a: math.inf if _capture(a) is None else _capture(a))
+    best = min(attempts, key=_capture_or_inf)
     for name in policies:
         if name == DEFAULT_WARM_START:
             continue  # the default warm start is the yo-yo law's own trajectory

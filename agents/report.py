@@ -142,15 +142,24 @@ def summary_markdown(
     command: str,
     partial: bool,
     params: TetherParams | None = None,
+    sensing: str = "exact state",
     vs_optimal: dict[str, Any] | None = None,
 ) -> str:
-    """The content of ``summary.md`` (with ``vs_optimal``, the "x optimal" column and a note on its episodes)."""
+    """The content of ``summary.md``; ``sensing``: what the policies were shown (a label); with ``vs_optimal``,
+    the "x optimal" column and a note on its episodes."""
     n = {label: len(r.episodes) for label, r in results.items()}
     lines = [
         f"# Benchmark: scenario {scenario!r}, {episodes} episodes, seed {seed}",
         "",
         f"Made by `{command}`. Every policy starts from the same initial conditions "
         f"(episode i: a single env reset with seed {seed} + i).",
+        "",
+        f"Observation: {sensing}"
+        + (
+            "."
+            if sensing == "exact state"
+            else " (every state policy runs through the estimator; success and capture are judged on the true state)."
+        ),
         "",
     ]
     p = params or TetherParams()

@@ -7,9 +7,12 @@ from __future__ import annotations
 
 from gymnasium.envs.registration import register, registry
 
+from tether_env.difference_estimator import DifferenceEstimator
 from tether_env.dynamics import TetherState
 from tether_env.elastic import ElasticTetherState
 from tether_env.env import TetherLibrationEnv
+from tether_env.estimated_state import ESTIMATORS, EstimatedState
+from tether_env.estimator import LibrationFilter
 from tether_env.metrics import CaptureTracker
 from tether_env.params import (
     DEFAULT_MAX_EPISODE_STEPS,
@@ -21,6 +24,7 @@ from tether_env.params import (
     get_scenario,
     params_of,
 )
+from tether_env.sensors import OBSERVATION_MODES, SensorParams
 from tether_env.spaces import observation_to_state
 from tether_env.vector_env import TetherLibrationVectorEnv
 
@@ -48,12 +52,18 @@ __all__ = [
     "DEFAULT_MAX_EPISODE_STEPS",
     "ENV_ID",
     "ENV_ID_CAPTURE",
+    "ESTIMATORS",
+    "OBSERVATION_MODES",
     "SCENARIOS",
     "TETHER_MODELS",
     "CaptureTracker",
+    "DifferenceEstimator",
     "ElasticTetherState",
+    "EstimatedState",
+    "LibrationFilter",
     "RewardConfig",
     "Scenario",
+    "SensorParams",
     "TetherLibrationEnv",
     "TetherLibrationVectorEnv",
     "TetherParams",

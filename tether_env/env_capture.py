@@ -9,6 +9,7 @@ from gymnasium.vector import AutoresetMode
 from tether_env.env import TetherLibrationEnv
 from tether_env.interface import AgentInterface
 from tether_env.params import RewardConfig, Scenario, TetherParams
+from tether_env.sensors import SensorParams
 from tether_env.vector_env import TetherLibrationVectorEnv
 from tether_env.wrappers import AgentInterfaceWrapper, VectorAgentInterface
 
@@ -22,6 +23,16 @@ CAPTURE_REWARD = RewardConfig(objective="capture_time", roll_cost=3.0, pitch_cos
 def capture_interface(params: TetherParams) -> AgentInterface:
     """The capture env's agent interface: the target-length action with the quadratic shape (fine near nominal)."""
     return AgentInterface(params, target_shape="quadratic")
+
+
+def check_state_observation(observation_mode: object, sensor: object) -> None:
+    """The capture env observes the exact state: ValueError, in one line, for anything else."""
+    if observation_mode != "state" or sensor is not None:
+        raise ValueError(
+            f"TetherLibrationCapture-v0 observes the exact state only (observation_mode='state', no sensor; got "
+            f"{observation_mode!r}, sensor {sensor!r}): its phase features need the angle rates; for measured "
+            "angles use TetherLibration-v0 with observation_mode='measured'"
+        )
 
 
 def capture_params(params: TetherParams | None = None) -> TetherParams:
@@ -84,7 +95,9 @@ class TetherLibrationCaptureEnv(AgentInterfaceWrapper):
     ``gym.make("TetherLibrationCapture-v0", params=..., scenario=..., reward=..., render_mode=...)`` as for v0;
     ``params`` without a hold of their own get ``capture_hold_orbits=1.0``, ``reward`` defaults to the
     reward above.  ``gym.make_vec("TetherLibrationCapture-v0", num_envs=N, vectorization_mode="vector_entry_point")``
-    gives the native vector env with the same interface.
+    gives the native vector env with the same interface.  It observes the exact state: ``observation_mode``
+    other than ``"state"``, or a ``sensor``, raises ValueError (measured angles are an option of
+    ``TetherLibration-v0``).
 
     ## Version History
 
@@ -100,7 +113,10 @@ class TetherLibrationCaptureEnv(AgentInterfaceWrapper):
         scenario: str | Scenario = "paper",
         reward: RewardConfig | None = None,
         render_mode: str | None = None,
+        observation_mode: str = "state",
+        sensor: SensorParams | None = None,
     ) -> None:
+        check_state_observation(observation_mode, sensor)
         inner = TetherLibrationEnv(
             params=capture_params(params), scenario=scenario, reward=reward or CAPTURE_REWARD, render_mode=render_mode
         )
@@ -119,7 +135,10 @@ class TetherLibrationCaptureVectorEnv(VectorAgentInterface):
         render_mode: str | None = None,
         max_episode_steps: int | None = None,
         autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
+        observation_mode: str = "state",
+        sensor: SensorParams | None = None,
     ) -> None:
+        check_state_observation(observation_mode, sensor)
         inner = TetherLibrationVectorEnv(
             num_envs, params=capture_params(params), scenario=scenario, reward=reward or CAPTURE_REWARD,
             render_mode=render_mode, max_episode_steps=max_episode_steps, autoreset_mode=autoreset_mode,

@@ -7,7 +7,15 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from agents.commands.common import add_env_arguments, env_params, nonnegative_int, positive_int, single_thread_torch
+from agents.commands.common import (
+    add_env_arguments,
+    add_sensing_arguments,
+    env_params,
+    nonnegative_int,
+    positive_int,
+    sensing_of,
+    single_thread_torch,
+)
 from agents.io import check_output_dir
 
 
@@ -24,8 +32,9 @@ def cmd_benchmark(args: argparse.Namespace) -> int:
     from agents.report import summary_table, verdict
 
     check_output_dir(args.out)
-    single_thread_torch()
     params = env_params(args)
+    sensing = sensing_of(args, params)
+    single_thread_torch()
     policies = args.policies or list(DEFAULT_POLICIES)
     optimal = None
     if args.optimal is not None:
@@ -38,7 +47,7 @@ def cmd_benchmark(args: argparse.Namespace) -> int:
     try:
         result = run_benchmark(
             policies, out_dir=args.out, episodes=args.episodes, seed=args.seed, scenario=args.scenario,
-            params=params, progress=not args.no_progress, command=args.argv, optimal=optimal,
+            params=params, progress=not args.no_progress, command=args.argv, sensing=sensing, optimal=optimal,
         )  # fmt: skip
     except BenchmarkInterrupted as exc:
         print(
@@ -81,6 +90,7 @@ def register(sub: Any) -> None:
         "--seed", type=nonnegative_int, default=DEFAULT_SEED, help="seed of episode 0 (episode i: seed + i)"
     )
     add_env_arguments(bm, "for every policy")
+    add_sensing_arguments(bm)
     bm.add_argument(
         "--optimal", type=Path, default=None, metavar="DIR",
         help="a `tether-rl optimal` run with the same seed, scenario and env: adds each policy's median "

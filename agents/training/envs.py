@@ -5,7 +5,12 @@ autoreset) -> the hybrid's :class:`~agents.hybrid.HandoverObjective` (``base_pol
 yoyo_finish``) -> :class:`~tether_env.wrappers.VectorAgentInterface` (features in, target-length
 output out) -> :class:`~agents.sb3_adapter.SB3VecEnvAdapter` -> SB3's ``VecNormalize`` (rewards).
 ``env_id: TetherLibrationCapture-v0`` replaces the first three by its own vector env, which has the interface
-and its own learning signal.
+and its own learning signal.  With ``observation_mode: measured`` the env gives measured angles and
+:func:`tether_env.EstimatedState` (the config's ``estimator``) sits right on it, so the objective,
+the hand-over test and the interface all work from the estimated state; the hybrid's simulated
+finish (:func:`agents.hybrid.finish_with_yoyo`) still starts from the true hand-over state and lets
+the law see the exact state from there (the law's own result through the filter is within 0.01
+orbit of its exact-sensing one at 1e-3 rad).  A ``kickstart`` teacher labels the estimated state too.
 """
 
 from __future__ import annotations
@@ -17,7 +22,7 @@ from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 from agents.config import TrainConfig
 from agents.hybrid import HandoverObjective
 from agents.sb3_adapter import SB3VecEnvAdapter
-from tether_env import ENV_ID_CAPTURE, TetherLibrationVectorEnv
+from tether_env import ENV_ID_CAPTURE
 from tether_env.env_capture import TetherLibrationCaptureVectorEnv, capture_interface
 from tether_env.interface import AgentInterface
 from tether_env.wrappers import VectorAgentInterface
@@ -38,12 +43,9 @@ def make_training_env(config: TrainConfig) -> VecEnv:
         )  # fmt: skip
         return wrap_normalization(SB3VecEnvAdapter(capture), config)
     interface = make_interface(config)
-    venv: VectorEnv = TetherLibrationVectorEnv(
-        config.n_envs,
-        params=config.params(),
-        scenario=config.scenario,
-        reward=config.reward_config(),
-        autoreset_mode=AutoresetMode.SAME_STEP,
+    venv: VectorEnv
+    venv, _ = config.sensing().vector_env(
+        config.n_envs, config.params(), config.scenario, config.reward_config(), AutoresetMode.SAME_STEP
     )
     if config.base_policy == "yoyo_finish":
         venv = HandoverObjective(venv, interface, config.gamma, config.roll_cost, config.violation_penalty)

@@ -11,7 +11,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import tether_env
-from tether_env import RewardConfig, TetherLibrationEnv, TetherLibrationVectorEnv, TetherParams
+from tether_env import RewardConfig, SensorParams, TetherLibrationEnv, TetherLibrationVectorEnv, TetherParams
 from tether_env.dynamics import STATE_FIELDS
 from tether_env.env_capture import (
     CAPTURE_HOLD_ORBITS,
@@ -126,3 +126,20 @@ def test_capture_vector_env_equals_single_envs() -> None:
 def test_bad_reward_settings_are_refused(field: str, value: object) -> None:
     with pytest.raises(ValueError, match=field):
         RewardConfig(**{field: value})  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [{"observation_mode": "measured"}, {"observation_mode": "measured", "sensor": SensorParams(angle_noise_std=1e-3)},
+     {"sensor": SensorParams()}, {"observation_mode": "noisy"}],
+)  # fmt: skip
+def test_capture_env_observes_the_state_only_and_says_so_in_one_line(kwargs: dict) -> None:
+    makers = (
+        lambda: gym.make(tether_env.ENV_ID_CAPTURE, **kwargs),
+        lambda: gym.make_vec(tether_env.ENV_ID_CAPTURE, num_envs=2, vectorization_mode="vector_entry_point", **kwargs),
+    )
+    for make in makers:
+        with pytest.raises(ValueError, match="observes the exact state only") as err:
+            make()
+        assert "\n" not in str(err.value)
+    assert TetherLibrationCaptureEnv(observation_mode="state").observation_space.shape == (13,)

@@ -135,6 +135,15 @@ def test_benchmark_shows_x_optimal(cli: Any, one_line_error: Any, tmp_path: Path
     vs = json.loads((out / "results.json").read_text())["comparison_vs_optimal"]
     assert vs["policies"]["yoyo"]["ratio_median"] == pytest.approx(2.0) and vs["policies"]["yoyo"]["episodes"] == 2
     assert "x optimal" in (out / "summary.md").read_text()
+    # Measured angles and the optimum together: the same episodes, every policy through the estimator.
+    measured = tmp_path / "m"
+    result = cli("benchmark", "--policies", "yoyo", "--episodes", "3", *bench_env, "--optimal", ref_dir,
+                 "--observation", "measured", "--angle-noise", "1e-4", "--out", measured, "--no-progress")  # fmt: skip
+    assert result.code == 0, result.err
+    assert "| median vs yo-yo | x optimal |" in result.out
+    data = json.loads((measured / "results.json").read_text())
+    assert data["benchmark"]["sensing"]["estimator"] == "kalman" and data["comparison_vs_optimal"]["policies"]["yoyo"]
+    assert "Observation: kalman, angle noise 0.0001 rad" in (measured / "summary.md").read_text()
     wrong = cli("benchmark", "--policies", "yoyo", "--episodes", "3", "--seed", "3", *bench_env, "--optimal",
                 ref_dir, "--out", tmp_path / "c", "--no-progress")  # fmt: skip
     one_line_error(wrong, "--optimal: that run solved seed 10000")
