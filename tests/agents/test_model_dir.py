@@ -16,7 +16,7 @@ import pytest
 
 from agents.errors import UserError
 from agents.model_dir import MODEL_FORMAT_VERSION
-from agents.policies import LearnedPolicy, load_policy
+from agents.policies import SHIPPED_MODELS, LearnedPolicy, load_policy
 from tether_env import TetherParams
 
 SMOKE_PARAMS = TetherParams(horizon_orbits=0.5)
@@ -116,11 +116,15 @@ def test_a_malicious_pickle_in_a_model_folder_is_never_run(tmp_path: Path, smoke
     assert not marker.exists()
 
 
-def test_shipped_model_loads_from_its_converted_format() -> None:
-    policy = load_policy("ppo")
-    assert isinstance(policy, LearnedPolicy) and policy.base_policy == "yoyo_finish"
-    assert policy.meta["format_version"] == 2 and "converted" in policy.meta
-    assert policy.meta["training"]["timesteps"] == 30_000_000  # the validation-best checkpoint
+@pytest.mark.parametrize("name", sorted(SHIPPED_MODELS))
+def test_shipped_models_load_with_their_training_record(name: str) -> None:
+    policy = load_policy(name)
+    assert isinstance(policy, LearnedPolicy) and policy.meta["format_version"] == 2
+    training = policy.meta["training"]
+    assert training["kind"] == "best" and training["command"].startswith("tether-rl train")
+    assert training["timesteps"] <= training["config"]["total_timesteps"] + training["config"]["n_steps"] * training[
+        "config"
+    ]["n_envs"]  # fmt: skip
 
 
 def test_version_1_with_a_removed_option_is_refused(tmp_path: Path, smoke_model: Path) -> None:
