@@ -29,7 +29,7 @@ from agents.runinfo import command_line, git_commit, library_versions, now_iso, 
 from agents.sensing import STATE, Sensing
 from tether_env import TetherParams, get_scenario
 
-DEFAULT_POLICIES = ("yoyo", SHIPPED_NAME, "zero")
+DEFAULT_POLICIES = ("yoyo", "pump", SHIPPED_NAME, "ppo_e2e", "zero")
 """The yo-yo law, the shipped PPO model and zero control."""
 DEFAULT_EPISODES = 1000
 DEFAULT_SEED = 10_000

@@ -42,7 +42,7 @@ from baselines.optimal import OptimalParams, replay, rollout, solve_min_time
 from tether_env import TetherLibrationEnv, TetherParams
 from tether_env.dynamics import STATE_FIELDS
 
-DEFAULT_POLICIES = ("yoyo", "ppo")
+DEFAULT_POLICIES = ("yoyo", "ppo", "ppo_e2e")
 DEFAULT_WARM_START = "yoyo"
 """The first solve of every state starts from the yo-yo law's trajectory in the env."""
 MARGIN_FACTORS = (1.0, 10.0, 100.0)

@@ -83,7 +83,8 @@ def register(sub: Any) -> None:
     )
     bm.add_argument(
         "--policies", type=policy_list, default=None, metavar="LIST",
-        help=f"comma-separated policies: yoyo, zero, ppo or model paths (default {','.join(DEFAULT_POLICIES)})",
+        help="comma-separated policies: names (yoyo, pump, zero, ppo, ppo_e2e, ...) or model paths "
+        f"(default {','.join(DEFAULT_POLICIES)})",
     )  # fmt: skip
     bm.add_argument("--episodes", type=positive_int, default=DEFAULT_EPISODES, help="episodes per policy")
     bm.add_argument(

@@ -100,9 +100,9 @@ def register(sub: Any) -> None:
         "--seed", type=nonnegative_int, default=DEFAULT_SEED, help="benchmark seed of episode 0 (episode i: seed + i)"
     )
     op.add_argument(
-        "--policies", type=policy_list, default=["yoyo", "ppo"], metavar="LIST",
-        help="comma-separated policies compared with the optimum: yoyo, zero, ppo or model paths "
-        "(default yoyo,ppo)",
+        "--policies", type=policy_list, default=["yoyo", "ppo", "ppo_e2e"], metavar="LIST",
+        help="comma-separated policies compared with the optimum: names (yoyo, pump, zero, ppo, ppo_e2e, ...) or "
+        "model paths (default yoyo,ppo,ppo_e2e)",
     )  # fmt: skip
     add_env_arguments(op, "for the solver and every policy")
     op.add_argument(

@@ -84,7 +84,7 @@ def register(sub: Any) -> None:
     )
     rb.add_argument(
         "--policies", type=policy_list, default=list(DEFAULT_POLICIES), metavar="LIST",
-        help="comma-separated policies: yoyo, zero, ppo or model paths",
+        help="comma-separated policies: names (yoyo, pump, zero, ppo, ppo_e2e, ...) or model paths",
     )  # fmt: skip
     rb.add_argument(
         "--noise", type=noise_list, default=list(DEFAULT_NOISES), metavar="LIST",
