@@ -44,7 +44,12 @@ if TYPE_CHECKING:
     from stable_baselines3.common.policies import ActorCriticPolicy
 
 MODELS_DIR = Path(__file__).resolve().parent / "models"
-SHIPPED_MODELS = {"ppo": "ppo_default", "ppo_e2e": "ppo_e2e", "ppo_elastic": "ppo_elastic"}
+SHIPPED_MODELS = {
+    "ppo": "ppo_default",
+    "ppo_e2e": "ppo_e2e",
+    "ppo_elastic": "ppo_elastic",
+    "ppo_measured": "ppo_measured",
+}
 """The shipped learned policies by name: their model directories under ``agents/models/``."""
 
 

@@ -17,7 +17,8 @@ import pytest
 from agents.errors import UserError
 from agents.model_dir import MODEL_FORMAT_VERSION
 from agents.policies import SHIPPED_MODELS, LearnedPolicy, load_policy
-from tether_env import TetherParams
+from agents.sensing import STATE, Sensing
+from tether_env import SensorParams, TetherParams
 
 SMOKE_PARAMS = TetherParams(horizon_orbits=0.5)
 
@@ -118,7 +119,8 @@ def test_a_malicious_pickle_in_a_model_folder_is_never_run(tmp_path: Path, smoke
 
 @pytest.mark.parametrize("name", sorted(SHIPPED_MODELS))
 def test_shipped_models_load_with_their_training_record(name: str) -> None:
-    policy = load_policy(name)
+    sensing = Sensing("measured", SensorParams(angle_noise_std=1e-3), "kalman") if name == "ppo_measured" else STATE
+    policy = load_policy(name, sensing=sensing)
     assert isinstance(policy, LearnedPolicy) and policy.meta["format_version"] == 2
     training = policy.meta["training"]
     assert training["kind"] == "best" and training["command"].startswith("tether-rl train")

@@ -1,0 +1,42 @@
+total_timesteps: 2000000
+seed: 0
+n_envs: 32
+scenario: paper
+env_id: TetherLibration-v0
+base_policy: yoyo_finish
+roll_cost: 3.0
+violation_penalty: 12.0
+torch_threads: 1
+kickstart: pump
+kickstart_steps: 4096
+kickstart_epochs: 20
+n_steps: 512
+batch_size: 2048
+n_epochs: 5
+gamma: 0.999
+gae_lambda: 0.98
+learning_rate: 0.0003
+clip_range: 0.2
+ent_coef: 0.0
+vf_coef: 0.5
+max_grad_norm: 0.5
+net_arch:
+- 64
+- 64
+log_std_init: -2.0
+normalize_reward: true
+clip_reward: 100.0
+eval_every: 250000
+eval_episodes: 100
+eval_seed: 900000
+checkpoint_every: 500000
+env: {}
+reward:
+  roll_weight: 0.35
+  pitch_weight: 0.15
+  length_weight: 0.1
+  uncaptured_weight: 0.4
+observation_mode: measured
+sensor:
+  angle_noise_std: 0.001
+estimator: kalman
