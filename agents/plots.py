@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -147,8 +148,6 @@ def plot_training_curve(evaluations_jsonl: Path, path: Path) -> Path | None:
 
     Returns None (and writes nothing) when the run has no evaluation yet.
     """
-    import json
-
     source = Path(evaluations_jsonl)
     if not source.is_file():
         return None

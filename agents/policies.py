@@ -12,7 +12,8 @@ normalized action, float32, shape ``(n, 1)`` (or ``(1,)`` for one observation):
 * ``"zero"``: no reeling (:class:`baselines.ZeroPolicy`);
 * ``"ppo"``: the shipped PPO hybrid, ``agents/models/ppo_default/``; ``"ppo_e2e"``: the shipped end-to-end
   PPO policy, ``agents/models/ppo_e2e/``; ``"ppo_elastic"``: the hybrid trained on the elastic tether,
-  ``agents/models/ppo_elastic/``;
+  ``agents/models/ppo_elastic/``; ``"ppo_measured"``: the hybrid trained on measured angles (1e-3 rad, through
+  the Kalman filter), ``agents/models/ppo_measured/``;
 * a path to a model directory (:mod:`agents.model_dir`), or to the ``model.zip`` inside one.
 """
 

@@ -22,6 +22,8 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
+from agents.benchmark import unique_labels
+from agents.errors import UserError
 from agents.evaluation import PartialEvaluation, evaluate_policy
 from agents.io import check_output_dir, dumps
 from agents.policies import load_policy
@@ -128,8 +130,6 @@ def _prepare(policies: Sequence[str], out_dir: str | Path, episodes: int, seed: 
              estimators: Sequence[str], sensor: SensorParams | None, scenario: str, params: TetherParams | None,
              command: Sequence[str] | str | None) -> Sweep:  # fmt: skip
     """The checked settings (ValueError for impossible ones, before any work)."""
-    from agents.benchmark import unique_labels
-
     if episodes < 1:
         raise ValueError(f"episodes must be >= 1, got {episodes}")
     if not policies:
@@ -158,8 +158,6 @@ def _prepare(policies: Sequence[str], out_dir: str | Path, episodes: int, seed: 
 
 def _load(spec: str, sweep: Sweep) -> dict[bool, Any]:
     """The policy for the exact-state runs (False) and for the measured runs (True)."""
-    from agents.errors import UserError
-
     measured = Sensing("measured", sweep.sensor, sweep.estimators[0])
     label = next(k for k, v in sweep.policies.items() if v == spec)
     policy = load_policy(spec, sweep.params, measured)

@@ -28,6 +28,7 @@ import numpy as np
 
 from agents.evaluation import EvaluationResult, evaluate_policy
 from agents.io import dumps
+from agents.plots import pyplot, save_figure
 from agents.policies import load_policy
 from agents.sweep import seed_dir
 from tether_env import TetherParams
@@ -238,8 +239,6 @@ def _cell(value: Any, fmt: str) -> str:
 
 def plot_learning_curves(runs: Sequence[Path], path: Path, yoyo_val: dict[str, Any]) -> Path | None:
     """Validation success and median capture time against wall time, mean over seeds with a 95 % band."""
-    from agents.plots import pyplot, save_figure
-
     rows = [
         [json.loads(x) for x in (r / "evaluations.jsonl").read_text().splitlines()]
         for r in runs

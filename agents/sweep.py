@@ -20,6 +20,7 @@ from typing import Any
 
 from agents.config import TrainConfig
 from agents.errors import UserError
+from agents.training import train
 
 SEED_DIR = "seed_{seed}"
 
@@ -77,8 +78,6 @@ def plan_seed(out_dir: Path, seed: int) -> SeedPlan:
 
 def train_seed(config: TrainConfig, out_dir: Path, seed: int, command: str) -> dict[str, Any]:
     """Train (or resume, or skip) one seed of a sweep; returns its run record (``run.json``)."""
-    from agents.training import train
-
     plan = plan_seed(out_dir, seed)
     if plan.action != "done":
         run_config = config.replace(seed=seed)

@@ -30,6 +30,7 @@ from baselines.optimal.options import OptimalParams
 from baselines.optimal.problem import CaptureProblem, SolveResult, max_capture_node
 from baselines.optimal.rollout import check_state, rollout
 from baselines.optimal.tracking import tracked_actions
+from baselines.yoyo import YoYoPolicy
 from tether_env import TetherParams
 from tether_env.dynamics import integrate, pitch_amplitude, roll_amplitude
 
@@ -182,8 +183,6 @@ def policy_guess(
     """The trajectory in the env of ``actions`` (then 0), or by default of the yo-yo law, at the decision nodes."""
     k = options.decision_steps
     if actions is None:
-        from baselines.yoyo import YoYoPolicy
-
         run = rollout(state0, params, policy=YoYoPolicy(params))
     else:
         run = rollout(state0, params, actions=np.asarray(actions, dtype=np.float64).reshape(-1))
