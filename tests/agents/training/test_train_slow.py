@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from agents.config import default_config
+from agents.config import default_config, load_config
 from agents.evaluation import evaluate_policy
 from agents.hybrid import YoYoFinisher
 from agents.policies import load_policy
@@ -33,10 +33,9 @@ class _IdleAgentHybrid:
 
 @pytest.mark.slow
 def test_shipped_config_learns_the_roll_pump_down(tmp_path: Path) -> None:
-    """8M steps of the shipped config: the agent pumps roll down to the law's barrier in
-    nearly every validation episode, without a slack tether; idle, it would in almost none."""
-    config = default_config().replace(total_timesteps=8_000_000, eval_every=0, checkpoint_every=0)
-    result = train(config, tmp_path / "run", progress=False)
+    """The shipped config (2M steps): the agent pumps roll down to the law's barrier in nearly every
+    validation episode, without a slack tether; idle, it would in almost none."""
+    result = train(default_config(), tmp_path / "run", progress=False)
     assert not result.interrupted and result.model_dir is not None
     params = TetherParams()
     learned = evaluate_policy(load_policy(result.model_dir, params), n_episodes=100, seed=900_000).summary()
@@ -44,3 +43,19 @@ def test_shipped_config_learns_the_roll_pump_down(tmp_path: Path) -> None:
     assert learned["tension_violations"] == 0
     assert learned["success_rate"] >= 0.9
     assert idle["success_rate"] <= 0.1
+
+
+@pytest.mark.slow
+def test_e2e_config_meets_the_goal_on_validation(tmp_path: Path) -> None:
+    """`agents/configs/ppo_e2e.yaml` (2M steps): its validation-best model captures at least as many
+    validation episodes as the yo-yo law, in at most 0.7x the law's median, with no slack tether."""
+    config = load_config(Path(__file__).parents[3] / "agents" / "configs" / "ppo_e2e.yaml")
+    result = train(config, tmp_path / "run", progress=False)
+    assert not result.interrupted
+    params = TetherParams()
+    best = evaluate_policy(load_policy(tmp_path / "run" / "best_model", params), n_episodes=100, seed=900_000)
+    law = evaluate_policy(load_policy("yoyo", params), n_episodes=100, seed=900_000).summary()
+    summary = best.summary()
+    assert summary["tension_violations"] == 0
+    assert summary["success_rate"] >= law["success_rate"]
+    assert summary["capture_time_orbits"]["median"] <= 0.7 * law["capture_time_orbits"]["median"]
