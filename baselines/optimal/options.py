@@ -18,14 +18,17 @@ class OptimalParams:
 
     decision_steps: int = 6
     """Env control steps (10 s each) per decision interval: one control is held
-    over them.  1 is the env's own grid; 6 (60 s) costs about 1 % of the
-    capture time (measured: README, "The limit") and is six times smaller."""
+    over them.  1 is the env's own grid; 6 (60 s) makes the NLP six times
+    smaller and, on the one state measured, the optimum 4 % later than on the
+    10-s grid (README, "The limit")."""
     substeps: int = 1
     """RK4 substeps per 10-s control step in the solver's model.  The env
     integrates at 10 (1-s substeps); the solver's default of 1 (10-s RK4
-    steps) costs a tenth and the replay in the env agrees with its trajectory
-    to about 1e-6 (measured: README, "The limit").  Tension and length are
-    constrained at the solver's RK4 nodes; the replay checks the env's."""
+    steps) costs a tenth, and the two models differ by about 6e-8 of the
+    state scales per 60-s interval, which the tracked actions absorb (the
+    replay stayed within 4e-5 of the scales of the solver's nodes; measured:
+    README, "The limit").  Tension and length are constrained at the solver's
+    RK4 nodes; the replay checks the env's."""
     horizon_orbits: float = 2.5
     """Latest capture time the problem considers (orbits).  A state that needs
     longer is reported as ``"not_captured_in_horizon"``."""
