@@ -156,8 +156,9 @@ def test_sigint_through_the_command_line(tmp_path: Path, smoke_config_file: Path
     )  # fmt: skip
     try:
         deadline = time.monotonic() + 60
-        while time.monotonic() < deadline:  # wait until training is under way
-            if (out / "evaluations.jsonl").exists():
+        evaluations = out / "evaluations.jsonl"
+        while time.monotonic() < deadline:  # wait until PPO is under way: past the step-0 validation row
+            if evaluations.exists() and len(evaluations.read_text().splitlines()) >= 2:
                 break
             time.sleep(0.2)
         proc.send_signal(signal.SIGINT)
