@@ -12,6 +12,7 @@ names the key.
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
 from pathlib import Path
@@ -85,6 +86,10 @@ class TrainConfig:
     violation_penalty: float = 12.0
     """``"yoyo_finish"`` only: extra cost (orbits) of an episode that ends early (slack
     tether, length stop, angle limit), on top of the remaining horizon it then loses."""
+    accel_step_limit: float = 0.0
+    """Largest change of the agent's commanded reel acceleration from one control step to the next (m/s^2;
+    0: none; ``tether_env.interface.AgentInterface.accel_step_limit``): for the elastic tether, where each
+    step rings the axial mode (``tether_env.stretch_limits.interface_step_limit`` derives a safe value)."""
     torch_threads: int = 1
     """torch intra-op threads; 1 is fastest for this small MLP on a 2-core machine."""
     kickstart: str = "pump"
@@ -188,6 +193,10 @@ class TrainConfig:
             f"{ENV_ID_CAPTURE} has no measured mode yet",
         )
         _check(self.roll_cost >= 0, f"roll_cost must be >= 0, got {self.roll_cost}")
+        _check(
+            math.isfinite(self.accel_step_limit) and self.accel_step_limit >= 0,
+            f"accel_step_limit must be a finite number >= 0 (m/s^2), got {self.accel_step_limit}",
+        )
         _check(self.violation_penalty >= 0, f"violation_penalty must be >= 0, got {self.violation_penalty}")
         _check(self.torch_threads >= 1, f"torch_threads must be >= 1, got {self.torch_threads}")
         _check(
@@ -389,6 +398,7 @@ _FLOAT_FIELDS = {
     "clip_reward",
     "violation_penalty",
     "roll_cost",
+    "accel_step_limit",
 }
 _BOOL_FIELDS = {"normalize_reward"}
 _TABLES = ("env", "reward", "sensor")

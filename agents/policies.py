@@ -115,9 +115,19 @@ class LearnedPolicy:
         start = None if episode_start is None else np.asarray(episode_start, dtype=np.bool_).reshape(-1)
         output = self._network_output(self.interface.features(raw), deterministic)
         command = self.interface.command(output, raw)
+        if self.interface.accel_step_limit > 0.0:
+            # The state carries the last action per env (SB3's recurrent-state slot): the step limit's memory.
+            previous = np.zeros_like(command)
+            if state is not None:
+                previous = np.array(state, dtype=np.float64).reshape(command.shape)
+            if start is not None:
+                previous[start] = 0.0
+            command = self.interface.limit_step(command, previous, raw)
         if self.finisher is not None:
             command = self.finisher.combine(raw, command, start)
         actions = command.astype(np.float32)
+        if self.interface.accel_step_limit > 0.0:
+            state = command.copy()
         return (actions[0] if single else actions), state
 
     def _network_output(self, features: npt.NDArray[np.float32], deterministic: bool) -> npt.NDArray[np.float64]:
@@ -170,6 +180,7 @@ def interface_of(meta: dict[str, Any], params: TetherParams) -> AgentInterface:
             tracking_rate=float(spec["tracking_rate_rad_s"]),
             cap_share=float(spec["cap_share"]),
             target_shape=str(spec.get("target_shape", "linear")),
+            accel_step_limit=float(spec.get("accel_step_limit_m_s2", 0.0)),
         )
     except (KeyError, TypeError, ValueError) as exc:
         raise UserError(f"model.json: bad agent interface {spec!r} ({exc})") from None

@@ -82,6 +82,13 @@ class AgentInterface:
     ``u * abs(u) * target_range`` (the same full strokes, and 100 times finer near the nominal length:
     u = 0.1 asks for 2 m, where the capture band is, instead of 20 m)."""
 
+    accel_step_limit: float = 0.0
+    """Largest change of the commanded reel acceleration from one control step to the next (m/s^2; 0: none).
+    The interface itself stays memoryless: :meth:`limit_step` is applied by whoever remembers the last
+    command (the wrappers in :mod:`tether_env.wrappers`, ``agents.policies.LearnedPolicy``).  On the
+    elastic tether each command step rings the axial mode; :func:`tether_env.stretch_limits.interface_step_limit`
+    gives the step that keeps that ringing inside the tension the deployment cap leaves."""
+
     def __post_init__(self) -> None:
         if not isinstance(self.params, TetherParams):
             raise ValueError(f"params must be a TetherParams, got {type(self.params).__name__}")
@@ -91,6 +98,9 @@ class AgentInterface:
                 raise ValueError(f"AgentInterface.{name} must be a finite number > 0, got {value!r}")
         if not (isinstance(self.cap_share, (int, float)) and 0 < self.cap_share <= 1):
             raise ValueError(f"AgentInterface.cap_share must be in (0, 1], got {self.cap_share!r}")
+        limit = self.accel_step_limit
+        if not (isinstance(limit, (int, float)) and np.isfinite(limit) and limit >= 0):
+            raise ValueError(f"AgentInterface.accel_step_limit must be a finite number >= 0, got {limit!r}")
         if self.target_shape not in TARGET_SHAPES:
             raise ValueError(f"AgentInterface.target_shape must be one of {TARGET_SHAPES}, got {self.target_shape!r}")
 
@@ -151,6 +161,27 @@ class AgentInterface:
         command = np.clip(command, -1.0, 1.0)
         return np.minimum(command, self.deployment_cap(observation).reshape(command.shape))
 
+    def limit_step(
+        self, command: npt.ArrayLike, previous: npt.ArrayLike, observation: npt.ArrayLike
+    ) -> npt.NDArray[np.float64]:
+        """``command`` (normalized, per observation row) moved to within :attr:`accel_step_limit` (m/s^2) of
+        the reel acceleration that ``previous`` (the last command; 0 at an episode's start) asked for at the
+        observed length; unchanged when the limit is 0.  Same shape as ``command``."""
+        cmd = np.asarray(command, dtype=np.float64)
+        if self.accel_step_limit == 0.0:
+            return cmd
+        p = self.params
+        state = observation_to_state(np.asarray(observation, dtype=np.float64).reshape(-1, 6), p)
+        length = state.length.reshape(cmd.shape)
+        prev = np.asarray(previous, dtype=np.float64).reshape(cmd.shape)
+
+        def accel(a: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+            return np.where(a >= 0.0, a * p.deploy_accel_gain * length, a * p.brake_accel_limit)
+
+        wanted = np.clip(accel(cmd), accel(prev) - self.accel_step_limit, accel(prev) + self.accel_step_limit)
+        limited = np.where(wanted >= 0.0, wanted / (p.deploy_accel_gain * length), wanted / p.brake_accel_limit)
+        return np.clip(limited, -1.0, 1.0)
+
     def target_offset(self, output: npt.ArrayLike) -> npt.NDArray[np.float64]:
         """The length offset from nominal that the output u (clipped to [-1, 1]) asks for (m)."""
         u = np.clip(np.asarray(output, dtype=np.float64), -1.0, 1.0)
@@ -180,5 +211,6 @@ class AgentInterface:
             "tracking_rate_rad_s": self.tracking_rate,
             "cap_share": self.cap_share,
             "target_shape": self.target_shape,
+            "accel_step_limit_m_s2": self.accel_step_limit,
             "features": list(FEATURE_NAMES),
         }

@@ -138,3 +138,33 @@ def stretch_safe_limits(
         damped_axial_rate=wd,
         decay_rate=zeta * rate,
     )
+
+
+def interface_step_limit(
+    elastic: ElasticParams,
+    orbit_rate: float,
+    length: float,
+    control_interval: float,
+    cap_share: float = 0.75,
+) -> float:
+    """The step limit of the agent interface's reel commands (m/s^2; ``AgentInterface.accel_step_limit``).
+
+    A command may step every ``control_interval``; each step of da rings the axial mode with a first
+    trough of ``rho da`` that decays as exp(-sigma t).  Steps every control interval in the same sense
+    stack their troughs, at worst in phase, to ``rho da / (1 - exp(-sigma dt))``.  The deployment cap leaves
+    ``(1 - cap_share) 3 omega^2 L`` of tension at rest; the largest step whose stacked ringing stays inside
+    it is ``da = (1 - cap_share) 3 omega^2 L / (1 + rho / (1 - exp(-sigma dt)))``.  It shrinks with L:
+    evaluate it at the shortest length the agent reaches.
+    """
+    if not isinstance(elastic, ElasticParams):
+        raise ValueError(f"elastic must be an ElasticParams, got {type(elastic).__name__}")
+    if not (orbit_rate > 0 and length > 0 and control_interval > 0):
+        raise ValueError(
+            f"orbit_rate, length and control_interval must be > 0, got {orbit_rate}, {length}, {control_interval}"
+        )
+    if not 0 < cap_share < 1:
+        raise ValueError(f"cap_share must be in (0, 1), got {cap_share}")
+    zeta = elastic.axial_damping_ratio
+    sigma = zeta * math.sqrt(elastic.axial_stiffness / length)
+    stacked = step_trough_ratio(zeta) / (1.0 - math.exp(-sigma * control_interval))
+    return (1.0 - cap_share) * 3.0 * orbit_rate**2 * length / (1.0 + stacked)

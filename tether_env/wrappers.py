@@ -34,19 +34,25 @@ class AgentInterfaceWrapper(gym.Wrapper[npt.NDArray[np.float32], npt.NDArray[np.
         self.observation_space = self.interface.feature_space  # type: ignore[assignment]
         self.action_space = self.interface.action_space  # type: ignore[assignment]
         self._last_obs: npt.NDArray[np.float32] | None = None
+        self._previous = np.zeros((1, 1))
+        """The last command, for the interface's step limit (0 at an episode's start)."""
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[npt.NDArray[np.float32], dict[str, Any]]:
         obs, info = self.env.reset(seed=seed, options=options)
         self._last_obs = np.asarray(obs, dtype=np.float32)
+        self._previous = np.zeros((1, 1))
         return self.interface.features(obs), info
 
     def step(self, action: Any) -> tuple[npt.NDArray[np.float32], SupportsFloat, bool, bool, dict[str, Any]]:
         if self._last_obs is None:
             raise RuntimeError("call reset() before step()")
         output = check_action(action)
-        command = self.interface.command(output, self._last_obs).astype(np.float32)
+        limited = self.interface.limit_step(self.interface.command(output.reshape(1, 1), self._last_obs),
+                                            self._previous, self._last_obs)  # fmt: skip
+        self._previous = limited
+        command = limited.reshape(1).astype(np.float32)
         obs, reward, terminated, truncated, info = self.env.step(command)
         self._last_obs = np.asarray(obs, dtype=np.float32)
         info = {**info, "command": float(command[0])}
@@ -67,21 +73,37 @@ class VectorAgentInterface(VectorWrapper):
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self._last_obs: npt.NDArray[np.float32] | None = None
+        self._previous = np.zeros((self.num_envs, 1))
+        """The last command per sub-env, for the interface's step limit (0 at an episode's start)."""
+        self._resetting = np.zeros(self.num_envs, dtype=np.bool_)
+        """Sub-envs whose next step is a NEXT_STEP autoreset (its action ignored)."""
+        self._next_step = str(getattr(env, "metadata", {}).get("autoreset_mode", "")).endswith("NEXT_STEP")
 
     def reset(
         self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None
     ) -> tuple[npt.NDArray[np.float32], dict[str, Any]]:
         obs, info = self.env.reset(seed=seed, options=options)  # type: ignore[arg-type]
         self._last_obs = np.asarray(obs, dtype=np.float32)
+        mask = None if options is None else options.get("reset_mask")
+        if mask is None:
+            self._previous[:] = 0.0
+            self._resetting[:] = False
+        else:
+            self._previous[np.asarray(mask, dtype=np.bool_)] = 0.0
         return self.interface.features(obs), info
 
     def step(self, actions: Any) -> tuple[npt.NDArray[np.float32], Any, Any, Any, dict[str, Any]]:
         if self._last_obs is None:
             raise RuntimeError("call reset() before step()")
         output = check_action(actions, self.num_envs).reshape(self.num_envs, 1)
-        commands = self.interface.command(output, self._last_obs).astype(np.float32)
+        limited = self.interface.limit_step(self.interface.command(output, self._last_obs), self._previous,
+                                            self._last_obs)  # fmt: skip
+        commands = limited.astype(np.float32)
         obs, rewards, terminated, truncated, info = self.env.step(commands)
         self._last_obs = np.asarray(obs, dtype=np.float32)
+        ended = np.asarray(terminated, dtype=np.bool_) | np.asarray(truncated, dtype=np.bool_)
+        self._previous = np.where((ended | self._resetting).reshape(-1, 1), 0.0, limited)
+        self._resetting = ended if self._next_step else np.zeros(self.num_envs, dtype=np.bool_)
         info = {**info, "command": commands[:, 0].astype(np.float64), "_command": np.ones(self.num_envs, bool)}
         if "final_obs" in info:
             final = np.full(self.num_envs, None, dtype=object)

@@ -1,9 +1,11 @@
 # The learned policy for the elastic tether (the shipped `ppo_elastic` policy):
 #   tether-rl train --config agents/configs/ppo_elastic.yaml
 # Laid over the shipped defaults (the kickstarted yoyo_finish hybrid, agents/configs/ppo_default.yaml): the
-# same learning problem on the elastic tether with the reel's slew limit at the stretch-safe jerk of the 1-D
-# stretch model at 1 km (tether_env.stretch_limits: 4.45e-4 m/s^3), the reel hardware option that keeps the
-# tension swing of the agent's commands positive; the law that finishes applies its own stretch limits.
+# same learning problem on the elastic tether, on the env's stepping reel, with the agent's reel commands
+# stepped by at most 2.1e-4 m/s^2 per control step: tether_env.stretch_limits.interface_step_limit at 800 m,
+# the shortest length the +-200 m target range reaches (the stacked axial ringing of steps every 10 s stays
+# inside the tension that the interface's deployment cap leaves). The law that finishes applies its own
+# stretch limits.
 env:
   tether_model: elastic
-  reel_jerk_limit: 4.45e-4
+accel_step_limit: 2.1e-4

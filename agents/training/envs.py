@@ -15,6 +15,8 @@ orbit of its exact-sensing one at 1e-3 rad).  A ``kickstart`` teacher labels the
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 from gymnasium.vector import AutoresetMode, VectorEnv
 from stable_baselines3 import PPO
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
@@ -31,7 +33,8 @@ from tether_env.wrappers import VectorAgentInterface
 def make_interface(config: TrainConfig) -> AgentInterface:
     """The agent interface of a run (the target-length action and the phase features): the capture env's, or the
     default (linear) one on v0."""
-    return capture_interface(config.params()) if config.env_id == ENV_ID_CAPTURE else AgentInterface(config.params())
+    base = capture_interface(config.params()) if config.env_id == ENV_ID_CAPTURE else AgentInterface(config.params())
+    return replace(base, accel_step_limit=config.accel_step_limit)
 
 
 def make_training_env(config: TrainConfig) -> VecEnv:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -69,3 +70,26 @@ def test_labels() -> None:
     assert policy_label("runs/a/model") == "a/model"
     assert policy_label("runs/a/checkpoints/step_0000001024/model.zip") == "a/step_0000001024"
     assert policy_label("some/dir") == "dir"
+
+
+def test_step_limited_model_carries_its_last_command_in_the_state(smoke_model: Path) -> None:
+    """With the interface's step limit, predict's state is the last action: the next command moves the reel
+    acceleration by at most the limit from it, and an episode start forgets it."""
+    policy = load_policy(smoke_model, SMOKE_PARAMS)
+    limit = 1e-5
+    policy.interface = replace(policy.interface, accel_step_limit=limit)
+    env = TetherLibrationVectorEnv(num_envs=8, params=SMOKE_PARAMS)
+    obs, _ = env.reset(seed=4)
+    gain = SMOKE_PARAMS.deploy_accel_gain
+
+    def accel(a: np.ndarray, o: np.ndarray) -> np.ndarray:
+        length = SMOKE_PARAMS.nominal_length + 100.0 * o[:, 4:5]
+        return np.where(a >= 0, a * gain * length, a * SMOKE_PARAMS.brake_accel_limit)
+
+    first, state = policy.predict(obs, episode_start=np.ones(8, dtype=bool))
+    assert np.all(np.abs(accel(first.astype(np.float64), obs)) <= limit * (1 + 1e-5))
+    second, state2 = policy.predict(obs, state=state, episode_start=np.zeros(8, dtype=bool))
+    change = accel(second.astype(np.float64), obs) - accel(first.astype(np.float64), obs)
+    assert np.all(np.abs(change) <= limit * 1.0001)
+    again, _ = policy.predict(obs, state=state2, episode_start=np.ones(8, dtype=bool))
+    np.testing.assert_array_equal(again, first)  # an episode start: limited from rest again

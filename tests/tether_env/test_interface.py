@@ -89,8 +89,37 @@ def test_phase_features_read_phase_and_amplitude() -> None:
 
 
 @pytest.mark.parametrize(
-    ("field", "value"), [("target_range", 0.0), ("tracking_rate", math.nan), ("cap_share", 1.5), ("cap_share", 0.0)]
+    ("field", "value"),
+    [
+        ("target_range", 0.0),
+        ("tracking_rate", math.nan),
+        ("cap_share", 1.5),
+        ("cap_share", 0.0),
+        ("accel_step_limit", -1e-4),
+        ("accel_step_limit", math.inf),
+    ],
 )
 def test_bad_settings_are_refused(field: str, value: float) -> None:
     with pytest.raises(ValueError, match=field):
         AgentInterface(PARAMS, **{field: value})
+
+
+def test_limit_step_moves_the_acceleration_by_at_most_the_limit() -> None:
+    limit = 2e-4
+    interface = AgentInterface(PARAMS, accel_step_limit=limit)
+    obs = _obs_of(np.array([[0.0, 0.0, 0.0, 0.0, 900.0, 0.0]] * 4))
+    previous = np.array([[0.0], [0.5], [-0.01], [0.0]])
+    wanted = np.array([[1.0], [0.5], [-1.0], [0.001]])
+    out = interface.limit_step(wanted, previous, obs)
+    gain = PARAMS.deploy_accel_gain * 900.0
+
+    def accel(a: np.ndarray) -> np.ndarray:
+        return np.where(a >= 0, a * gain, a * PARAMS.brake_accel_limit)
+
+    assert out[0, 0] == pytest.approx(limit / gain)  # a rise from rest, cut to the limit
+    assert out[1, 0] == 0.5  # no change asked
+    assert accel(out[2:3])[0, 0] == pytest.approx(accel(previous[2:3])[0, 0] - limit)  # a brake step, cut
+    assert out[3, 0] == 0.001  # within the limit: unchanged
+    assert np.all(np.abs(accel(out) - accel(previous)) <= limit * (1 + 1e-12))
+    assert np.array_equal(INTERFACE.limit_step(wanted, previous, obs), wanted)  # no limit: identity
+    assert AgentInterface(PARAMS, accel_step_limit=limit).describe()["accel_step_limit_m_s2"] == limit

@@ -8,15 +8,19 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
+from tether_env import TetherLibrationVectorEnv
 from tether_env.elastic import ElasticParams, elastic_state_from_rigid
 from tether_env.elastic_integrator import elastic_integrator_params, integrate_elastic
+from tether_env.interface import AgentInterface
 from tether_env.params import TetherParams
 from tether_env.stretch_limits import (
+    interface_step_limit,
     ramp_swing,
     step_tension_low,
     step_trough_ratio,
     stretch_safe_limits,
 )
+from tether_env.wrappers import VectorAgentInterface
 
 PARAMS = TetherParams()
 OMEGA = PARAMS.orbit_rate
@@ -157,3 +161,22 @@ def test_note_commands_go_slack_and_slew_at_the_jerk_limit_keeps_them_taut(metho
     assert event == 0 and low > 0
     low, event = full_model_low(0.0, -brake, lim.max_jerk, method, reel_rate=0.2)
     assert event == 0 and low > 0
+
+
+def test_interface_step_limit_keeps_a_stepping_reel_taut() -> None:
+    """Commands ramped at the interface's step limit every 10 s, from full braking to the deployment cap and
+    back, keep the elastic tether taut at the shortest length the target range reaches."""
+    params = TetherParams(tether_model="elastic", horizon_orbits=0.5)
+    limit = interface_step_limit(ElasticParams(params.axial_stiffness, params.axial_damping_ratio),
+                                 params.orbit_rate, 800.0, params.control_interval)  # fmt: skip
+    assert limit == pytest.approx(2.1e-4, rel=0.01)
+    interface = AgentInterface(params, accel_step_limit=limit)
+    venv = VectorAgentInterface(TetherLibrationVectorEnv(1, params=params), interface)
+    start = {"theta": [0.0], "theta_dot": [0.0], "phi": [0.0], "phi_dot": [0.0], "length": [800.0], "length_dot": [0.0]}
+    venv.reset(options={"initial_state": start})
+    low = np.inf
+    for u in [-1.0] * 30 + [1.0] * 30 + [-1.0] * 30:  # toward the stop, then out, then in: the limit binds
+        _, _, terminated, _, info = venv.step(np.array([[u]], dtype=np.float32))
+        assert not terminated[0], info["termination_reason"]
+        low = min(low, float(info["tension"][0]))
+    assert low > 0.0
