@@ -6,6 +6,7 @@ env_id: TetherLibration-v0
 base_policy: yoyo_finish
 roll_cost: 3.0
 violation_penalty: 12.0
+accel_step_limit: 0.00021
 torch_threads: 1
 kickstart: pump
 kickstart_steps: 4096
@@ -32,9 +33,11 @@ eval_seed: 900000
 checkpoint_every: 500000
 env:
   tether_model: elastic
-  reel_jerk_limit: 0.000445
 reward:
   roll_weight: 0.35
   pitch_weight: 0.15
   length_weight: 0.1
   uncaptured_weight: 0.4
+observation_mode: state
+sensor: {}
+estimator: none
