@@ -205,25 +205,7 @@ class TrainConfig:
         )
         _check(self.kickstart_steps >= 1, f"kickstart_steps must be >= 1, got {self.kickstart_steps}")
         _check(self.kickstart_epochs >= 1, f"kickstart_epochs must be >= 1, got {self.kickstart_epochs}")
-        _check(self.n_steps >= 1, f"n_steps must be >= 1, got {self.n_steps}")
-        _check(self.batch_size >= 2, f"batch_size must be >= 2, got {self.batch_size}")
-        _check(
-            self.batch_size <= self.n_steps * self.n_envs,
-            f"batch_size ({self.batch_size}) exceeds the rollout size n_steps * n_envs "
-            f"({self.n_steps} * {self.n_envs} = {self.n_steps * self.n_envs}); "
-            "lower batch_size or raise n_steps/n_envs",
-        )
-        _check(self.n_epochs >= 1, f"n_epochs must be >= 1, got {self.n_epochs}")
-        _check(0 < self.gamma <= 1, f"gamma must be in (0, 1], got {self.gamma}")
-        _check(0 <= self.gae_lambda <= 1, f"gae_lambda must be in [0, 1], got {self.gae_lambda}")
-        _check(self.learning_rate > 0, f"learning_rate must be > 0, got {self.learning_rate}")
-        _check(self.clip_range > 0, f"clip_range must be > 0, got {self.clip_range}")
-        _check(self.ent_coef >= 0, f"ent_coef must be >= 0, got {self.ent_coef}")
-        _check(self.vf_coef >= 0, f"vf_coef must be >= 0, got {self.vf_coef}")
-        _check(self.max_grad_norm > 0, f"max_grad_norm must be > 0, got {self.max_grad_norm}")
-        _check(len(self.net_arch) >= 1, "net_arch must list at least one hidden layer size")
-        _check(all(n >= 1 for n in self.net_arch), f"net_arch sizes must be >= 1, got {list(self.net_arch)}")
-        _check(self.clip_reward > 0, f"clip_reward must be > 0, got {self.clip_reward}")
+        self._check_ppo()
         _check(self.eval_every >= 0, f"eval_every must be >= 0 (0 disables evaluation), got {self.eval_every}")
         _check(self.eval_episodes >= 1, f"eval_episodes must be >= 1, got {self.eval_episodes}")
         _check(self.eval_seed >= 0, f"eval_seed must be >= 0, got {self.eval_seed}")
@@ -250,6 +232,28 @@ class TrainConfig:
             get_scenario(self.scenario).check_fits(params)
         except ValueError as exc:
             raise ValueError(f"env: {exc}") from None
+
+    def _check_ppo(self) -> None:
+        """ValueError, naming the key, for an impossible PPO setting."""
+        _check(self.n_steps >= 1, f"n_steps must be >= 1, got {self.n_steps}")
+        _check(self.batch_size >= 2, f"batch_size must be >= 2, got {self.batch_size}")
+        _check(
+            self.batch_size <= self.n_steps * self.n_envs,
+            f"batch_size ({self.batch_size}) exceeds the rollout size n_steps * n_envs "
+            f"({self.n_steps} * {self.n_envs} = {self.n_steps * self.n_envs}); "
+            "lower batch_size or raise n_steps/n_envs",
+        )
+        _check(self.n_epochs >= 1, f"n_epochs must be >= 1, got {self.n_epochs}")
+        _check(0 < self.gamma <= 1, f"gamma must be in (0, 1], got {self.gamma}")
+        _check(0 <= self.gae_lambda <= 1, f"gae_lambda must be in [0, 1], got {self.gae_lambda}")
+        _check(self.learning_rate > 0, f"learning_rate must be > 0, got {self.learning_rate}")
+        _check(self.clip_range > 0, f"clip_range must be > 0, got {self.clip_range}")
+        _check(self.ent_coef >= 0, f"ent_coef must be >= 0, got {self.ent_coef}")
+        _check(self.vf_coef >= 0, f"vf_coef must be >= 0, got {self.vf_coef}")
+        _check(self.max_grad_norm > 0, f"max_grad_norm must be > 0, got {self.max_grad_norm}")
+        _check(len(self.net_arch) >= 1, "net_arch must list at least one hidden layer size")
+        _check(all(n >= 1 for n in self.net_arch), f"net_arch sizes must be >= 1, got {list(self.net_arch)}")
+        _check(self.clip_reward > 0, f"clip_reward must be > 0, got {self.clip_reward}")
 
     # -- derived objects -----------------------------------------------------------------------
 
