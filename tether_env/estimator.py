@@ -32,6 +32,7 @@ import numpy as np
 import numpy.typing as npt
 
 from tether_env.dynamics import accelerations_from_trig
+from tether_env.elastic import reel_law_from_action
 from tether_env.jit import njit
 from tether_env.params import TetherParams
 from tether_env.sensors import SensorParams
@@ -324,12 +325,10 @@ def length_accel_law(action: npt.ArrayLike, params: TetherParams) -> tuple[Float
     The command is clipped to [-1, 1]; ``a >= 0`` gives gain ``a * c * omega^2``,
     offset 0; ``a < 0`` gives gain 0, offset ``a * brake_accel_limit``.
     """
-    a = np.clip(np.asarray(action, dtype=np.float64).reshape(-1), -1.0, 1.0)
+    a = np.asarray(action, dtype=np.float64).reshape(-1)
     if not np.all(np.isfinite(a)):
         raise ValueError(f"action must be finite (no NaN or inf), got {action!r}")
-    gain = np.where(a >= 0.0, a * params.deploy_accel_gain, 0.0)
-    offset = np.where(a >= 0.0, 0.0, a * params.brake_accel_limit)
-    return gain, offset
+    return reel_law_from_action(a, params.deploy_accel_gain, params.brake_accel_limit)
 
 
 def state_observation(state: npt.ArrayLike, params: TetherParams) -> npt.NDArray[np.float32]:

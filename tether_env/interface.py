@@ -40,6 +40,7 @@ import numpy.typing as npt
 from gymnasium import spaces
 
 from tether_env.dynamics import tension_per_mass
+from tether_env.elastic import reel_law_from_action
 from tether_env.params import TetherParams
 from tether_env.spaces import observation_space, observation_to_state
 from tether_env.task import OBS_ANGLE_SCALE, OBS_LENGTH_SCALE
@@ -157,8 +158,7 @@ class AgentInterface:
         target = p.nominal_length + self.target_offset(u)
         w = self.tracking_rate
         accel = w * w * (target - length) - 2.0 * w * length_dot
-        command = np.where(accel >= 0.0, accel / (p.deploy_accel_gain * length), accel / p.brake_accel_limit)
-        command = np.clip(command, -1.0, 1.0)
+        command = self._command_for(accel, length)
         return np.minimum(command, self.deployment_cap(observation).reshape(command.shape))
 
     def limit_step(
@@ -176,11 +176,18 @@ class AgentInterface:
         prev = np.asarray(previous, dtype=np.float64).reshape(cmd.shape)
 
         def accel(a: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
-            return np.where(a >= 0.0, a * p.deploy_accel_gain * length, a * p.brake_accel_limit)
+            gain, offset = reel_law_from_action(a, p.deploy_accel_gain, p.brake_accel_limit)
+            return gain * length + offset
 
         wanted = np.clip(accel(cmd), accel(prev) - self.accel_step_limit, accel(prev) + self.accel_step_limit)
-        limited = np.where(wanted >= 0.0, wanted / (p.deploy_accel_gain * length), wanted / p.brake_accel_limit)
-        return np.clip(limited, -1.0, 1.0)
+        return self._command_for(wanted, length)
+
+    def _command_for(self, accel: npt.NDArray[np.float64], length: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+        """The normalized command (clipped to [-1, 1]) that asks for the length acceleration ``accel`` at ``length``:
+        the inverse of the env's action map."""
+        p = self.params
+        command = np.where(accel >= 0.0, accel / (p.deploy_accel_gain * length), accel / p.brake_accel_limit)
+        return np.clip(command, -1.0, 1.0)
 
     def target_offset(self, output: npt.ArrayLike) -> npt.NDArray[np.float64]:
         """The length offset from nominal that the output u (clipped to [-1, 1]) asks for (m)."""
