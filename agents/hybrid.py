@@ -26,7 +26,7 @@ import numpy as np
 import numpy.typing as npt
 from gymnasium.vector import AutoresetMode, VectorEnv, VectorWrapper
 
-from baselines import FLOAT_MEMORY, INT_MEMORY, LawParams, YoYoParams, YoYoPolicy, yoyo_batch
+from baselines import LawParams, YoYoParams, YoYoPolicy, new_memory, record_commands, yoyo_batch
 from tether_env import RewardConfig, TetherParams, observation_to_state, params_of
 from tether_env.dynamics import tension_jit
 from tether_env.elastic_task import (
@@ -73,7 +73,9 @@ class YoYoFinisher:
 
     :meth:`combine` takes the env's observations and the agent's env commands (already through the
     interface) and returns the commands to apply: the agent's until a sub-env's roll first reaches the
-    barrier, the capped yo-yo law's from then on (the law's memory starts at the hand-over).
+    barrier, the capped yo-yo law's from then on.  The law's strokes and events start at the hand-over;
+    its stretch limits' memory (elastic tether) follows the reel from the episode start, whoever commands
+    it, so that the law takes over a reel that may still be accelerating, and ringing, as it is.
     """
 
     def __init__(self, interface: AgentInterface) -> None:
@@ -95,14 +97,18 @@ class YoYoFinisher:
             starts = np.ones(n, dtype=np.bool_)
         else:
             starts = np.zeros(n, dtype=np.bool_) if episode_start is None else np.asarray(episode_start, bool)
-        self.handed_over[starts.reshape(-1)] = False
+        starts = starts.reshape(-1)
+        self.handed_over[starts] = False
         new = ~self.handed_over & handover_due(obs, self.params)
         self.handed_over |= new
-        law_action, _ = self.law.predict(obs, episode_start=new, deterministic=True)
+        self.law.take_over(new)
+        law_action, _ = self.law.predict(obs, episode_start=starts, deterministic=True)
         capped = np.minimum(np.asarray(law_action, dtype=np.float64).reshape(n), self.interface.deployment_cap(obs))
         law_command = capped.astype(np.float32).astype(np.float64)
         agent = np.asarray(agent_command, dtype=np.float64).reshape(n)
-        return np.where(self.handed_over, law_command, agent).reshape(n, 1)
+        command = np.where(self.handed_over, law_command, agent)
+        self.law.applied(obs, command)
+        return command.reshape(n, 1)
 
 
 def finish_with_yoyo(
@@ -111,16 +117,19 @@ def finish_with_yoyo(
     steps_left: npt.NDArray[np.int64],
     interface: AgentInterface,
     reel_accel: npt.NDArray[np.float64] | None = None,
+    law_memory: tuple[npt.NDArray[np.float64], npt.NDArray[np.int64]] | None = None,
 ) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64]]:
     """Run the capped yo-yo law from hand-over states to the end of their episodes.
 
     ``state`` (n, 6), or (n, 8) for the elastic tether, is the physical state at the hand-over,
     ``observation`` (n, 6) its observation (what the law sees), ``steps_left`` the control steps left
     before the horizon; ``reel_accel`` (n,) the elastic reel's acceleration at the hand-over (its slew
-    limit's state; zeros if None).  Returns per row ``last_outside``, the last step after the hand-over
-    (1-based) at which the capture bounds did not hold (0: held from the hand-over on), and
-    ``terminated_at``, the step at which the episode ended early (0: it ran to the horizon).  Exactly
-    what :class:`YoYoFinisher` does in the environment.
+    limit's state; zeros if None); ``law_memory`` the law's memory rows (fmem, imem) to start from
+    (:meth:`~baselines.YoYoPolicy.reel_memory` of a law that followed the reel; None: a fresh law).
+    Returns per row ``last_outside``, the last step after the hand-over (1-based) at which the capture
+    bounds did not hold (0: held from the hand-over on), and ``terminated_at``, the step at which the
+    episode ended early (0: it ran to the horizon).  Exactly what :class:`YoYoFinisher` does in the
+    environment.
     """
     params = interface.params
     kernels = task_kernels(params, RewardConfig(), 0)
@@ -134,29 +143,37 @@ def finish_with_yoyo(
         return last_outside, terminated_at
     law = YoYoPolicy(params).kernel_params
     share = float(interface.cap_share)
+    fmem, imem = new_memory(n)
+    if law_memory is not None:
+        fmem[:], imem[:] = law_memory
+    memory = (fmem, imem, np.zeros(n, dtype=np.float32), np.zeros((n, 6)))
     if params.is_elastic:
         ekernel = elastic_kernel_params(params, RewardConfig())
         ebuf = elastic_step_buffers(n)
         if reel_accel is not None:
             ebuf.reel_accel[:] = np.asarray(reel_accel, dtype=np.float64).reshape(n)
-        _finish_elastic_batch(states, obs, left, ekernel, law, share, ebuf, last_outside, terminated_at)
+        _finish_elastic_batch(states, obs, left, ekernel, (law, share, memory), ebuf, last_outside, terminated_at)
     else:
         kernel = kernel_params(params, RewardConfig())
-        _finish_batch(states, obs, left, kernel, law, share, step_buffers(n), last_outside, terminated_at)
+        _finish_batch(states, obs, left, kernel, (law, share, memory), step_buffers(n), last_outside, terminated_at)
     return last_outside, terminated_at
+
+
+LawMemory = tuple[npt.NDArray[np.float64], npt.NDArray[np.int64], npt.NDArray[np.float32], npt.NDArray[np.float64]]
+"""The simulated finish's law memory: the law's fmem, imem, its normalized actions, the state it sees."""
 
 
 @njit
 def _law_actions(
     obs: npt.NDArray[np.float32],
-    memory: tuple[npt.NDArray[np.float64], npt.NDArray[np.int64], npt.NDArray[np.float32], npt.NDArray[np.float64]],
+    memory: LawMemory,
     action: npt.NDArray[np.float64],
     kernel: KernelParams,
     law: LawParams,
     cap_share: float,
 ) -> None:
     """The capped law's env actions from the observations (``memory``: the law's fmem, imem, out, and the
-    state it sees)."""
+    state it sees); the law remembers the capped commands as applied (YoYoFinisher's ``applied``)."""
     fmem, imem, out, seen = memory
     omega = kernel.integrator.orbit_rate
     sqrt3 = math.sqrt(3.0)
@@ -175,6 +192,7 @@ def _law_actions(
         static = tension_jit(seen[i, 0], seen[i, 1], seen[i, 2], seen[i, 3], seen[i, 4], 0.0, omega)
         cap = min(1.0, max(0.0, cap_share * static / (kernel.deploy_gain * seen[i, 4])))
         action[i] = np.float64(np.float32(min(np.float64(out[i]), cap)))
+    record_commands(seen, action, fmem, law)
 
 
 @njit
@@ -211,15 +229,13 @@ def _finish_batch(
     obs: npt.NDArray[np.float32],
     steps_left: npt.NDArray[np.int64],
     kernel: KernelParams,
-    law: LawParams,
-    cap_share: float,
+    finisher: tuple[LawParams, float, LawMemory],
     buf: StepBuffers,
     last_outside: npt.NDArray[np.int64],
     terminated_at: npt.NDArray[np.int64],
 ) -> None:
+    law, cap_share, memory = finisher
     n = state.shape[0]
-    memory = (np.zeros((n, FLOAT_MEMORY)), np.zeros((n, INT_MEMORY), dtype=np.int64), np.zeros(n, dtype=np.float32),
-              np.zeros((n, 6)))  # fmt: skip
     action = np.zeros(n)
     active = steps_left > 0
     for k in range(1, np.max(steps_left) + 1):
@@ -236,15 +252,13 @@ def _finish_elastic_batch(
     obs: npt.NDArray[np.float32],
     steps_left: npt.NDArray[np.int64],
     kernel: ElasticKernelParams,
-    law: LawParams,
-    cap_share: float,
+    finisher: tuple[LawParams, float, LawMemory],
     buf: ElasticStepBuffers,
     last_outside: npt.NDArray[np.int64],
     terminated_at: npt.NDArray[np.int64],
 ) -> None:
+    law, cap_share, memory = finisher
     n = state.shape[0]
-    memory = (np.zeros((n, FLOAT_MEMORY)), np.zeros((n, INT_MEMORY), dtype=np.int64), np.zeros(n, dtype=np.float32),
-              np.zeros((n, 6)))  # fmt: skip
     action = np.zeros(n)
     active = steps_left > 0
     for k in range(1, np.max(steps_left) + 1):
@@ -288,10 +302,24 @@ class HandoverObjective(VectorWrapper):
         self.violation_penalty = float(violation_penalty)
         self._dt = self.params.control_interval / self.params.orbit_period
         self._threshold = handover_threshold()
+        self._law = YoYoPolicy(self.params)
+        self._follow = bool(self._law.kernel_params.reel.enabled)
+        self._obs: npt.NDArray[np.float32] | None = None
 
     def reset(self, *, seed: Any = None, options: dict[str, Any] | None = None) -> tuple[Any, dict[str, Any]]:
         obs, info = self.env.reset(seed=seed, options=options)
-        return self._redraw(obs, info, np.ones(self.num_envs, dtype=np.bool_))
+        obs, info = self._redraw(obs, info, np.ones(self.num_envs, dtype=np.bool_))
+        self._law.reset()
+        self._obs = np.asarray(obs, dtype=np.float32).copy()
+        return obs, info
+
+    def _follow_reel(self, actions: Any) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.int64]]:
+        """The law's reel memory after the agent's ``actions`` from the last observations (see the class docs)."""
+        if self._obs is None:
+            raise RuntimeError("HandoverObjective: step() before reset()")
+        self._law.predict(self._obs, deterministic=True)
+        self._law.applied(self._obs, actions)
+        return self._law.reel_memory()
 
     def _redraw(self, obs: Any, info: dict[str, Any], new: npt.NDArray[np.bool_]) -> tuple[Any, dict[str, Any]]:
         redraw = new & handover_due(obs, self.params)
@@ -306,6 +334,7 @@ class HandoverObjective(VectorWrapper):
         return m if g == 1.0 else (1.0 - g**m) / (1.0 - g)
 
     def step(self, actions: Any) -> tuple[Any, Any, Any, Any, dict[str, Any]]:
+        memory = self._follow_reel(actions) if self._follow else None
         obs, env_reward, terminated, truncated, info = self.env.step(actions)
         dones = terminated | truncated
         step_info = info["final_info"] if dones.any() else info
@@ -320,7 +349,7 @@ class HandoverObjective(VectorWrapper):
         handover = ~dones & handover_due(obs, self.params)
         tail = np.zeros(self.num_envs)
         if handover.any():
-            tail, finish_reward = self._finish(obs, handover)
+            tail, finish_reward = self._finish(obs, handover, memory)
             reward += finish_reward
         ended = dones | handover
         final_obs = np.full(self.num_envs, None, dtype=object)
@@ -330,6 +359,9 @@ class HandoverObjective(VectorWrapper):
             obs, info = self.env.reset(options={"reset_mask": handover})
         if ended.any():
             obs, info = self._redraw(obs, info, ended)
+            if self._follow:
+                self._law.reset(ended)
+        self._obs = np.asarray(obs, dtype=np.float32).copy()
         info = {
             **{k: v for k, v in info.items() if k not in ("final_obs", "_final_obs", "final_info", "_final_info")},
             "handover": handover,
@@ -340,7 +372,10 @@ class HandoverObjective(VectorWrapper):
         return obs, reward, terminated | handover, truncated, info
 
     def _finish(
-        self, obs: npt.NDArray[np.float32], handover: npt.NDArray[np.bool_]
+        self,
+        obs: npt.NDArray[np.float32],
+        handover: npt.NDArray[np.bool_],
+        memory: tuple[npt.NDArray[np.float64], npt.NDArray[np.int64]] | None,
     ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
         """The simulated finish of the handed-over sub-envs: (tail in orbits, its learning reward)."""
         venv = self.env.unwrapped
@@ -348,7 +383,10 @@ class HandoverObjective(VectorWrapper):
         steps_left = venv.max_episode_steps - venv.elapsed_steps[idx]  # type: ignore[attr-defined]
         state = np.column_stack(venv.state)[idx]  # type: ignore[attr-defined]
         reel_accel = venv.reel_accel[idx]  # type: ignore[attr-defined]
-        last_outside, terminated_at = finish_with_yoyo(state, obs[idx], steps_left, self.interface, reel_accel)
+        law_memory = None if memory is None else (memory[0][idx], memory[1][idx])
+        last_outside, terminated_at = finish_with_yoyo(
+            state, obs[idx], steps_left, self.interface, reel_accel, law_memory
+        )
         failed = terminated_at > 0
         tail_steps = np.where(failed, steps_left, last_outside)
         penalty = np.where(failed, self.violation_penalty, 0.0)

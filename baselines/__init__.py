@@ -9,7 +9,7 @@ from __future__ import annotations
 from baselines.law_params import LawParams, YoYoParams
 from baselines.pump import PumpParams, PumpPolicy
 from baselines.yoyo import LengthStrokePolicy, YoYoPolicy
-from baselines.yoyo_kernel import FLOAT_MEMORY, INT_MEMORY, new_memory, yoyo_batch
+from baselines.yoyo_kernel import FLOAT_MEMORY, INT_MEMORY, new_memory, record_commands, yoyo_batch
 from baselines.zero import ZeroPolicy
 
 __all__ = [
@@ -23,5 +23,6 @@ __all__ = [
     "YoYoPolicy",
     "ZeroPolicy",
     "new_memory",
+    "record_commands",
     "yoyo_batch",
 ]

@@ -117,6 +117,8 @@ from baselines.yoyo_kernel import (
     STROKE_PITCH,
     STROKE_ROLL,
     new_memory,
+    record_commands,
+    reel_memory,
     yoyo_batch,
 )
 from tether_env import observation_to_state
@@ -161,6 +163,34 @@ class YoYoPolicy(BatchedPolicy):
     def _act(self, obs: npt.NDArray[np.float32]) -> None:
         state = np.stack(observation_to_state(obs, self.env_params), axis=1)
         yoyo_batch(state, self._fmem, self._imem, self._out, self.kernel_params)
+
+    # -- when something else drives the reel (the hybrid's hand-over) -------------------------
+
+    def applied(self, observation: npt.ArrayLike, actions: npt.ArrayLike) -> None:
+        """Tell the law the actions (normalized, ``(N, 1)``) actually applied after its last
+        :meth:`predict` from ``observation``, where they differ from its own (a cap, another
+        controller's).  Its stretch limits then follow the reel actually driven: under a slew limit the
+        reel's acceleration is modelled from the commands.  Without the limits this does nothing."""
+        obs = np.asarray(observation, dtype=np.float32).reshape(-1, 6)
+        act = np.asarray(actions, dtype=np.float64).reshape(-1)
+        if obs.shape[0] != self.num_envs or act.shape != (self.num_envs,):
+            raise ValueError(f"applied needs {self.num_envs} observations and actions, got {obs.shape}, {act.shape}")
+        state = np.stack(observation_to_state(obs, self.env_params), axis=1)
+        record_commands(state, act, self._fmem, self.kernel_params)
+
+    def take_over(self, mask: npt.ArrayLike) -> None:
+        """Start the law afresh on the envs where ``mask`` is True, as :meth:`reset` does, but keeping the
+        stretch limits' memory of the reel: the law takes over a reel that may be accelerating, with the
+        axial ringing its earlier changes left (run the law's :meth:`predict` and :meth:`applied` on every
+        step before, so that the memory followed the reel).  A new number of envs starts fresh."""
+        m = np.asarray(mask, dtype=np.bool_).reshape(-1)
+        self._ensure(m.shape[0])  # a law new to these envs has no memory of their reel to keep
+        self._fmem[m], self._imem[m] = reel_memory(self._fmem[m], self._imem[m])
+
+    def reel_memory(self) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.int64]]:
+        """Per env, the memory a law taking over now would start with (``(fmem, imem)`` copies, see
+        :meth:`take_over`): for running the law elsewhere from here (the hybrid's simulated finish)."""
+        return reel_memory(self._fmem, self._imem)
 
     # -- read-only views of the mode, for plots and analysis ---------------------------------
 

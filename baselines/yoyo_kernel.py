@@ -41,10 +41,14 @@ EXPECT_ANY, EXPECT_VERTICAL, EXPECT_EXTREME = 0, 1, 2
 F_PREV_PHI, F_PREV_PHID, F_TARGET, F_PREV_RATE, F_ACCEL, F_RING, F_COMMAND = range(7)
 FLOAT_MEMORY = 7
 """Float memory columns per env (previous roll angle and rate, stroke target, the stretch limits' memory)."""
-# Integer memory columns.
-I_HAS_PREV, I_STROKE, I_DIR, I_PHASE, I_EXPECT, I_LSTAGE, I_PHOLD, I_EVENT, I_EVSRC = range(9)
-INT_MEMORY = 9
-"""Integer memory columns per env (event bookkeeping, stroke, phases, stages)."""
+# Integer memory columns: event bookkeeping, stroke, phases, stages; whether the stretch limits' memory
+# holds a reel rate (apart from I_HAS_PREV, the roll events', so that a law taking over keeps it).
+I_HAS_PREV, I_STROKE, I_DIR, I_PHASE, I_EXPECT, I_LSTAGE, I_PHOLD, I_EVENT, I_EVSRC, I_HAS_RATE = range(10)
+INT_MEMORY = 10
+"""Integer memory columns per env (event bookkeeping, stroke, phases, stages, the reel memory's flag)."""
+#: The stretch limits' memory (the reel), which a law taking over a moving reel keeps.
+REEL_FLOAT_COLUMNS = (F_PREV_RATE, F_ACCEL, F_RING, F_COMMAND)
+REEL_INT_COLUMNS = (I_HAS_RATE,)
 
 #: Roll event codes reported by :attr:`YoYoPolicy.last_roll_event` (0 none, 1 vertical, 2 extreme).
 EVENT_NONE, EVENT_VERTICAL, EVENT_EXTREME = 0, 1, 2
@@ -86,7 +90,7 @@ def _observe_reel(
     i: int, length: float, length_dot: float, fmem: npt.NDArray[np.float64], imem: npt.NDArray[np.int64], p: LawParams
 ) -> None:
     """The stretch limits' memory: the reel acceleration of the last interval, from the rates, and the ring."""
-    if imem[i, I_HAS_PREV] != 0:
+    if imem[i, I_HAS_RATE] != 0:
         h = p.stroke.interval
         if math.isfinite(p.reel.reel_jerk):
             # Under the reel's slew limit: where the ramp toward the law's last command got to.
@@ -98,6 +102,7 @@ def _observe_reel(
         fmem[i, F_RING] = next_ring(fmem[i, F_RING], fmem[i, F_ACCEL], now, decay, length, p.reel)
         fmem[i, F_ACCEL] = now
     fmem[i, F_PREV_RATE] = length_dot
+    imem[i, I_HAS_RATE] = 1
 
 
 @njit
@@ -295,6 +300,31 @@ def yoyo_batch(
         out[i] = action
 
 
+@njit
+def record_commands(
+    state: npt.NDArray[np.float64], actions: npt.NDArray[np.float64], fmem: npt.NDArray[np.float64], p: LawParams
+) -> None:
+    """Remember ``actions`` (normalized, per row of ``state``, N x 6 SI) as the commands applied after the
+    law's last decision, in place of its own: its stretch limits then follow the reel actually driven
+    (a capped command, another controller's).  Nothing to remember without the limits."""
+    if not p.reel.enabled:
+        return
+    for i in range(state.shape[0]):
+        fmem[i, F_COMMAND] = action_accel(actions[i], state[i, 4], state[i, 5], p.stroke)
+
+
 def new_memory(n: int) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.int64]]:
     """Fresh law memory (fmem, imem) for ``n`` envs."""
     return np.zeros((n, FLOAT_MEMORY)), np.zeros((n, INT_MEMORY), dtype=np.int64)
+
+
+def reel_memory(
+    fmem: npt.NDArray[np.float64], imem: npt.NDArray[np.int64]
+) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.int64]]:
+    """Copies of the memory rows with everything but the stretch limits' (the reel's) memory forgotten: a
+    law that takes over from that point, with no stroke, event or stage of its own yet."""
+    f, m = np.zeros_like(fmem), np.zeros_like(imem)
+    cols, icols = list(REEL_FLOAT_COLUMNS), list(REEL_INT_COLUMNS)
+    f[:, cols] = fmem[:, cols]
+    m[:, icols] = imem[:, icols]
+    return f, m

@@ -27,7 +27,8 @@ from baselines.limited_strokes import (
     reel_interval,
     ring_decay,
 )
-from tether_env import TetherLibrationEnv, TetherParams
+from baselines.yoyo_kernel import F_ACCEL, F_COMMAND, F_PREV_PHI, F_RING, I_HAS_PREV, I_HAS_RATE
+from tether_env import TetherLibrationEnv, TetherLibrationVectorEnv, TetherParams
 from tether_env.dynamics import tension_per_mass
 from tether_env.elastic import ElasticParams
 from tether_env.stretch_limits import stretch_safe_limits
@@ -147,3 +148,80 @@ def test_the_limited_law_runs_the_same_on_a_slewing_reel() -> None:
     params = TetherParams(tether_model="elastic", reel_jerk_limit=SAFE_JERK)
     summary = evaluate_policy(YoYoPolicy(params), n_episodes=6, seed=10_000, params=params).summary()
     assert summary["tension_violations"] == 0 and summary["success_rate"] == 1.0
+
+
+# A start just above the hybrid's hand-over barrier (benchmark episode 523), and reel commands like the
+# ones the step-limited agent gave before it handed over: a retraction built up 2.1e-4 m/s^2 a step.
+NEAR_BARRIER = {"theta": 0.005463, "theta_dot": -9.2556e-05, "phi": -0.0097799, "phi_dot": 4.174e-06,
+                "length": 1056.3796, "length_dot": 0.0}  # fmt: skip
+AGENT_COMMANDS = [-0.0021, -0.0042, -0.0063, -0.0081, -0.0081, -0.0081]
+
+
+def _driven(params: TetherParams, follow: bool) -> tuple[TetherLibrationVectorEnv, YoYoPolicy, np.ndarray]:
+    """The env after the agent's commands, and a law that followed them (or stood by): (env, law, obs)."""
+    env = TetherLibrationVectorEnv(1, params=params)
+    obs, _ = env.reset(options={"initial_state": {k: np.array([v]) for k, v in NEAR_BARRIER.items()}})
+    law = YoYoPolicy(params)
+    for command in AGENT_COMMANDS:
+        action = np.array([[command]])
+        if follow:
+            law.predict(obs)
+            law.applied(obs, action)
+        obs, *_ = env.step(action)
+    law.take_over(np.ones(1, dtype=np.bool_))
+    return env, law, obs
+
+
+def test_a_law_taking_over_a_moving_reel_governs_from_its_acceleration() -> None:
+    """The law's first stroke after another controller: from rest in its memory it steps the reel by
+    more than the tension can carry; having followed the reel (applied, take_over) it stays taut."""
+    outcomes = {}
+    for follow in (True, False):
+        env, law, obs = _driven(ELASTIC, follow)
+        lowest, reason = math.inf, ""
+        for _ in range(30):
+            action, _ = law.predict(obs)
+            obs, _, terminated, _, info = env.step(action)
+            lowest = min(lowest, float(info["tension"][0]))
+            if terminated[0]:
+                reason = str(info["termination_reason"][0])
+                break
+        outcomes[follow] = (lowest, reason)
+    assert outcomes[False][1] == "tension"
+    floor = 0.1 * 3.0 * OMEGA**2 * NEAR_BARRIER["length"]  # the governor's tension margin
+    assert outcomes[True][1] == "" and outcomes[True][0] > 0.9 * floor
+
+
+def test_take_over_keeps_only_the_reel_memory() -> None:
+    _, law, obs = _driven(ELASTIC, follow=True)
+    fmem, imem = law.reel_memory()
+    # The reel acceleration now and the last command: the agent's (-0.0081 of the 0.1 m/s^2 brake); a
+    # ringing bound from its steps; a rate held.
+    assert fmem[0, F_ACCEL] == pytest.approx(-8.1e-4, rel=1e-3)
+    assert fmem[0, F_COMMAND] == pytest.approx(-8.1e-4, rel=1e-3)
+    assert fmem[0, F_RING] > 0.0 and imem[0, I_HAS_RATE] == 1
+    law.predict(obs)
+    assert law._imem[0, I_HAS_PREV] == 1  # the law's roll-event memory...
+    following = law.reel_memory()
+    law.take_over(np.ones(1, dtype=np.bool_))
+    assert law._imem[0, I_HAS_PREV] == 0 and law._fmem[0, F_PREV_PHI] == 0.0  # ...forgotten; the reel's kept
+    kept = law.reel_memory()
+    assert np.array_equal(kept[0], following[0]) and np.array_equal(kept[1], following[1])
+    assert np.array_equal(law._fmem, kept[0]) and np.array_equal(law._imem, kept[1])
+    law.reset()
+    assert not law.reel_memory()[0].any() and not law.reel_memory()[1].any()
+    with pytest.raises(ValueError, match="applied needs 1"):
+        law.applied(obs, np.zeros((2, 1)))
+
+
+def test_take_over_and_applied_change_nothing_on_the_rigid_tether() -> None:
+    """Without stretch limits the law has no reel memory: taking over is a fresh start, bit for bit."""
+    rigid = TetherParams()
+    _, followed, obs = _driven(rigid, follow=True)
+    fresh = YoYoPolicy(rigid)
+    for _ in range(3):
+        a, _ = followed.predict(obs)
+        b, _ = fresh.predict(obs)
+        assert np.array_equal(a, b)
+        followed.applied(obs, np.array([[0.5]]))
+    assert not followed.reel_memory()[0].any() and not followed.reel_memory()[1].any()
