@@ -77,7 +77,9 @@ each rise of the reel acceleration capped so that the swing, with the ringing le
 changes, stays above a tenth of the static tension; strokes that accelerate while a governed slowing
 can still land, then land at rest on the target); the events, targets and manoeuvres are the note's.
 ``YoYoPolicy(env, stretch_limits=False)`` is the note's law unchanged; ``stretch_limits=True`` applies
-the limits on the rigid tether too.
+the limits on the rigid tether too.  The limits' memory (the reel's acceleration and the ringing its
+changes left) can follow a reel that something else drives (:meth:`YoYoPolicy.applied`) and survive a
+fresh start of the law's strokes (:meth:`YoYoPolicy.take_over`): the hybrid hands the law a moving reel.
 
 The policy sees only the observation (converted with
 :func:`tether_env.observation_to_state`) and the environment's

@@ -13,14 +13,14 @@ import math
 import numpy as np
 import numpy.typing as npt
 
-from tether_env.estimator import (
+from tether_env.estimator import state_observation
+from tether_env.estimator_inputs import (
     BoolArray,
     FloatArray,
-    _check_history,
-    _check_mask,
-    _check_measurement,
-    _check_positive_int,
-    state_observation,
+    check_history,
+    check_mask,
+    check_measurement,
+    check_positive_int,
 )
 from tether_env.jit import njit
 from tether_env.params import TetherParams
@@ -70,7 +70,7 @@ class DifferenceEstimator:
             raise ValueError(
                 f"window must be at least one control interval ({params.control_interval} s), got {window!r}"
             )
-        self.num_envs = _check_positive_int("num_envs", num_envs)
+        self.num_envs = check_positive_int("num_envs", num_envs)
         self.params = params
         self.sensor = sensor
         self.window = float(window)
@@ -89,8 +89,8 @@ class DifferenceEstimator:
     def reset(self, measurement: npt.ArrayLike, mask: npt.ArrayLike | None = None) -> FloatArray:
         """Forget the masked sub-envs' history and start from ``measurement`` (N, 4), or from
         the measurements (N, K, 4), oldest first, one control interval apart."""
-        m = _check_mask(mask, self.num_envs)
-        history = _check_history(measurement, self.num_envs)
+        m = check_mask(mask, self.num_envs)
+        history = check_history(measurement, self.num_envs)
         self._count[m] = 0
         for k in range(history.shape[1]):
             self._record(np.ascontiguousarray(history[:, k]), m)
@@ -104,8 +104,8 @@ class DifferenceEstimator:
         mask: npt.ArrayLike | None = None,
     ) -> tuple[FloatArray, None]:
         """Add ``measurement`` (N, 4) to the masked sub-envs' history (the length law is not used)."""
-        m = _check_mask(mask, self.num_envs)
-        return self._record(_check_measurement(measurement, self.num_envs), m), None
+        m = check_mask(mask, self.num_envs)
+        return self._record(check_measurement(measurement, self.num_envs), m), None
 
     def observation(self) -> npt.NDArray[np.float32]:
         """The estimate as the env's state observation (N, 6) float32."""

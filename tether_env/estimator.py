@@ -26,20 +26,26 @@ alternative with the same calls.
 from __future__ import annotations
 
 import math
-from typing import Any, NamedTuple
+from typing import NamedTuple
 
 import numpy as np
 import numpy.typing as npt
 
 from tether_env.dynamics import accelerations_from_trig
 from tether_env.elastic import reel_law_from_action
+from tether_env.estimator_inputs import (
+    BoolArray,
+    FloatArray,
+    check_history,
+    check_mask,
+    check_measurement,
+    check_nonnegative,
+    check_positive_int,
+)
 from tether_env.jit import njit
 from tether_env.params import TetherParams
 from tether_env.sensors import SensorParams
 from tether_env.task import OBS_ANGLE_SCALE, OBS_LENGTH_RATE_SCALE, OBS_LENGTH_SCALE
-
-FloatArray = npt.NDArray[np.float64]
-BoolArray = npt.NDArray[np.bool_]
 
 #: Filter state: the six physical components, then the pitch and roll angle biases (rad).
 FILTER_FIELDS = ("theta", "theta_dot", "phi", "phi_dot", "length", "length_dot", "theta_bias", "phi_bias")
@@ -365,46 +371,6 @@ def transition_matrix(state: npt.ArrayLike, gain: float, params: TetherParams, m
     return phi
 
 
-def _check_measurement(measurement: npt.ArrayLike, n: int) -> FloatArray:
-    z = np.ascontiguousarray(measurement, dtype=np.float64)
-    if z.shape != (n, 4):
-        raise ValueError(f"measurement must have shape ({n}, 4), got {z.shape}")
-    return z
-
-
-def _check_history(measurement: npt.ArrayLike, n: int) -> FloatArray:
-    """Measurements (N, 4) or (N, K, 4) as a float64 (N, K, 4) array."""
-    z = np.asarray(measurement, dtype=np.float64)
-    if z.ndim == 2:
-        z = z[:, None, :]
-    if z.ndim != 3 or z.shape[0] != n or z.shape[1] < 1 or z.shape[2] != 4:
-        raise ValueError(f"measurements must have shape ({n}, 4) or ({n}, K, 4), got {np.shape(measurement)}")
-    return z
-
-
-def _check_mask(mask: npt.ArrayLike | None, n: int) -> BoolArray:
-    if mask is None:
-        return np.ones(n, dtype=np.bool_)
-    m = np.asarray(mask)
-    if m.dtype != np.bool_ or m.shape != (n,):
-        raise ValueError(f"mask must be a bool array of shape ({n},), got {m.dtype} {m.shape}")
-    return np.ascontiguousarray(m)
-
-
-def _check_positive_int(name: str, value: Any) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
-        raise ValueError(f"{name} must be a positive integer, got {value!r}")
-    return int(value)
-
-
-def _check_nonnegative(name: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
-        raise ValueError(f"{name} must be a real number, got {value!r}")
-    if not (math.isfinite(value) and value >= 0):
-        raise ValueError(f"{name} must be finite and >= 0, got {value!r}")
-    return float(value)
-
-
 class LibrationFilter:
     """Kalman filter of the libration state of ``num_envs`` sub-envs (see the module docstring).
 
@@ -434,22 +400,22 @@ class LibrationFilter:
             raise ValueError(f"sensor must be a SensorParams, got {type(sensor).__name__}")
         if model not in MODELS:
             raise ValueError(f"model must be one of {MODELS}, got {model!r}")
-        self.num_envs = _check_positive_int("num_envs", num_envs)
+        self.num_envs = check_positive_int("num_envs", num_envs)
         self.params = params
         self.sensor = sensor
         self.model = model
         omega = params.orbit_rate
-        amplitude = _check_nonnegative("prior_amplitude", prior_amplitude)
+        amplitude = check_nonnegative("prior_amplitude", prior_amplitude)
         self.config = FilterConfig(
             orbit_rate=omega,
             step=params.control_interval,
-            substeps=_check_positive_int("substeps", substeps),
+            substeps=check_positive_int("substeps", substeps),
             linear=model == "linear",
             angle_variance=max(sensor.angle_variance, ANGLE_STD_FLOOR**2),
             length_variance=max(sensor.length_noise_std, LENGTH_STD_FLOOR) ** 2,
             rate_variance=max(sensor.reel_rate_noise_std, RATE_STD_FLOOR) ** 2,
-            angle_accel_psd=_check_nonnegative("angle_accel_noise", angle_accel_noise) ** 2,
-            length_accel_psd=_check_nonnegative("length_accel_noise", length_accel_noise) ** 2,
+            angle_accel_psd=check_nonnegative("angle_accel_noise", angle_accel_noise) ** 2,
+            length_accel_psd=check_nonnegative("length_accel_noise", length_accel_noise) ** 2,
             bias_mean=sensor.angle_bias,
             bias_variance=sensor.angle_bias_std**2,
             pitch_rate_variance=(math.sqrt(3.0) * omega * amplitude) ** 2,
@@ -472,8 +438,8 @@ class LibrationFilter:
         ``(N, 4)``, or from their first measurements ``(N, K, 4)``, oldest first, one control
         interval apart with the tether coasting (Lddot = 0); returns the estimated state (N, 6)."""
         n = self.num_envs
-        history = _check_history(measurement, n)
-        m = _check_mask(mask, n)
+        history = check_history(measurement, n)
+        m = check_mask(mask, n)
         _reset_batch(self.config, np.ascontiguousarray(history[:, 0]), m, self.mean, self.covariance)
         zeros = np.zeros(n)
         for k in range(1, history.shape[1]):
@@ -492,10 +458,10 @@ class LibrationFilter:
         Sub-envs outside ``mask`` are left as they are.  Returns (state (N, 6), a copy; covariance
         (N, 8, 8), a read-only view of the filter's own, valid until the next call)."""
         n = self.num_envs
-        z = _check_measurement(measurement, n)
+        z = check_measurement(measurement, n)
         g = np.ascontiguousarray(np.broadcast_to(np.asarray(gain, dtype=np.float64), (n,)))
         c = np.ascontiguousarray(np.broadcast_to(np.asarray(offset, dtype=np.float64), (n,)))
-        _update_batch(self.config, z, g, c, _check_mask(mask, n), self.mean, self.covariance)
+        _update_batch(self.config, z, g, c, check_mask(mask, n), self.mean, self.covariance)
         covariance = self.covariance.view()
         covariance.flags.writeable = False
         return self.state, covariance
