@@ -21,6 +21,7 @@ import json
 import math
 import warnings
 from collections.abc import Callable, Sequence
+from dataclasses import asdict, replace
 from pathlib import Path
 from typing import Any
 
@@ -30,6 +31,7 @@ from agents.evaluation import EvaluationResult, evaluate_policy
 from agents.io import dumps
 from agents.plots import pyplot, save_figure
 from agents.policies import load_policy
+from agents.sensing import STATE, Sensing
 from agents.sweep import seed_dir
 from tether_env import TetherParams
 
@@ -93,7 +95,9 @@ def aggregate(
     ref_median = reference.summary()["capture_time_orbits"]["median"]
     per_seed = np.array([[r.summary()["success_rate"]] for r in results])
     medians = [r.summary()["capture_time_orbits"]["median"] for r in results]
-    ratios = np.array([[(m if m is not None else math.inf) / ref_median] for m in medians])
+    # No ratio to a reference that captured nothing (median None).
+    ref_scale = math.nan if ref_median is None else ref_median
+    ratios = np.array([[(m if m is not None else math.inf) / ref_scale] for m in medians])
 
     def iqm(x: np.ndarray) -> np.ndarray:
         return np.array([metrics.aggregate_iqm(x)])
@@ -123,60 +127,45 @@ def report_seeds(
     episodes: int = 1000,
     benchmark_seed: int = 10_000,
     params: TetherParams | None = None,
+    sensing: Sensing = STATE,
     say: Callable[[str], None] = lambda _: None,
 ) -> dict[str, Any]:
-    """Benchmark each seed's validation-best model, aggregate, plot; write seeds.json and seeds.md."""
-    params = params or TetherParams()
+    """Benchmark each seed's validation-best model, aggregate, plot; write seeds.json and seeds.md.
+
+    ``params`` and ``sensing``: the tether and what the policies are shown, for the yo-yo law and every seed
+    alike (the run's own: ``TrainConfig.params()`` and ``.sensing()``); judged to the horizon with no early end
+    at a held capture, as the benchmark and the training's validation judge."""
+    params = replace(params or TetherParams(), capture_hold_orbits=0.0)
     out_dir = Path(out_dir)
     runs = [seed_dir(out_dir, s) for s in seeds]
     config = json.loads((runs[0] / "run.json").read_text())["config"]
     val_seed, val_episodes = int(config["eval_seed"]), int(config["eval_episodes"])
+
+    def run(spec: str | Path, n: int, seed: int, name: str, scenario: str = "paper") -> EvaluationResult:
+        policy = load_policy(spec, params, sensing)
+        return evaluate_policy(
+            policy, n_episodes=n, seed=seed, scenario=scenario, params=params, policy_name=name, sensing=sensing
+        )
+
     say("yo-yo law on the validation set and the benchmark")
-    yoyo_val = evaluate_policy(load_policy("yoyo", params), n_episodes=val_episodes, seed=val_seed).summary()
-    yoyo = evaluate_policy(load_policy("yoyo", params), n_episodes=episodes, seed=benchmark_seed, policy_name="yoyo")
+    yoyo_val = run("yoyo", val_episodes, val_seed, "yoyo", str(config["scenario"])).summary()
+    yoyo = run("yoyo", episodes, benchmark_seed, "yoyo")
     ref = yoyo.summary()
     entries, results = [], []
     for s, run_dir in zip(seeds, runs, strict=True):
         say(f"seed {s}: benchmark of {run_dir / 'best_model'}")
-        result = evaluate_policy(
-            load_policy(run_dir / "best_model", params),
-            n_episodes=episodes,
-            seed=benchmark_seed,
-            policy_name=f"seed_{s}",
-        )
+        result = run(run_dir / "best_model", episodes, benchmark_seed, f"seed_{s}")
         results.append(result)
-        summary = result.summary()
-        median = summary["capture_time_orbits"]["median"]
-        wall, steps = time_to_goal(run_dir, yoyo_val)
-        record = json.loads((run_dir / "run.json").read_text())
-        entries.append(
-            {
-                "seed": s,
-                "run_dir": str(run_dir),
-                "meets_goal": meets_goal(
-                    summary["success_rate"],
-                    median,
-                    summary["tension_violations"],
-                    ref["success_rate"],
-                    ref["capture_time_orbits"]["median"],
-                ),
-                "time_to_goal_s": wall,
-                "timesteps_to_goal": steps,
-                "wall_time_s": record["wall_time_s"],
-                "timesteps": record["timesteps_done"],
-                "benchmark": {
-                    "success_rate": summary["success_rate"],
-                    "capture_time_orbits": summary["capture_time_orbits"],
-                    "median_ratio_to_yoyo": None if median is None else median / ref["capture_time_orbits"]["median"],
-                    "tension_violations": summary["tension_violations"],
-                    "min_tension": summary["min_tension"],
-                },
-            }
-        )
+        entries.append(_seed_entry(s, run_dir, result.summary(), ref, yoyo_val))
     walls = [e["time_to_goal_s"] for e in entries]
     data = {
         "goal": f"success >= the yo-yo law's, median capture <= {GOAL_RATIO}x the law's, 0 tension violations",
-        "benchmark": {"episodes": episodes, "seed": benchmark_seed},
+        "benchmark": {
+            "episodes": episodes,
+            "seed": benchmark_seed,
+            "env_params": asdict(params),
+            "sensing": sensing.describe(),
+        },
         "validation": {"episodes": val_episodes, "seed": val_seed, "yoyo": yoyo_val},
         "yoyo": {
             "success_rate": ref["success_rate"],
@@ -193,6 +182,34 @@ def report_seeds(
     (out_dir / "seeds.md").write_text(seeds_markdown(data))
     plot_learning_curves(runs, out_dir / "learning_curves.png", yoyo_val)
     return data
+
+
+def _seed_entry(
+    seed: int, run_dir: Path, summary: dict[str, Any], ref: dict[str, Any], yoyo_val: dict[str, Any]
+) -> dict[str, Any]:
+    """One seed's row of seeds.json: its benchmark summary against the yo-yo law's ``ref``, its training."""
+    median = summary["capture_time_orbits"]["median"]
+    ref_median = ref["capture_time_orbits"]["median"]
+    wall, steps = time_to_goal(run_dir, yoyo_val)
+    record = json.loads((run_dir / "run.json").read_text())
+    return {
+        "seed": seed,
+        "run_dir": str(run_dir),
+        "meets_goal": meets_goal(
+            summary["success_rate"], median, summary["tension_violations"], ref["success_rate"], ref_median
+        ),
+        "time_to_goal_s": wall,
+        "timesteps_to_goal": steps,
+        "wall_time_s": record["wall_time_s"],
+        "timesteps": record["timesteps_done"],
+        "benchmark": {
+            "success_rate": summary["success_rate"],
+            "capture_time_orbits": summary["capture_time_orbits"],
+            "median_ratio_to_yoyo": None if median is None or ref_median is None else median / ref_median,
+            "tension_violations": summary["tension_violations"],
+            "min_tension": summary["min_tension"],
+        },
+    }
 
 
 def seeds_markdown(data: dict[str, Any]) -> str:
@@ -263,9 +280,10 @@ def plot_learning_curves(runs: Sequence[Path], path: Path, yoyo_val: dict[str, A
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
     ref = yoyo_val["capture_time_orbits"]["median"]
-    goal_label = f"goal: {GOAL_RATIO} x yo-yo ({GOAL_RATIO * ref:.2f})"
-    ax2.axhline(GOAL_RATIO * ref, color="r", lw=0.8, ls="--", label=goal_label)
-    ax2.axhline(ref, color="k", lw=0.8, ls=":", label=f"yo-yo law ({ref:.2f})")
+    if ref is not None:  # None: the law captured nothing on the validation set
+        goal_label = f"goal: {GOAL_RATIO} x yo-yo ({GOAL_RATIO * ref:.2f})"
+        ax2.axhline(GOAL_RATIO * ref, color="r", lw=0.8, ls="--", label=goal_label)
+        ax2.axhline(ref, color="k", lw=0.8, ls=":", label=f"yo-yo law ({ref:.2f})")
     ax1.legend(loc="lower right", fontsize=8)
     ax2.legend(loc="upper right", fontsize=8)
     return save_figure(fig, path)

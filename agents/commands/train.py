@@ -119,7 +119,9 @@ def _cmd_seeds(args: argparse.Namespace) -> int:
     )
     say(f"trained seeds {', '.join(str(s) for s in records)}; benchmarking each seed's validation-best model")
     single_thread_torch()  # one process evaluates; torch's own threads only contend with it
-    data = report_seeds(out, seeds, episodes=args.benchmark_episodes, params=config.params(), say=say)
+    data = report_seeds(
+        out, seeds, episodes=args.benchmark_episodes, params=config.params(), sensing=config.sensing(), say=say
+    )
     from agents.seeds_report import seeds_markdown
 
     print(seeds_markdown(data))

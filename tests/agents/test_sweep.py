@@ -59,6 +59,9 @@ def test_sweep_trains_each_seed_resumes_and_reports(tmp_path: Path) -> None:
     assert plan_seed(out, 2).action == "start"
     data = report_seeds(out, [0, 1], episodes=3, params=TINY.params())
     assert [e["seed"] for e in data["seeds"]] == [0, 1]
+    # On the run's own tether: in 0.2 orbits the yo-yo law captures nothing (on the default 12 it takes all 3).
+    assert data["benchmark"]["env_params"]["horizon_orbits"] == 0.2
+    assert data["yoyo"]["success_rate"] == 0.0 and data["aggregate"]["failure_score_orbits"] == 0.2
     assert set(data["aggregate"]) >= {"capture_time_iqm_orbits", "success_rate_iqm",
                                       "probability_of_improvement_over_yoyo"}  # fmt: skip
     low, high = data["aggregate"]["capture_time_iqm_orbits"]["ci95"]
