@@ -105,7 +105,8 @@ class YoYoFinisher:
         law_action, _ = self.law.predict(obs, episode_start=starts, deterministic=True)
         capped = np.minimum(np.asarray(law_action, dtype=np.float64).reshape(n), self.interface.deployment_cap(obs))
         law_command = capped.astype(np.float32).astype(np.float64)
-        # Both as the env will get them (float32 actions), so that the law records what is applied.
+        # Both as the env will get them (float32 actions), so that what remembers the command (the law, the
+        # interface's step limit in LearnedPolicy's state) remembers what was applied.
         agent = np.asarray(agent_command, dtype=np.float64).reshape(n).astype(np.float32).astype(np.float64)
         command = np.where(self.handed_over, law_command, agent)
         self.law.applied(obs, command)
