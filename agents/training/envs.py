@@ -15,8 +15,6 @@ orbit of its exact-sensing one at 1e-3 rad).  A ``kickstart`` teacher labels the
 
 from __future__ import annotations
 
-from dataclasses import replace
-
 from gymnasium.vector import AutoresetMode, VectorEnv
 from stable_baselines3 import PPO
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
@@ -33,8 +31,9 @@ from tether_env.wrappers import VectorAgentInterface
 def make_interface(config: TrainConfig) -> AgentInterface:
     """The agent interface of a run (the target-length action and the phase features): the capture env's, or the
     default (linear) one on v0."""
-    base = capture_interface(config.params()) if config.env_id == ENV_ID_CAPTURE else AgentInterface(config.params())
-    return replace(base, accel_step_limit=config.accel_step_limit)
+    if config.env_id == ENV_ID_CAPTURE:
+        return capture_interface(config.params(), config.accel_step_limit)
+    return AgentInterface(config.params(), accel_step_limit=config.accel_step_limit)
 
 
 def make_training_env(config: TrainConfig) -> VecEnv:
@@ -42,7 +41,7 @@ def make_training_env(config: TrainConfig) -> VecEnv:
     if config.env_id == ENV_ID_CAPTURE:
         capture = TetherLibrationCaptureVectorEnv(
             config.n_envs, params=config.params(), scenario=config.scenario, reward=config.reward_config(),
-            autoreset_mode=AutoresetMode.SAME_STEP,
+            autoreset_mode=AutoresetMode.SAME_STEP, accel_step_limit=config.accel_step_limit,
         )  # fmt: skip
         return wrap_normalization(SB3VecEnvAdapter(capture), config)
     interface = make_interface(config)
