@@ -14,32 +14,29 @@ Run: ``python scripts/bench_elastic_speed.py`` (about 20 s; ``--trials 5`` for a
 
 from __future__ import annotations
 
-import os
+from timing import interleaved, pin_to_one_core  # first: single-threaded numpy and numba
 
-for _var in ("NUMBA_NUM_THREADS", "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-    os.environ.setdefault(_var, "1")
+# isort: split
+import argparse
+import math
+import time
+from collections.abc import Callable
+from dataclasses import replace
 
-import argparse  # noqa: E402
-import math  # noqa: E402
-import statistics  # noqa: E402
-import time  # noqa: E402
-from collections.abc import Callable  # noqa: E402
-from dataclasses import replace  # noqa: E402
+import numpy as np
 
-import numpy as np  # noqa: E402
-
-from tether_env import TetherLibrationVectorEnv  # noqa: E402
-from tether_env.dynamics import (  # noqa: E402
+from tether_env import TetherLibrationVectorEnv
+from tether_env.dynamics import (
     STATE_FIELDS,
     IntegratorParams,
     StepResult,
     integrate_batch,
     linear_mode_state,
 )
-from tether_env.elastic import ElasticParams, elastic_state_from_rigid, reel_law_from_action  # noqa: E402
-from tether_env.elastic_integrator import env_integrator_params, integrate_split_batch  # noqa: E402
-from tether_env.params import TetherParams  # noqa: E402
-from tether_env.stretch_limits import stretch_safe_limits  # noqa: E402
+from tether_env.elastic import ElasticParams, elastic_state_from_rigid, reel_law_from_action
+from tether_env.elastic_integrator import env_integrator_params, integrate_split_batch
+from tether_env.params import TetherParams
+from tether_env.stretch_limits import stretch_safe_limits
 
 TARGET_RATIO = 5.0
 INTERVALS = 5  # control intervals per timed block
@@ -95,8 +92,7 @@ def main() -> None:
     parser.add_argument("--n", type=int, default=1000)
     parser.add_argument("--trials", type=int, default=15)
     args = parser.parse_args()
-    if hasattr(os, "sched_setaffinity"):
-        os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[-1]})
+    pin_to_one_core()
     params, elastic = TetherParams(), ElasticParams()
     n = args.n
     rigid0, elastic0, action = systems(n, params, elastic)
@@ -140,12 +136,8 @@ def main() -> None:
     }
     for trial in methods.values():  # compile / load the cache
         trial()
-    samples: dict[str, list[float]] = {name: [] for name in methods}
+    median = interleaved(methods, args.trials)
     names = list(methods)
-    for t in range(args.trials):
-        for name in names[t % len(names) :] + names[: t % len(names)]:
-            samples[name].append(methods[name]())
-    median = {name: statistics.median(v) for name, v in samples.items()}
     print(f"N = {n}, {args.trials} interleaved trials of {INTERVALS} control intervals (10 s each), one core")
     print("| what | ns per system per simulated second | ratio to its rigid reference |")
     print("|---|---|---|")

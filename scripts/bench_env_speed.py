@@ -15,25 +15,21 @@ Run: ``python scripts/bench_env_speed.py`` (about a minute; ``--quick`` for a sm
 
 from __future__ import annotations
 
-import os
+from timing import interleaved, pin_to_one_core  # first: single-threaded numpy and numba
 
-# One core: keep numpy/numba single-threaded (set before they are imported).
-for _var in ("NUMBA_NUM_THREADS", "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-    os.environ.setdefault(_var, "1")
+# isort: split
+import argparse
+import math
+import platform
+import time
+from collections.abc import Callable
+from typing import Any
 
-import argparse  # noqa: E402
-import math  # noqa: E402
-import platform  # noqa: E402
-import statistics  # noqa: E402
-import time  # noqa: E402
-from collections.abc import Callable  # noqa: E402
-from typing import Any  # noqa: E402
+import gymnasium as gym
+import numpy as np
 
-import gymnasium as gym  # noqa: E402
-import numpy as np  # noqa: E402
-
-import tether_env  # noqa: E402, F401  (registers TetherLibration-v0)
-from tether_env.dynamics import (  # noqa: E402
+import tether_env  # noqa: F401  (registers TetherLibration-v0)
+from tether_env.dynamics import (
     IntegratorParams,
     StepResult,
     integrate,
@@ -42,19 +38,11 @@ from tether_env.dynamics import (  # noqa: E402
     linear_mode_state,
     tension_per_mass,
 )
-from tether_env.params import TetherParams  # noqa: E402
-from tether_env.vector_env import TetherLibrationVectorEnv  # noqa: E402
+from tether_env.params import TetherParams
+from tether_env.vector_env import TetherLibrationVectorEnv
 
 ENV_TARGET_RATIO = 1.5
 KERNEL_TARGET_NS = 150.0
-
-
-def pin_to_one_core() -> str:
-    if hasattr(os, "sched_setaffinity"):
-        cpus = sorted(os.sched_getaffinity(0))
-        os.sched_setaffinity(0, {cpus[-1]})
-        return f"pinned to CPU {cpus[-1]} of {len(cpus)}"
-    return "not pinned (no sched_setaffinity)"
 
 
 def cpu_name() -> str:
@@ -66,17 +54,6 @@ def cpu_name() -> str:
     except OSError:
         pass
     return platform.processor() or "unknown CPU"
-
-
-def interleaved(methods: dict[str, Callable[[], float]], trials: int) -> dict[str, float]:
-    """Run each method's trial in turn (rotating the order), ``trials`` times; median per method."""
-    results: dict[str, list[float]] = {name: [] for name in methods}
-    names = list(methods)
-    for t in range(trials):
-        order = names[t % len(names) :] + names[: t % len(names)]
-        for name in order:
-            results[name].append(methods[name]())
-    return {name: statistics.median(values) for name, values in results.items()}
 
 
 # ---------------------------------------------------------------------------

@@ -19,33 +19,22 @@ Run: ``python scripts/bench_estimator_speed.py`` (about a minute; ``--quick`` fo
 
 from __future__ import annotations
 
-import os
+from timing import interleaved, pin_to_one_core  # first: single-threaded numpy and numba
 
-for _var in ("NUMBA_NUM_THREADS", "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-    os.environ.setdefault(_var, "1")
+# isort: split
+import argparse
+import time
+from collections.abc import Callable
+from typing import Any
 
-import argparse  # noqa: E402
-import statistics  # noqa: E402
-import time  # noqa: E402
-from collections.abc import Callable  # noqa: E402
-from typing import Any  # noqa: E402
+import numpy as np
 
-import numpy as np  # noqa: E402
-
-from tether_env import EstimatedState, SensorParams, TetherLibrationVectorEnv  # noqa: E402
-from tether_env.estimator import LibrationFilter  # noqa: E402
-from tether_env.params import TetherParams  # noqa: E402
+from tether_env import EstimatedState, SensorParams, TetherLibrationVectorEnv
+from tether_env.estimator import LibrationFilter
+from tether_env.params import TetherParams
 
 TARGET_RATIO = 2.0
 SENSOR = SensorParams(angle_noise_std=1e-3)
-
-
-def pin_to_one_core() -> str:
-    if hasattr(os, "sched_setaffinity"):
-        cpus = sorted(os.sched_getaffinity(0))
-        os.sched_setaffinity(0, {cpus[-1]})
-        return f"pinned to CPU {cpus[-1]} of {len(cpus)}"
-    return "not pinned (no sched_setaffinity)"
 
 
 def stepper(env: Any, actions: np.ndarray) -> Callable[[], float]:
@@ -59,16 +48,6 @@ def stepper(env: Any, actions: np.ndarray) -> Callable[[], float]:
         return (time.perf_counter_ns() - start) / len(actions) / 1e3
 
     return trial
-
-
-def interleaved(methods: dict[str, Callable[[], float]], trials: int) -> dict[str, float]:
-    results: dict[str, list[float]] = {name: [] for name in methods}
-    names = list(methods)
-    for t in range(trials):
-        order = names[t % len(names) :] + names[: t % len(names)]
-        for name in order:
-            results[name].append(methods[name]())
-    return {name: statistics.median(values) for name, values in results.items()}
 
 
 def filter_only(n: int, model: str, steps: int) -> Callable[[], float]:

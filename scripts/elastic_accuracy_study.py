@@ -16,23 +16,21 @@ Run: ``python scripts/elastic_accuracy_study.py`` (about a minute; ``--cases 200
 
 from __future__ import annotations
 
-import os
+from timing import interleaved, pin_to_one_core  # first: single-threaded numpy and numba
 
-for _var in ("NUMBA_NUM_THREADS", "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-    os.environ.setdefault(_var, "1")
+# isort: split
+import argparse
+import math
+import time
+from typing import Any
 
-import argparse  # noqa: E402
-import math  # noqa: E402
-import time  # noqa: E402
-from typing import Any  # noqa: E402
+import numpy as np
 
-import numpy as np  # noqa: E402
-
-from tether_env.dynamics import IntegratorParams, StepResult, integrate_batch, linear_mode_state  # noqa: E402
-from tether_env.elastic import ElasticParams, elastic_state_from_rigid, reel_law_from_action  # noqa: E402
-from tether_env.elastic_integrator import elastic_integrator_params, integrate_elastic  # noqa: E402
-from tether_env.params import TetherParams  # noqa: E402
-from tether_env.stretch_limits import stretch_safe_limits  # noqa: E402
+from tether_env.dynamics import IntegratorParams, StepResult, integrate_batch, linear_mode_state
+from tether_env.elastic import ElasticParams, elastic_state_from_rigid, reel_law_from_action
+from tether_env.elastic_integrator import elastic_integrator_params, integrate_elastic
+from tether_env.params import TetherParams
+from tether_env.stretch_limits import stretch_safe_limits
 
 CANDIDATES: list[tuple[str, str, float, float]] = [
     # (label, method, substep s, tension nodes per axial period)
@@ -150,18 +148,14 @@ def cost_table(params: TetherParams, elastic: ElasticParams, trials: int) -> Non
     methods = {"rigid rk4 h=1 s": rigid} | {name: elastic_run(m, h, k) for name, m, h, k in CANDIDATES}
     for f in methods.values():
         f()
-    samples: dict[str, list[float]] = {name: [] for name in methods}
+    median = interleaved(methods, trials)
     names = list(methods)
-    for t in range(trials):
-        for name in names[t % len(names) :] + names[: t % len(names)]:
-            samples[name].append(methods[name]())
-    base = float(np.median(samples["rigid rk4 h=1 s"]))
+    base = median["rigid rk4 h=1 s"]
     print("\n## Cost at N = 1,000 (one core; medians of interleaved trials)\n")
     print("| integrator | ns per system per simulated second | ratio to rigid |")
     print("|---|---|---|")
     for name in names:
-        med = float(np.median(samples[name]))
-        print(f"| {name} | {med:.0f} | {med / base:.2f} |")
+        print(f"| {name} | {median[name]:.0f} | {median[name] / base:.2f} |")
 
 
 def main() -> None:
@@ -170,8 +164,7 @@ def main() -> None:
     parser.add_argument("--trials", type=int, default=9)
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args()
-    if hasattr(os, "sched_setaffinity"):
-        os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[-1]})
+    pin_to_one_core()
     params = TetherParams()
     elastic = ElasticParams()
     jerk = stretch_safe_limits(elastic, params.orbit_rate, 1000.0, params.deploy_accel_coeff).max_jerk
