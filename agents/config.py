@@ -197,6 +197,11 @@ class TrainConfig:
             math.isfinite(self.accel_step_limit) and self.accel_step_limit >= 0,
             f"accel_step_limit must be a finite number >= 0 (m/s^2), got {self.accel_step_limit}",
         )
+        _check(
+            not (self.env_id == ENV_ID_CAPTURE and self.accel_step_limit > 0),
+            f"accel_step_limit is an option of {ENV_ID}'s agent interface; {ENV_ID_CAPTURE} has none (tried: git "
+            "tag e2e-elastic-step-limit)",
+        )
         _check(self.violation_penalty >= 0, f"violation_penalty must be >= 0, got {self.violation_penalty}")
         _check(self.torch_threads >= 1, f"torch_threads must be >= 1, got {self.torch_threads}")
         _check(

@@ -20,10 +20,9 @@ CAPTURE_REWARD = RewardConfig(objective="capture_time", roll_cost=3.0, pitch_cos
 """The capture env's reward: the time to capture in orbits, with log-amplitude charges on roll and pitch."""
 
 
-def capture_interface(params: TetherParams, accel_step_limit: float = 0.0) -> AgentInterface:
-    """The capture env's agent interface: the target-length action with the quadratic shape (fine near nominal),
-    and the step limit on the commanded reel acceleration (m/s^2 per control step; 0: none)."""
-    return AgentInterface(params, target_shape="quadratic", accel_step_limit=accel_step_limit)
+def capture_interface(params: TetherParams) -> AgentInterface:
+    """The capture env's agent interface: the target-length action with the quadratic shape (fine near nominal)."""
+    return AgentInterface(params, target_shape="quadratic")
 
 
 def check_state_observation(observation_mode: object, sensor: object) -> None:
@@ -58,11 +57,7 @@ class TetherLibrationCaptureEnv(AgentInterfaceWrapper):
     strokes of +-200 m, and fine steps near the nominal length: u = 0.1 asks for 2 m), tracked by a
     critically damped PD law (4.6e-3 rad/s), in v0's command units, with a deployment command capped at
     75 % of the static tension computed from the observation (:class:`tether_env.interface.AgentInterface`).
-    With ``accel_step_limit`` da > 0 the commanded reel acceleration moves by at most da (m/s^2) from one
-    control step to the next (from rest at an episode start): for the elastic tether's stepping reel, where
-    each step of the reel acceleration rings the axial mode (``tether_env.stretch_limits.interface_step_limit``
-    derives a safe da, 2.1e-4 m/s^2 at 800 m).  The v0 limits (deployment ``c omega^2 L``, brake 0.1 m/s^2,
-    stops, angles) are enforced as in v0.
+    The v0 limits (deployment ``c omega^2 L``, brake 0.1 m/s^2, stops, angles) are enforced as in v0.
 
     ## Observation Space
 
@@ -97,9 +92,9 @@ class TetherLibrationCaptureEnv(AgentInterfaceWrapper):
 
     ## Arguments
 
-    ``gym.make("TetherLibrationCapture-v0", params=..., scenario=..., reward=..., render_mode=...,
-    accel_step_limit=0.0)`` as for v0, and the step limit above (default 0: none); ``params`` without a hold
-    of their own get ``capture_hold_orbits=1.0``, ``reward`` defaults to the reward above.  ``gym.make_vec("TetherLibrationCapture-v0", num_envs=N, vectorization_mode="vector_entry_point")``
+    ``gym.make("TetherLibrationCapture-v0", params=..., scenario=..., reward=..., render_mode=...)`` as for v0;
+    ``params`` without a hold of their own get ``capture_hold_orbits=1.0``, ``reward`` defaults to the
+    reward above.  ``gym.make_vec("TetherLibrationCapture-v0", num_envs=N, vectorization_mode="vector_entry_point")``
     gives the native vector env with the same interface.  It observes the exact state: ``observation_mode``
     other than ``"state"``, or a ``sensor``, raises ValueError (measured angles are an option of
     ``TetherLibration-v0``).
@@ -109,8 +104,7 @@ class TetherLibrationCaptureEnv(AgentInterfaceWrapper):
     * v0: the initial version: ``TetherLibration-v0``'s dynamics, limits and starting states, with the
       target-length action, the phase features, the capture-time reward and the episode end at a held
       capture.  (A task of its own beside ``TetherLibration-v0``, not a newer version of it:
-      ``TetherLibration-v0`` stays the physics env every benchmark runs.)  Later additions are options
-      that leave the default episode unchanged: ``accel_step_limit`` (default 0).
+      ``TetherLibration-v0`` stays the physics env every benchmark runs.)
     """
 
     def __init__(
@@ -121,13 +115,12 @@ class TetherLibrationCaptureEnv(AgentInterfaceWrapper):
         render_mode: str | None = None,
         observation_mode: str = "state",
         sensor: SensorParams | None = None,
-        accel_step_limit: float = 0.0,
     ) -> None:
         check_state_observation(observation_mode, sensor)
         inner = TetherLibrationEnv(
             params=capture_params(params), scenario=scenario, reward=reward or CAPTURE_REWARD, render_mode=render_mode
         )
-        super().__init__(inner, capture_interface(inner.params, accel_step_limit))
+        super().__init__(inner, capture_interface(inner.params))
 
 
 class TetherLibrationCaptureVectorEnv(VectorAgentInterface):
@@ -144,11 +137,10 @@ class TetherLibrationCaptureVectorEnv(VectorAgentInterface):
         autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
         observation_mode: str = "state",
         sensor: SensorParams | None = None,
-        accel_step_limit: float = 0.0,
     ) -> None:
         check_state_observation(observation_mode, sensor)
         inner = TetherLibrationVectorEnv(
             num_envs, params=capture_params(params), scenario=scenario, reward=reward or CAPTURE_REWARD,
             render_mode=render_mode, max_episode_steps=max_episode_steps, autoreset_mode=autoreset_mode,
         )  # fmt: skip
-        super().__init__(inner, capture_interface(inner.params, accel_step_limit))
+        super().__init__(inner, capture_interface(inner.params))

@@ -32,7 +32,7 @@ def make_interface(config: TrainConfig) -> AgentInterface:
     """The agent interface of a run (the target-length action and the phase features): the capture env's, or the
     default (linear) one on v0."""
     if config.env_id == ENV_ID_CAPTURE:
-        return capture_interface(config.params(), config.accel_step_limit)
+        return capture_interface(config.params())  # no step limit there: TrainConfig refuses one
     return AgentInterface(config.params(), accel_step_limit=config.accel_step_limit)
 
 
@@ -41,7 +41,7 @@ def make_training_env(config: TrainConfig) -> VecEnv:
     if config.env_id == ENV_ID_CAPTURE:
         capture = TetherLibrationCaptureVectorEnv(
             config.n_envs, params=config.params(), scenario=config.scenario, reward=config.reward_config(),
-            autoreset_mode=AutoresetMode.SAME_STEP, accel_step_limit=config.accel_step_limit,
+            autoreset_mode=AutoresetMode.SAME_STEP,
         )  # fmt: skip
         return wrap_normalization(SB3VecEnvAdapter(capture), config)
     interface = make_interface(config)

@@ -143,34 +143,3 @@ def test_capture_env_observes_the_state_only_and_says_so_in_one_line(kwargs: dic
             make()
         assert "\n" not in str(err.value)
     assert TetherLibrationCaptureEnv(observation_mode="state").observation_space.shape == (13,)
-
-
-def test_capture_env_step_limit_bounds_the_applied_acceleration_and_vector_equals_single() -> None:
-    """The option the elastic tether's stepping reel needs: each change of the commanded reel acceleration is
-    at most the limit (from rest at the start), in the single env (through gym.make) and the vector env alike."""
-    n, seed, limit = 2, 4, 2e-4
-    params = TetherParams(horizon_orbits=0.05)
-    venv = TetherLibrationCaptureVectorEnv(n, params=params, accel_step_limit=limit)
-    singles = [gym.make(tether_env.ENV_ID_CAPTURE, params=params, accel_step_limit=limit) for _ in range(n)]
-    assert venv.interface.accel_step_limit == limit
-    assert singles[0].unwrapped.params.capture_hold_orbits == CAPTURE_HOLD_ORBITS  # type: ignore[attr-defined]
-    venv.reset(seed=seed)
-    for i, single in enumerate(singles):
-        single.reset(seed=seed + i)
-    rng = np.random.default_rng(2)
-    previous, jumps = np.zeros(n), []
-    for _ in range(25):
-        u = rng.choice([-1.0, 1.0], size=(n, 1)).astype(np.float32)
-        obs, _, terminated, truncated, info = venv.step(u)
-        assert not (terminated | truncated).any()
-        for i, single in enumerate(singles):
-            o, *_ = single.step(u[i])
-            np.testing.assert_array_equal(obs[i], o)
-        jumps.append(np.abs(info["length_accel"] - previous))
-        previous = np.asarray(info["length_accel"])
-    # A deployment command is a share of c omega^2 L, and L moves within the step: exact at the step's start.
-    assert np.max(jumps) <= limit * 1.01 and np.max(jumps) >= 0.9 * limit
-    unlimited = TetherLibrationCaptureVectorEnv(n, params=params)
-    unlimited.reset(seed=seed)
-    _, _, _, _, info = unlimited.step(np.ones((n, 1), dtype=np.float32))
-    assert np.max(np.abs(info["length_accel"])) > 5 * limit  # without it the first command jumps

@@ -175,24 +175,18 @@ def test_sigint_through_the_command_line(tmp_path: Path, smoke_config_file: Path
     assert (ckpt / "model.json").is_file() and (ckpt / "model.zip").is_file()
 
 
-@pytest.mark.parametrize("env_id", ["TetherLibration-v0", "TetherLibrationCapture-v0"])
-def test_the_step_limit_reaches_the_training_env_and_the_model_interface(env_id: str) -> None:
+def test_the_step_limit_reaches_the_training_env_and_the_model_interface() -> None:
     from agents.training.envs import make_interface, make_training_env
     from tether_env.wrappers import VectorAgentInterface
 
     config = TrainConfig.from_dict(
-        {
-            "env_id": env_id,
-            "base_policy": "none",
-            "n_envs": 4,
-            "batch_size": 2048,
-            "accel_step_limit": 2e-4,
-            "env": {"tether_model": "elastic"},
-        }
+        {"base_policy": "none", "n_envs": 4, "accel_step_limit": 2e-4, "env": {"tether_model": "elastic"}}
     )
     env: Any = make_training_env(config).venv  # VecNormalize -> SB3 adapter -> ...
     while not isinstance(env, VectorAgentInterface):
         env = getattr(env, "venv", None) or env.env
     assert env.interface.accel_step_limit == 2e-4  # what training steps with
     assert make_interface(config).accel_step_limit == 2e-4  # what the model records and acts with
-    assert make_interface(config).target_shape == env.interface.target_shape
+    # The capture env builds its own interface, with no step limit: refused, not silently dropped.
+    with pytest.raises(ValueError, match="TetherLibrationCapture-v0 has none"):
+        TrainConfig.from_dict({"env_id": "TetherLibrationCapture-v0", "base_policy": "none", "accel_step_limit": 2e-4})
