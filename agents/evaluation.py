@@ -41,7 +41,7 @@ import numpy.typing as npt
 
 from agents.sensing import STATE, Sensing
 from tether_env import CaptureTracker, RewardConfig, Scenario, TetherParams, get_scenario
-from tether_env.dynamics import pitch_amplitude, roll_amplitude
+from tether_env.physics.rigid import pitch_amplitude, roll_amplitude
 
 
 class Policy(Protocol):

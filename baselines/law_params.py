@@ -6,8 +6,8 @@ import math
 from dataclasses import dataclass, fields
 from typing import NamedTuple
 
+from baselines.stretch_limits import step_trough_ratio
 from tether_env import TetherParams
-from tether_env.stretch_limits import step_trough_ratio
 
 
 @dataclass(frozen=True)

@@ -5,7 +5,7 @@ tension down to ``G - (1 + rho) du`` (G = F l - u the quasi-static tension, F th
 Eq. 3, rho the first trough's share of a step, 0.86 at zeta = 0.05), and leaves the axial mode
 ringing at amplitude ``du``, which decays as exp(-sigma t), sigma = zeta sqrt(k/l) (a factor
 0.53 per 10-s interval at 1 km).  A fall of u raises the tension and only rings.  This is the
-1-D stretch model of :mod:`tether_env.stretch_limits`; here it is turned into a rule for the law's
+1-D stretch model of :mod:`baselines.stretch_limits`; here it is turned into a rule for the law's
 zero-order-held commands (one constant reel acceleration per control interval):
 
 * **The governor** (:func:`accel_ceiling`).  With ``ring`` a bound on the amplitude of the

@@ -4,7 +4,7 @@ Memoryless: the commanded tether length is a function of the observation alone,
 
     L* = L_nom - stroke * g(A_roll) * cos(2 psi_roll) + pitch_gain * theta,
 
-through :class:`~tether_env.interface.AgentInterface` (the critically damped length tracking and the
+through :class:`~tether_env.envs.interface.AgentInterface` (the critically damped length tracking and the
 deployment cap every learned policy uses), clipped to the interface's +-200 m.
 
 * **Roll pump.**  ``cos(2 psi) = (4 omega^2 phi^2 - phi_dot^2) / (4 omega^2 A^2)`` is +1 at the extreme
@@ -30,7 +30,7 @@ import numpy.typing as npt
 
 from baselines.policy import BatchedPolicy
 from tether_env import observation_to_state
-from tether_env.interface import AgentInterface
+from tether_env.envs.interface import AgentInterface
 
 
 @dataclass(frozen=True)
@@ -61,7 +61,7 @@ class PumpPolicy(BatchedPolicy):
     """The pump law (see the module docs) for a single env or a vector env; SB3's ``predict``.
 
     ``PumpPolicy(env, **pump_params)``; :meth:`output` gives the interface's action u in [-1, 1] (what a
-    policy trained through :class:`~tether_env.interface.AgentInterface` outputs), ``predict`` the env
+    policy trained through :class:`~tether_env.envs.interface.AgentInterface` outputs), ``predict`` the env
     command it becomes.
     """
 

@@ -26,8 +26,8 @@ from baselines.limited_strokes import (
     ring_decay,
 )
 from baselines.strokes import PHASE_ACCEL, PHASE_RAMP, REST_RATE, deploy_step, retract_step
-from tether_env.dynamics import tension_from_trig
 from tether_env.jit import njit
+from tether_env.physics.rigid import tension_from_trig
 
 #: Stroke kinds (what a length manoeuvre is for), as reported by :attr:`YoYoPolicy.stroke_kind`.
 STROKE_NONE, STROKE_ROLL, STROKE_PITCH, STROKE_LENGTH = 0, 1, 2, 3

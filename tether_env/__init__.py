@@ -7,13 +7,8 @@ from __future__ import annotations
 
 from gymnasium.envs.registration import register, registry
 
-from tether_env.difference_estimator import DifferenceEstimator
-from tether_env.dynamics import TetherState
-from tether_env.elastic import ElasticTetherState
-from tether_env.env import TetherLibrationEnv
-from tether_env.estimated_state import ESTIMATORS, EstimatedState
-from tether_env.estimator import LibrationFilter
-from tether_env.metrics import CaptureTracker
+from tether_env.envs.libration import TetherLibrationEnv
+from tether_env.envs.vector import TetherLibrationVectorEnv
 from tether_env.params import (
     DEFAULT_MAX_EPISODE_STEPS,
     SCENARIOS,
@@ -24,9 +19,14 @@ from tether_env.params import (
     get_scenario,
     params_of,
 )
-from tether_env.sensors import OBSERVATION_MODES, SensorParams
-from tether_env.spaces import observation_to_state
-from tether_env.vector_env import TetherLibrationVectorEnv
+from tether_env.physics.elastic import ElasticTetherState
+from tether_env.physics.rigid import TetherState
+from tether_env.sensing.difference import DifferenceEstimator
+from tether_env.sensing.estimated_state import ESTIMATORS, EstimatedState
+from tether_env.sensing.kalman import LibrationFilter
+from tether_env.sensing.sensors import OBSERVATION_MODES, SensorParams
+from tether_env.task.metrics import CaptureTracker
+from tether_env.task.spaces import observation_to_state
 
 __version__ = "0.2.0"
 
@@ -36,15 +36,15 @@ ENV_ID_CAPTURE = "TetherLibrationCapture-v0"
 if ENV_ID not in registry:
     register(
         id=ENV_ID,
-        entry_point="tether_env.env:TetherLibrationEnv",
-        vector_entry_point="tether_env.vector_env:TetherLibrationVectorEnv",
+        entry_point="tether_env.envs.libration:TetherLibrationEnv",
+        vector_entry_point="tether_env.envs.vector:TetherLibrationVectorEnv",
         max_episode_steps=DEFAULT_MAX_EPISODE_STEPS,
     )
 if ENV_ID_CAPTURE not in registry:
     register(
         id=ENV_ID_CAPTURE,
-        entry_point="tether_env.env_capture:TetherLibrationCaptureEnv",
-        vector_entry_point="tether_env.env_capture:TetherLibrationCaptureVectorEnv",
+        entry_point="tether_env.envs.capture:TetherLibrationCaptureEnv",
+        vector_entry_point="tether_env.envs.capture:TetherLibrationCaptureVectorEnv",
         max_episode_steps=DEFAULT_MAX_EPISODE_STEPS,
     )
 

@@ -117,7 +117,7 @@ class TetherParams:
     ``TetherLibrationCapture-v0``, where there is nothing left to learn after a held capture."""
     tether_model: str = "rigid"
     """"rigid": the note's massless rigid rod (Eqs. 1-3).  "elastic": a massless spring-damper
-    paid out by the reel (:mod:`tether_env.elastic`); the action drives the reel, the
+    paid out by the reel (:mod:`tether_env.physics.elastic`); the action drives the reel, the
     observation shows the reel length and rate, and the state has eight fields."""
     axial_stiffness: float = 1570.0
     """k = EA/m of the elastic tether (m/s^2); the spring constant per unit end mass is k/l.
@@ -129,7 +129,7 @@ class TetherParams:
     reel_jerk_limit: float = 0.0
     """Slew limit of the elastic tether's reel (m/s^3): the reel acceleration moves toward each
     new command at this rate instead of jumping (0: no limit, the reel follows the command at
-    once, as in the rigid model).  ``tether_env.stretch_limits.stretch_safe_limits`` gives the
+    once, as in the rigid model).  ``baselines.stretch_limits.stretch_safe_limits`` gives the
     jerk that keeps the tension's swing positive (4.45e-4 m/s^3 at 1 km).  Elastic only."""
 
     def __post_init__(self) -> None:

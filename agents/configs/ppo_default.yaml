@@ -1,6 +1,6 @@
 # Shipped PPO configuration: `tether-rl train` with no options trains with this file,
 # and it is the one that produced agents/models/ppo_default/. Every key is a field of
-# agents.config.TrainConfig (see its docstrings); these values are TrainConfig's defaults
+# agents.learning.config.TrainConfig (see its docstrings); these values are TrainConfig's defaults
 # (tests/agents/test_config.py pins the two equal).
 # A file given with `--config` is laid over this one: keys it leaves out keep these values.
 

@@ -5,8 +5,8 @@ control held, integrated exactly as the environment does: classical RK4 at
 ``physics_substep`` (1 s) substeps, the length acceleration re-evaluated at
 every RK4 stage from the stage's length (so a deployment follows L through
 the step).  The equations are the environment's own
-(:func:`tether_env.dynamics.accelerations_from_trig` and
-:func:`tether_env.dynamics.tension_from_trig`, plain arithmetic that CasADi's
+(:func:`tether_env.physics.rigid.accelerations_from_trig` and
+:func:`tether_env.physics.rigid.tension_from_trig`, plain arithmetic that CasADi's
 symbols pass through), so the solver and the env cannot disagree on them.
 
 Controls: two shares per interval, ``deploy`` and ``brake``, each in [0, 1],
@@ -30,8 +30,8 @@ import numpy as np
 import numpy.typing as npt
 
 from tether_env import TetherParams
-from tether_env.dynamics import accelerations_from_trig, tension_from_trig
-from tether_env.task import OBS_ANGLE_SCALE, OBS_LENGTH_RATE_SCALE, OBS_LENGTH_SCALE
+from tether_env.physics.rigid import accelerations_from_trig, tension_from_trig
+from tether_env.task.kernel import OBS_ANGLE_SCALE, OBS_LENGTH_RATE_SCALE, OBS_LENGTH_SCALE
 
 CASADI_MISSING = (
     "the optimal-control reference needs CasADi (with its bundled IPOPT): "

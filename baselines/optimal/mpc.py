@@ -11,7 +11,7 @@ import numpy.typing as npt
 from baselines.optimal.options import OptimalParams
 from baselines.optimal.solver import OptimalSolution, solve_min_time
 from tether_env import TetherParams, observation_to_state
-from tether_env.dynamics import pitch_amplitude, roll_amplitude
+from tether_env.physics.rigid import pitch_amplitude, roll_amplitude
 
 
 class MPCPolicy:

@@ -38,7 +38,7 @@ import numpy.typing as npt
 from baselines.optimal.model import StateScale, import_casadi, interval_function
 from baselines.optimal.options import OptimalParams
 from tether_env import TetherParams
-from tether_env.task import OBS_ANGLE_SCALE, OBS_LENGTH_SCALE
+from tether_env.task.kernel import OBS_ANGLE_SCALE, OBS_LENGTH_SCALE
 
 LENGTH_ROW, RATE_ROW = 4, 5
 #: Lowest value the slack may give the capture measures (a share of the squared bounds).  It only has

@@ -15,7 +15,7 @@ import numpy as np
 import numpy.typing as npt
 
 from tether_env import TetherLibrationEnv, TetherParams
-from tether_env.dynamics import STATE_FIELDS
+from tether_env.physics.rigid import STATE_FIELDS
 
 
 @dataclass

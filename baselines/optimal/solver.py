@@ -11,7 +11,7 @@ warm-started from its neighbours (the first from a policy's trajectory, by
 default the yo-yo law's).  A point with ``s <= 0`` and its constraints met is a
 proof of feasibility whatever IPOPT's status; a converged ``s > 0`` is taken as
 infeasible (a local solver cannot prove more, so the result is a local
-optimum: ``agents.optimal_run`` re-solves from any policy that captures
+optimum: ``agents.app.optimal.run`` re-solves from any policy that captures
 earlier, and the README's "The limit" section says what that found).
 """
 
@@ -32,7 +32,7 @@ from baselines.optimal.rollout import check_state, rollout
 from baselines.optimal.tracking import tracked_actions
 from baselines.yoyo import YoYoPolicy
 from tether_env import TetherParams
-from tether_env.dynamics import integrate, pitch_amplitude, roll_amplitude
+from tether_env.physics.rigid import integrate, pitch_amplitude, roll_amplitude
 
 #: First guess of the capture time: this many orbits per e-fold of the larger libration over its bound, plus
 #: the offset (fitted by eye to the first benchmark states: a guess only, the search corrects it).

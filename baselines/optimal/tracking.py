@@ -23,7 +23,7 @@ import numpy.typing as npt
 
 from baselines.optimal.model import StateScale, env_action, import_casadi, interval_function
 from tether_env import TetherLibrationEnv, TetherParams
-from tether_env.dynamics import STATE_FIELDS
+from tether_env.physics.rigid import STATE_FIELDS
 
 #: LQR weights on the scaled state and the normalized action: a correction of one action unit costs as much
 #: as a scaled-state error of 10 (the corrections it asks for are of order 1e-6).

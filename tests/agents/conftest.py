@@ -12,7 +12,7 @@ from typing import Any
 
 import pytest
 
-from agents.cli import main
+from agents.app.cli import main
 
 #: A short horizon keeps evaluation episodes cheap (0.5 orbit = 323 steps of 10 s).
 SHORT_HORIZON = 0.5

@@ -11,8 +11,8 @@ from pathlib import Path
 
 import pytest
 
-from agents import config as config_module
-from agents.config import DEFAULT_CONFIG_PATH, TrainConfig, default_config, load_config
+from agents.learning import config as config_module
+from agents.learning.config import DEFAULT_CONFIG_PATH, TrainConfig, default_config, load_config
 from tether_env import RewardConfig, TetherParams
 
 
@@ -134,7 +134,7 @@ def test_to_dict_is_plain_data() -> None:
 
 
 def test_the_measured_config_is_the_shipped_one_on_measured_angles() -> None:
-    from agents.config import DEFAULT_CONFIG_PATH
+    from agents.learning.config import DEFAULT_CONFIG_PATH
 
     measured = load_config(DEFAULT_CONFIG_PATH.parent / "ppo_measured.yaml", base=default_config())
     assert measured.sensing().describe() == {

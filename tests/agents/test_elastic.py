@@ -11,13 +11,13 @@ import numpy as np
 import pytest
 from gymnasium.vector import AutoresetMode
 
-from agents.config import TrainConfig, env_params
 from agents.evaluation import evaluate_policy
-from agents.hybrid import HandoverObjective, YoYoFinisher, finish_with_yoyo, handover_due
-from agents.policies import load_policy
+from agents.learning.config import TrainConfig, env_params
+from agents.learning.hybrid import HandoverObjective, YoYoFinisher, finish_with_yoyo, handover_due
+from agents.learning.policies import load_policy
 from baselines import YoYoPolicy, new_memory
 from tether_env import TetherLibrationVectorEnv, TetherParams
-from tether_env.interface import AgentInterface
+from tether_env.envs.interface import AgentInterface
 
 ELASTIC = TetherParams(tether_model="elastic")
 

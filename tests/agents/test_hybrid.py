@@ -10,12 +10,12 @@ import pytest
 from gymnasium.vector import AutoresetMode
 
 from agents.evaluation import evaluate_policy
-from agents.hybrid import HandoverObjective, YoYoFinisher, finish_with_yoyo, handover_due, handover_threshold
-from agents.sb3_adapter import SB3VecEnvAdapter
+from agents.learning.hybrid import HandoverObjective, YoYoFinisher, finish_with_yoyo, handover_due, handover_threshold
+from agents.learning.sb3_adapter import SB3VecEnvAdapter
 from baselines import YoYoPolicy
 from tether_env import TetherLibrationVectorEnv, TetherParams, observation_to_state
-from tether_env.dynamics import STATE_FIELDS, roll_amplitude
-from tether_env.interface import AgentInterface
+from tether_env.envs.interface import AgentInterface
+from tether_env.physics.rigid import STATE_FIELDS, roll_amplitude
 
 PARAMS = TetherParams()
 INTERFACE = AgentInterface(PARAMS)
@@ -173,9 +173,9 @@ def test_termination_costs_the_horizon_and_the_penalty() -> None:
 
 
 def test_hybrid_model_saves_loads_and_hands_over(tmp_path: Path) -> None:
-    from agents.config import TrainConfig
-    from agents.policies import LearnedPolicy, load_policy
-    from agents.training import train
+    from agents.learning.config import TrainConfig
+    from agents.learning.policies import LearnedPolicy, load_policy
+    from agents.learning.training import train
 
     params = TetherParams(horizon_orbits=0.5)
     config = TrainConfig(

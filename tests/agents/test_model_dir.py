@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 
 from agents.errors import UserError
-from agents.model_dir import MODEL_FORMAT_VERSION
-from agents.policies import SHIPPED_MODELS, LearnedPolicy, load_policy
+from agents.learning.model_dir import MODEL_FORMAT_VERSION
+from agents.learning.policies import SHIPPED_MODELS, LearnedPolicy, load_policy
 from agents.sensing import STATE, Sensing
 from tether_env import SensorParams, TetherParams
 
@@ -56,7 +56,7 @@ def test_loaded_policy_equals_sb3s_own_predict(smoke_model: Path) -> None:
     from stable_baselines3 import PPO
 
     from tether_env import TetherLibrationVectorEnv
-    from tether_env.interface import AgentInterface
+    from tether_env.envs.interface import AgentInterface
 
     env = TetherLibrationVectorEnv(num_envs=64, scenario="hard", params=SMOKE_PARAMS)
     obs, _ = env.reset(seed=5)

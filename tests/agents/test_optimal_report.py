@@ -1,4 +1,4 @@
-"""agents.optimal_report: ratios to the optimum, failures counted, and the benchmark's comparison."""
+"""agents.app.optimal.reference: ratios to the optimum, failures counted, and the benchmark's comparison."""
 
 from __future__ import annotations
 
@@ -7,9 +7,9 @@ from typing import Any
 
 import pytest
 
+from agents.app.optimal.reference import check_reference, compare_with_optimal, optimal_note, summarize
 from agents.errors import UserError
 from agents.evaluation import EpisodeRecord
-from agents.optimal_report import check_reference, compare_with_optimal, optimal_note, summarize
 
 
 def episode(index: int, optimum: float | None, yoyo: float | None) -> dict[str, Any]:

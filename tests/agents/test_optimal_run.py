@@ -1,4 +1,4 @@
-"""agents.optimal_run: the benchmark states, the cache (a rerun solves nothing), re-solves, Ctrl-C.
+"""agents.app.optimal.run: the benchmark states, the cache (a rerun solves nothing), re-solves, Ctrl-C.
 
 The solver is replaced by a stand-in that returns zero actions (the real solver is tested in
 tests/baselines/test_optimal.py); the env still replays them and judges the capture.  A short horizon
@@ -16,9 +16,9 @@ import pytest
 
 pytest.importorskip("casadi")
 
-import agents.optimal_run as optimal_run
+import agents.app.optimal.run as optimal_run
 from tether_env import TetherLibrationEnv, TetherParams
-from tether_env.dynamics import STATE_FIELDS
+from tether_env.physics.rigid import STATE_FIELDS
 
 PARAMS = TetherParams(horizon_orbits=0.2)
 

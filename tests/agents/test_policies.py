@@ -8,18 +8,18 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from agents import policies
 from agents.errors import UserError
-from agents.policies import LearnedPolicy, load_policy, policy_label
+from agents.learning import policies
+from agents.learning.policies import LearnedPolicy, load_policy, policy_label
 from tether_env import TetherLibrationEnv, TetherLibrationVectorEnv, TetherParams
-from tether_env.interface import AgentInterface
+from tether_env.envs.interface import AgentInterface
 
 SMOKE_PARAMS = TetherParams(horizon_orbits=0.5)
 
 
 def test_save_then_load_gives_identical_actions(tmp_path: Path) -> None:
-    from agents.config import TrainConfig
-    from agents.training import train
+    from agents.learning.config import TrainConfig
+    from agents.learning.training import train
 
     config = TrainConfig(
         total_timesteps=1024, n_envs=4, n_steps=128, batch_size=256, n_epochs=1, base_policy="none",

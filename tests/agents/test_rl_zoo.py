@@ -15,9 +15,9 @@ from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 import tether_env
-from agents.config import default_config, load_config
-from agents.sb3_adapter import SB3VecEnvAdapter
-from tether_env.env_capture import TetherLibrationCaptureVectorEnv
+from agents.learning.config import default_config, load_config
+from agents.learning.sb3_adapter import SB3VecEnvAdapter
+from tether_env.envs.capture import TetherLibrationCaptureVectorEnv
 
 ROOT = Path(__file__).resolve().parents[2]
 ZOO_FILE = ROOT / "agents" / "configs" / "rl_zoo" / "ppo.yml"

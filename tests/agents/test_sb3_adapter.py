@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from gymnasium.vector import AutoresetMode
 
-from agents.sb3_adapter import SB3VecEnvAdapter
+from agents.learning.sb3_adapter import SB3VecEnvAdapter
 from tether_env import TetherLibrationEnv, TetherLibrationVectorEnv, TetherParams
 
 # 0.02 orbits = 13 control steps of 10 s: horizon truncations come quickly.

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from agents.seeds_report import probability_of_improvement
+from agents.learning.seeds_report import probability_of_improvement
 
 
 @pytest.mark.parametrize("shape", [(5, 1, 40), (3, 4, 7)])

@@ -12,7 +12,7 @@ import pytest
 
 from agents.errors import UserError
 from agents.evaluation import evaluate_policy
-from agents.policies import MODELS_DIR, SHIPPED_MODELS, load_policy
+from agents.learning.policies import MODELS_DIR, SHIPPED_MODELS, load_policy
 from agents.sensing import STATE, Sensing
 from tether_env import SensorParams, TetherParams
 

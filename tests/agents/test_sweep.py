@@ -1,4 +1,4 @@
-"""Seeds on Ray Tune (agents.sweep) and the statistics over them (agents.seeds_report)."""
+"""Seeds on Ray Tune (agents.learning.sweep) and the statistics over them (agents.learning.seeds_report)."""
 
 from __future__ import annotations
 
@@ -7,9 +7,9 @@ from pathlib import Path
 
 import pytest
 
-from agents.config import TrainConfig
-from agents.seeds_report import meets_goal, report_seeds, time_to_goal
-from agents.sweep import parse_seeds, plan_seed, run_seeds, seed_dir
+from agents.learning.config import TrainConfig
+from agents.learning.seeds_report import meets_goal, report_seeds, time_to_goal
+from agents.learning.sweep import parse_seeds, plan_seed, run_seeds, seed_dir
 
 TINY = TrainConfig(
     base_policy="none", total_timesteps=1024, n_envs=4, n_steps=128, batch_size=256, n_epochs=1,

@@ -1,6 +1,6 @@
 """The yo-yo law under the stretch limits of an elastic tether (issue 12's fix).
 
-The governor is checked against the 1-D stretch model it comes from (tether_env.stretch_limits), the
+The governor is checked against the 1-D stretch model it comes from (baselines.stretch_limits), the
 reel kinematics under a slew limit against their closed form, the planned strokes on the elastic env
 (at rest on the target, the tension above zero), and the whole law on a few episodes: the note's law
 goes slack on the elastic tether (Harman's finding), the law with the limits does not.
@@ -27,11 +27,11 @@ from baselines.limited_strokes import (
     reel_interval,
     ring_decay,
 )
+from baselines.stretch_limits import stretch_safe_limits
 from baselines.yoyo_kernel import F_ACCEL, F_COMMAND, F_PREV_PHI, F_RING, I_HAS_PREV, I_HAS_RATE
 from tether_env import TetherLibrationEnv, TetherLibrationVectorEnv, TetherParams
-from tether_env.dynamics import tension_per_mass
-from tether_env.elastic import ElasticParams
-from tether_env.stretch_limits import stretch_safe_limits
+from tether_env.physics.elastic import ElasticParams
+from tether_env.physics.rigid import tension_per_mass
 
 ELASTIC = TetherParams(tether_model="elastic")
 OMEGA = ELASTIC.orbit_rate

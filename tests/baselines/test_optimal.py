@@ -19,7 +19,7 @@ from baselines import YoYoPolicy, ZeroPolicy
 from baselines.optimal import OptimalParams, replay, rollout, solve_min_time
 from baselines.optimal.model import StateScale, env_action, import_casadi, interval_function
 from tether_env import TetherLibrationEnv, TetherParams
-from tether_env.dynamics import STATE_FIELDS, linear_mode_state
+from tether_env.physics.rigid import STATE_FIELDS, linear_mode_state
 
 PARAMS = TetherParams(horizon_orbits=3.0)
 OPTIONS = OptimalParams(decision_steps=12, horizon_orbits=0.5, hold_orbits=0.05, jit=False)

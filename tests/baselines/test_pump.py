@@ -10,8 +10,8 @@ import pytest
 from agents.evaluation import evaluate_policy
 from baselines import PumpParams, PumpPolicy
 from tether_env import TetherLibrationVectorEnv, TetherParams
-from tether_env.dynamics import STATE_FIELDS
-from tether_env.interface import AgentInterface
+from tether_env.envs.interface import AgentInterface
+from tether_env.physics.rigid import STATE_FIELDS
 
 PARAMS = TetherParams()
 OMEGA = PARAMS.orbit_rate

@@ -15,8 +15,7 @@ import numpy as np
 import pytest
 
 import tether_env
-from baselines import LengthStrokePolicy, YoYoParams, YoYoPolicy, ZeroPolicy
-from baselines.reproduce.runs import (
+from agents.app.reproduce.runs import (
     FIG4_CASE,
     FIG5_CASE,
     pitch_stroke_residuals,
@@ -24,8 +23,9 @@ from baselines.reproduce.runs import (
     sweep_states,
     symmetry,
 )
+from baselines import LengthStrokePolicy, YoYoParams, YoYoPolicy, ZeroPolicy
 from tether_env import TetherLibrationVectorEnv, TetherParams
-from tether_env.dynamics import STATE_FIELDS, linear_mode_state
+from tether_env.physics.rigid import STATE_FIELDS, linear_mode_state
 
 PARAMS = TetherParams()
 ORBIT = PARAMS.orbit_period
@@ -147,7 +147,7 @@ def test_strokes_end_at_target_at_rest(interval):
 
 
 def test_100_m_deployment_takes_the_cosh_time():
-    from baselines.reproduce.runs import stroke_time
+    from agents.app.reproduce.runs import stroke_time
 
     cosh = math.acosh(1.1) / (1.5 * PARAMS.orbit_rate)
     for interval in (10.0, 1.0):

@@ -1,4 +1,4 @@
-"""The finite-difference estimator of tether_env.difference_estimator: least-squares slopes."""
+"""The finite-difference estimator of tether_env.sensing.difference: least-squares slopes."""
 
 from __future__ import annotations
 
@@ -6,9 +6,9 @@ import math
 
 import numpy as np
 
-from tether_env.difference_estimator import DifferenceEstimator
 from tether_env.params import TetherParams
-from tether_env.sensors import SensorParams
+from tether_env.sensing.difference import DifferenceEstimator
+from tether_env.sensing.sensors import SensorParams
 
 PARAMS = TetherParams()
 DT = PARAMS.control_interval

@@ -1,4 +1,4 @@
-"""Physics of tether_env.dynamics: invariants, periods, momentum results, tension.
+"""Physics of tether_env.physics.rigid: invariants, periods, momentum results, tension.
 
 Every expected value is derived here from the mechanics of an end mass on a
 massless rigid tether in a circular orbit (Lagrangian in the orbiting frame,
@@ -24,7 +24,8 @@ from collections.abc import Callable
 import numpy as np
 import pytest
 
-from tether_env.dynamics import (
+from tether_env.params import EARTH_MU, EARTH_RADIUS, NOTE_ALTITUDE, TetherParams
+from tether_env.physics.rigid import (
     EVENT_NONE,
     TetherState,
     integrate,
@@ -38,7 +39,6 @@ from tether_env.dynamics import (
     simulate,
     tension_per_mass,
 )
-from tether_env.params import EARTH_MU, EARTH_RADIUS, NOTE_ALTITUDE, TetherParams
 
 OMEGA = TetherParams().orbit_rate
 ORBIT = 2 * math.pi / OMEGA

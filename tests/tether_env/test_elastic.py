@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 from scipy.integrate import simpson
 
-from tether_env.dynamics import integrate, linear_mode_state, reeling_energy, tension_per_mass
-from tether_env.elastic import (
+from tether_env.params import TetherParams
+from tether_env.physics.elastic import (
     ElasticParams,
     ElasticTetherState,
     elastic_derivatives,
@@ -26,8 +26,8 @@ from tether_env.elastic import (
     stretch_of_state,
     tension_of_state,
 )
-from tether_env.elastic_integrator import elastic_integrator_params, integrate_elastic, simulate_elastic
-from tether_env.params import TetherParams
+from tether_env.physics.elastic_integrator import elastic_integrator_params, integrate_elastic, simulate_elastic
+from tether_env.physics.rigid import integrate, linear_mode_state, reeling_energy, tension_per_mass
 
 PARAMS = TetherParams()
 OMEGA = PARAMS.orbit_rate

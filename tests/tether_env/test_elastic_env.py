@@ -20,10 +20,10 @@ from gymnasium.utils.env_checker import check_env as gym_check_env
 from gymnasium.vector import AutoresetMode
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
+from baselines.stretch_limits import step_trough_ratio, stretch_safe_limits
 from tether_env import TetherLibrationEnv, TetherLibrationVectorEnv, TetherParams, TetherState, observation_to_state
-from tether_env.dynamics import tension_per_mass
-from tether_env.elastic import ELASTIC_STATE_FIELDS, ElasticParams, ElasticTetherState
-from tether_env.stretch_limits import step_trough_ratio, stretch_safe_limits
+from tether_env.physics.elastic import ELASTIC_STATE_FIELDS, ElasticParams, ElasticTetherState
+from tether_env.physics.rigid import tension_per_mass
 
 ELASTIC = TetherParams(tether_model="elastic")
 OMEGA = ELASTIC.orbit_rate

@@ -8,15 +8,15 @@ import math
 import numpy as np
 import pytest
 
-from tether_env.dynamics import linear_mode_state
-from tether_env.elastic import ElasticParams, elastic_state_from_rigid, reel_advance, reel_law_from_action
-from tether_env.elastic_integrator import (
+from baselines.stretch_limits import stretch_safe_limits
+from tether_env.params import TetherParams
+from tether_env.physics.elastic import ElasticParams, elastic_state_from_rigid, reel_advance, reel_law_from_action
+from tether_env.physics.elastic_integrator import (
     elastic_integrator_params,
     env_integrator_params,
     integrate_elastic,
 )
-from tether_env.params import TetherParams
-from tether_env.stretch_limits import stretch_safe_limits
+from tether_env.physics.rigid import linear_mode_state
 
 PARAMS = TetherParams()
 OMEGA = PARAMS.orbit_rate

@@ -17,7 +17,7 @@ from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 import tether_env
 from tether_env import TetherLibrationEnv, TetherParams
-from tether_env.dynamics import STATE_FIELDS
+from tether_env.physics.rigid import STATE_FIELDS
 
 PARAMS = TetherParams()
 OMEGA = PARAMS.orbit_rate
@@ -96,8 +96,8 @@ def test_gym_make_with_passive_checker_emits_no_warnings(env: gym.Env[Any, Any])
 
 def test_registration() -> None:
     spec = gym.spec(ENV_ID)
-    assert spec.entry_point == "tether_env.env:TetherLibrationEnv"
-    assert spec.vector_entry_point == "tether_env.vector_env:TetherLibrationVectorEnv"
+    assert spec.entry_point == "tether_env.envs.libration:TetherLibrationEnv"
+    assert spec.vector_entry_point == "tether_env.envs.vector:TetherLibrationVectorEnv"
     assert spec.max_episode_steps == PARAMS.max_episode_steps == tether_env.DEFAULT_MAX_EPISODE_STEPS
     assert isinstance(gym.make(ENV_ID).unwrapped, TetherLibrationEnv)
 
@@ -534,7 +534,7 @@ def test_info_keys_and_physics_on_every_step(env: gym.Env[Any, Any]) -> None:
 
 def test_tension_is_the_minimum_over_the_substeps() -> None:
     """info["tension"] is the lowest Eq. (3) value over the step: never above its start and end values."""
-    from tether_env.dynamics import tension_per_mass
+    from tether_env.physics.rigid import tension_per_mass
 
     env = TetherLibrationEnv()
     env.reset(options={"initial_state": {**EQUILIBRIUM, "theta": 0.1, "phi": 0.1, "theta_dot": -0.5 * OMEGA}})

@@ -12,13 +12,13 @@ from gymnasium.utils.env_checker import check_env
 
 import tether_env
 from tether_env import RewardConfig, SensorParams, TetherLibrationEnv, TetherLibrationVectorEnv, TetherParams
-from tether_env.dynamics import STATE_FIELDS
-from tether_env.env_capture import (
+from tether_env.envs.capture import (
     CAPTURE_HOLD_ORBITS,
     CAPTURE_REWARD,
     TetherLibrationCaptureEnv,
     TetherLibrationCaptureVectorEnv,
 )
+from tether_env.physics.rigid import STATE_FIELDS
 
 PARAMS = TetherParams()
 DT = PARAMS.control_interval / PARAMS.orbit_period

@@ -13,7 +13,7 @@ from gymnasium.vector import AutoresetMode
 
 import tether_env  # noqa: F401  (registers the envs)
 from tether_env import EstimatedState, SensorParams, TetherLibrationEnv, TetherLibrationVectorEnv, TetherParams
-from tether_env.estimator import state_observation
+from tether_env.sensing.kalman import state_observation
 
 SHORT = dataclasses.replace(TetherParams(), horizon_orbits=0.05)  # 33 control steps
 NOISY = SensorParams(angle_noise_std=1e-3, angle_bias_std=1e-3, length_noise_std=0.1, reel_rate_noise_std=0.01)

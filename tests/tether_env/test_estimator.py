@@ -1,4 +1,4 @@
-"""The libration state estimators of tether_env.estimator.
+"""The libration state estimators of tether_env.sensing.kalman.
 
 Expectations come from the mechanics and from estimation theory, not from the code:
 the transition matrix is the derivative of the simulator's flow; a Kalman filter whose
@@ -17,17 +17,17 @@ from statistics import NormalDist
 import numpy as np
 import pytest
 
-from tether_env.difference_estimator import DifferenceEstimator
-from tether_env.dynamics import integrate, linear_mode_state
-from tether_env.env import TetherLibrationEnv
-from tether_env.estimator import (
+from tether_env.envs.libration import TetherLibrationEnv
+from tether_env.params import TetherParams
+from tether_env.physics.rigid import integrate, linear_mode_state
+from tether_env.sensing.difference import DifferenceEstimator
+from tether_env.sensing.kalman import (
     LibrationFilter,
     length_accel_law,
     state_observation,
     transition_matrix,
 )
-from tether_env.params import TetherParams
-from tether_env.sensors import Sensor, SensorParams
+from tether_env.sensing.sensors import Sensor, SensorParams
 
 PARAMS = TetherParams()
 OMEGA = PARAMS.orbit_rate

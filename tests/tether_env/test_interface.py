@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from tether_env import TetherLibrationVectorEnv, TetherParams
-from tether_env.dynamics import STATE_FIELDS, linear_mode_state, tension_per_mass
-from tether_env.interface import FEATURE_COUNT, AgentInterface
+from tether_env.envs.interface import FEATURE_COUNT, AgentInterface
+from tether_env.physics.rigid import STATE_FIELDS, linear_mode_state, tension_per_mass
 
 PARAMS = TetherParams()
 OMEGA = PARAMS.orbit_rate

@@ -13,7 +13,7 @@ from gymnasium.vector import AutoresetMode
 
 import tether_env  # noqa: F401  (registers the envs)
 from tether_env import SensorParams, TetherLibrationEnv, TetherLibrationVectorEnv, TetherParams
-from tether_env.sensors import history_states, observation_to_measurement
+from tether_env.sensing.sensors import history_states, observation_to_measurement
 
 SHORT = dataclasses.replace(TetherParams(), horizon_orbits=0.05)  # 33 control steps
 NOISY = SensorParams(angle_noise_std=1e-3, angle_bias_std=2e-3, length_noise_std=0.1, reel_rate_noise_std=0.01)

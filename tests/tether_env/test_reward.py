@@ -10,7 +10,7 @@ import pytest
 
 import tether_env  # noqa: F401  (registers the env)
 from tether_env import RewardConfig, TetherParams
-from tether_env.dynamics import linear_mode_state
+from tether_env.physics.rigid import linear_mode_state
 
 PARAMS = TetherParams()
 

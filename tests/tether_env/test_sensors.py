@@ -1,4 +1,4 @@
-"""The sensor model of tether_env.sensors: validation, noise statistics, quantization,
+"""The sensor model of tether_env.sensing.sensors: validation, noise statistics, quantization,
 bias, determinism, and N sub-envs drawing what N single envs draw."""
 
 from __future__ import annotations
@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 from gymnasium.utils import seeding
 
-from tether_env.dynamics import integrate, linear_mode_state
 from tether_env.params import TetherParams
-from tether_env.sensors import (
+from tether_env.physics.rigid import integrate, linear_mode_state
+from tether_env.sensing.sensors import (
     Sensor,
     SensorParams,
     history_states,

@@ -8,19 +8,19 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from tether_env import TetherLibrationVectorEnv
-from tether_env.elastic import ElasticParams, elastic_state_from_rigid
-from tether_env.elastic_integrator import elastic_integrator_params, integrate_elastic
-from tether_env.interface import AgentInterface
-from tether_env.params import TetherParams
-from tether_env.stretch_limits import (
+from baselines.stretch_limits import (
     interface_step_limit,
     ramp_swing,
     step_tension_low,
     step_trough_ratio,
     stretch_safe_limits,
 )
-from tether_env.wrappers import VectorAgentInterface
+from tether_env import TetherLibrationVectorEnv
+from tether_env.envs.interface import AgentInterface
+from tether_env.envs.wrappers import VectorAgentInterface
+from tether_env.params import TetherParams
+from tether_env.physics.elastic import ElasticParams, elastic_state_from_rigid
+from tether_env.physics.elastic_integrator import elastic_integrator_params, integrate_elastic
 
 PARAMS = TetherParams()
 OMEGA = PARAMS.orbit_rate

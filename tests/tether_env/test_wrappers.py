@@ -11,8 +11,8 @@ from gymnasium.utils.env_checker import check_env
 from gymnasium.vector import AutoresetMode
 
 from tether_env import TetherLibrationEnv, TetherLibrationVectorEnv, TetherParams
-from tether_env.interface import AgentInterface
-from tether_env.wrappers import AgentInterfaceWrapper, VectorAgentInterface
+from tether_env.envs.interface import AgentInterface
+from tether_env.envs.wrappers import AgentInterfaceWrapper, VectorAgentInterface
 
 SHORT = TetherParams(horizon_orbits=0.05)
 

@@ -8,9 +8,9 @@ from typing import Any
 
 import pytest
 
-from agents import benchmark as benchmark_module
-from agents import policies
+from agents.app.benchmark import run as benchmark_module
 from agents.evaluation import PartialEvaluation
+from agents.learning import policies
 
 H = "horizon_orbits=0.5"  # the smoke model's horizon
 

@@ -108,8 +108,7 @@ def test_train_out_that_cannot_be_written(cli: Any, one_line_error: Any, tmp_pat
 def test_benchmark_out_that_cannot_be_written_fails_before_any_episode(
     cli: Any, one_line_error: Any, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    from agents import benchmark
-
+    from agents.app.benchmark import run as benchmark
     monkeypatch.setattr(benchmark, "evaluate_policy", lambda *a, **k: pytest.fail("an episode ran"))
     one_line_error(cli("benchmark", "--out", "/proc/x"), "--out /proc/x")
 
@@ -154,7 +153,7 @@ def test_broken_pipe_ends_quietly(smoke_model: Path) -> None:
     import subprocess
     import sys
 
-    command = f"{sys.executable} -m agents.cli evaluate --policy yoyo --episodes 1 --env horizon_orbits=0.05"
+    command = f"{sys.executable} -m agents.app.cli evaluate --policy yoyo --episodes 1 --env horizon_orbits=0.05"
     proc = subprocess.run(f"{command} --no-progress | head -1", shell=True, capture_output=True, text=True, check=False)
     assert "Traceback" not in proc.stderr and "BrokenPipeError" not in proc.stderr
     assert proc.stdout.startswith("policy")

@@ -14,7 +14,7 @@ import pytest
 
 pytest.importorskip("casadi")
 
-import agents.optimal_run as optimal_run
+import agents.app.optimal.run as optimal_run
 
 SHORT = ["--env", "horizon_orbits=0.3"]
 #: A tiny search: 2-minute decisions, captures up to 0.05 orbit considered (the default in a 0.3-orbit

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 
-from agents.cli import main
+from agents.app.cli import main
 
 
 def test_reproduce_cli_writes_its_files(tmp_path, capsys):  # type: ignore[no-untyped-def]

@@ -8,7 +8,7 @@ from typing import Any
 
 import pytest
 
-from agents import robustness as robustness_module
+from agents.app.robustness import run as robustness_module
 from agents.evaluation import PartialEvaluation
 
 H = "horizon_orbits=0.2"  # 129 steps: the runs only have to go through the machinery

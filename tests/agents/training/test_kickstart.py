@@ -8,12 +8,12 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from agents.config import TrainConfig
-from agents.policies import load_policy
-from agents.training import train
+from agents.learning.config import TrainConfig
+from agents.learning.policies import load_policy
+from agents.learning.training import train
 from baselines import PumpPolicy
 from tether_env import TetherLibrationVectorEnv, TetherParams
-from tether_env.env_capture import capture_interface
+from tether_env.envs.capture import capture_interface
 
 CONFIG = TrainConfig(
     env_id="TetherLibrationCapture-v0", base_policy="none", kickstart="pump", kickstart_steps=512, kickstart_epochs=200,

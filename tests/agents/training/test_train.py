@@ -15,9 +15,9 @@ import numpy as np
 import pytest
 from stable_baselines3.common.callbacks import BaseCallback
 
-from agents.config import TrainConfig
 from agents.errors import UserError
-from agents.training.train import policy_params_snapshot, train
+from agents.learning.config import TrainConfig
+from agents.learning.training.train import policy_params_snapshot, train
 
 TINY = TrainConfig(
     total_timesteps=2048, n_envs=4, n_steps=128, batch_size=256, n_epochs=2,
@@ -50,7 +50,7 @@ def test_smoke_run_directory(smoke_run: Path) -> None:
     assert sorted(p.name for p in (smoke_run / "checkpoints").iterdir()) == ["step_0000002048", "step_0000004096"]
     events = list((smoke_run / "tensorboard").rglob("events.out.tfevents.*"))
     assert events and events[0].stat().st_size > 0
-    from agents.config import load_config
+    from agents.learning.config import load_config
 
     assert load_config(smoke_run / "config.yaml").seed == 3  # the recorded config reloads
 
@@ -133,7 +133,7 @@ def test_resume_through_the_cli_continues_the_count(cli: Any, smoke_run: Path, t
 
 
 def test_resume_refuses_config_changes(tmp_path: Path, smoke_run: Path) -> None:
-    from agents.config import load_config
+    from agents.learning.config import load_config
 
     config = load_config(smoke_run / "config.yaml").replace(learning_rate=1e-3, total_timesteps=8192)
     with pytest.raises(UserError, match=r"cannot change \['learning_rate'\]"):
@@ -151,7 +151,7 @@ def test_sigint_through_the_command_line(tmp_path: Path, smoke_config_file: Path
     config.write_text(smoke_config_file.read_text().replace("total_timesteps: 4096", "total_timesteps: 10000000"))
     out = tmp_path / "run"
     proc = subprocess.Popen(
-        [sys.executable, "-m", "agents.cli", "train", "--config", str(config), "--out", str(out), "--no-progress"],
+        [sys.executable, "-m", "agents.app.cli", "train", "--config", str(config), "--out", str(out), "--no-progress"],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env={**os.environ, "PYTHONUNBUFFERED": "1"},
     )  # fmt: skip
     try:
@@ -176,8 +176,8 @@ def test_sigint_through_the_command_line(tmp_path: Path, smoke_config_file: Path
 
 
 def test_the_step_limit_reaches_the_training_env_and_the_model_interface() -> None:
-    from agents.training.envs import make_interface, make_training_env
-    from tether_env.wrappers import VectorAgentInterface
+    from agents.learning.training.envs import make_interface, make_training_env
+    from tether_env.envs.wrappers import VectorAgentInterface
 
     config = TrainConfig.from_dict(
         {"base_policy": "none", "n_envs": 4, "accel_step_limit": 2e-4, "env": {"tether_model": "elastic"}}

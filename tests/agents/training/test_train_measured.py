@@ -6,11 +6,11 @@ import json
 from pathlib import Path
 from typing import Any
 
-from agents.config import TrainConfig
-from agents.training.envs import make_training_env
-from agents.training.train import train
+from agents.learning.config import TrainConfig
+from agents.learning.training.envs import make_training_env
+from agents.learning.training.train import train
 from tether_env import SensorParams
-from tether_env.estimated_state import VectorEstimatedState
+from tether_env.sensing.estimated_state import VectorEstimatedState
 
 MEASURED = TrainConfig(
     total_timesteps=1024, n_envs=4, n_steps=128, batch_size=256, n_epochs=1, eval_every=512, eval_episodes=2,

@@ -8,13 +8,13 @@ from typing import Any
 import numpy as np
 import pytest
 
-from agents.config import default_config, load_config
 from agents.evaluation import evaluate_policy
-from agents.hybrid import YoYoFinisher
-from agents.policies import load_policy
-from agents.training import train
+from agents.learning.config import default_config, load_config
+from agents.learning.hybrid import YoYoFinisher
+from agents.learning.policies import load_policy
+from agents.learning.training import train
 from tether_env import TetherParams
-from tether_env.interface import AgentInterface
+from tether_env.envs.interface import AgentInterface
 
 
 class _IdleAgentHybrid:

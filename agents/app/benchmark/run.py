@@ -1,0 +1,245 @@
+"""Evaluate several policies on the same randomized initial conditions and compare them.
+
+:func:`run_benchmark` runs every policy on the same ``episodes`` initial
+librations (episode ``i`` starts where a single env reset with
+``seed=seed + i`` starts) and writes, into ``out_dir``:
+
+* ``results.json``: per policy the metrics of :mod:`agents.evaluation` and a
+  record per episode with its initial condition, plus the comparison with the
+  yo-yo law and the provenance (command, versions, git commit);
+* ``summary.md``: the table, the ratios against the yo-yo law and a plain
+  sentence on which policy wins on what;
+* ``capture_times.png``, ``success_vs_amplitude.png``, ``example_trajectory.png``.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+from agents.app.benchmark.summary import comparison, summary_markdown
+from agents.evaluation import EvaluationResult, PartialEvaluation, evaluate_policy
+from agents.files import check_output_dir, dumps
+from agents.learning.policies import SHIPPED_NAME, load_policy, policy_label
+from agents.progress import progress_bar
+from agents.runinfo import command_line, git_commit, library_versions, now_iso, package_version
+from agents.sensing import STATE, Sensing
+from tether_env import TetherParams, get_scenario
+
+DEFAULT_POLICIES = ("yoyo", "pump", SHIPPED_NAME, "ppo_e2e", "zero")
+"""The yo-yo law, the shipped PPO model and zero control."""
+DEFAULT_EPISODES = 1000
+DEFAULT_SEED = 10_000
+"""Benchmark initial conditions: seeds 10,000 ... 10,999, apart from the training
+seeds (0 ... n_envs-1 by default) and the validation set (900,000 ...)."""
+
+
+class BenchmarkInterrupted(KeyboardInterrupt):
+    """Ctrl-C during a benchmark: the partial results were written to ``out_dir``."""
+
+    def __init__(self, out_dir: Path, done: list[str]) -> None:
+        super().__init__("benchmark interrupted")
+        self.out_dir = out_dir
+        self.done = done
+
+
+@dataclass
+class BenchmarkResult:
+    """The evaluations of a benchmark and where they were written."""
+
+    out_dir: Path
+    results: dict[str, EvaluationResult]
+    specs: dict[str, str]
+    wall_time_s: float
+    partial: bool = False
+    policy_wall_time_s: dict[str, float] = field(default_factory=dict)
+    files: list[Path] = field(default_factory=list)
+    notes: dict[str, list[str]] = field(default_factory=dict)
+    """Allowed differences between a model's training env and the benchmark env."""
+    sensing: Sensing = STATE
+    """What every policy was shown."""
+    vs_optimal: dict[str, Any] | None = None
+    """Each policy against a ``tether-rl optimal`` run (:func:`agents.app.optimal.reference.compare_with_optimal`)."""
+
+
+def unique_labels(specs: Sequence[str]) -> list[str]:
+    """Short, distinct labels for policy specs (a path's directory name, made unique)."""
+    labels: list[str] = []
+    for spec in specs:
+        label = policy_label(spec)
+        base, k = label, 2
+        while label in labels:
+            label = f"{base}-{k}"
+            k += 1
+        labels.append(label)
+    return labels
+
+
+def run_benchmark(
+    policies: Sequence[str] = DEFAULT_POLICIES,
+    *,
+    out_dir: str | Path,
+    episodes: int = DEFAULT_EPISODES,
+    seed: int = DEFAULT_SEED,
+    scenario: str = "paper",
+    params: TetherParams | None = None,
+    progress: bool = True,
+    command: Sequence[str] | str | None = None,
+    plots: bool = True,
+    sensing: Sensing = STATE,
+    optimal: dict[str, Any] | None = None,
+) -> BenchmarkResult:
+    """Evaluate ``policies`` on the same initial conditions and write the outputs (see the module doc).
+
+    ``sensing``: what every policy is shown (default the exact state; with measured angles every state
+    policy runs through the estimator, on the same readings of the same episodes).
+    ``optimal``: the results of a ``tether-rl optimal`` run (:func:`agents.app.optimal.reference.read_reference`)
+    with the same seed, scenario and env; each policy's median ratio to its optimum is added.
+
+    Every policy is loaded (and checked against the env) before any runs.
+    Ctrl-C writes what is finished and raises :class:`BenchmarkInterrupted`.
+    """
+    if episodes < 1:
+        raise ValueError(f"episodes must be >= 1, got {episodes}")
+    if not policies:
+        raise ValueError("no policies to benchmark")
+    scen = get_scenario(scenario)
+    params = params or TetherParams()
+    scen.check_fits(params)
+    out = check_output_dir(Path(out_dir))
+    if optimal is not None:
+        from agents.app.optimal.reference import check_reference
+
+        check_reference(optimal, seed, scen.name, asdict(params))
+    specs = [str(p) for p in policies]
+    labels = unique_labels(specs)
+    loaded = {label: load_policy(spec, params, sensing) for label, spec in zip(labels, specs, strict=True)}
+    cmd = command if isinstance(command, str) else command_line(command)
+    start = time.perf_counter()
+    results: dict[str, EvaluationResult] = {}
+    timings: dict[str, float] = {}
+    partial = False
+    for label, policy in loaded.items():
+        t0 = time.perf_counter()
+        bar, update = progress_bar(progress, total=episodes * params.max_episode_steps, desc=label)
+        try:
+            results[label] = evaluate_policy(
+                policy, n_episodes=episodes, seed=seed, scenario=scen, params=params, policy_name=label,
+                progress=update, sensing=sensing,
+            )  # fmt: skip
+        except PartialEvaluation as exc:
+            partial = True
+            if exc.result.episodes:
+                results[label] = exc.result
+        finally:
+            if bar is not None:
+                bar.close()
+        timings[label] = time.perf_counter() - t0
+        if partial:
+            break
+    result = BenchmarkResult(
+        out_dir=out,
+        results=results,
+        specs=dict(zip(labels, specs, strict=True)),
+        wall_time_s=time.perf_counter() - start,
+        partial=partial,
+        policy_wall_time_s=timings,
+        notes={label: list(getattr(p, "notes", [])) for label, p in loaded.items()},
+        sensing=sensing,
+    )
+    if optimal is not None:
+        from agents.app.optimal.reference import compare_with_optimal
+
+        result.vs_optimal = compare_with_optimal({k: r.episodes for k, r in results.items()}, optimal)
+    result.files = write_outputs(result, loaded, scen.name, seed, episodes, params, cmd, plots=plots)
+    if partial:
+        raise BenchmarkInterrupted(out, list(results))
+    return result
+
+
+# -- outputs -----------------------------------------------------------------------------------
+
+
+def write_outputs(
+    result: BenchmarkResult,
+    loaded: dict[str, Any],
+    scenario: str,
+    seed: int,
+    episodes: int,
+    params: TetherParams,
+    command: str,
+    plots: bool = True,
+) -> list[Path]:
+    """Write results.json, summary.md and the PNG plots; returns the paths written."""
+    from agents import plots as figs
+
+    out = result.out_dir
+    out.mkdir(parents=True, exist_ok=True)
+    results = result.results
+    commit = git_commit()
+    header = {
+        "scenario": scenario,
+        "seed": seed,
+        "episodes": episodes,
+        "policies": list(result.specs),
+        "policy_specs": result.specs,
+        "partial": result.partial,
+        "env_params": asdict(params),
+        "sensing": result.sensing.describe(),
+        "command": command,
+        "package_version": package_version(),
+        "git_commit": commit["commit"],
+        "git_dirty": commit["dirty"],
+        "libraries": library_versions(),
+        "created_at": now_iso(),
+        "wall_time_s": round(result.wall_time_s, 3),
+        "policy_wall_time_s": {k: round(v, 3) for k, v in result.policy_wall_time_s.items()},
+    }
+    policies: dict[str, Any] = {}
+    for label, r in results.items():
+        entry = r.to_dict()
+        entry["policy_spec"] = result.specs[label]
+        meta = getattr(loaded.get(label), "meta", None)
+        if meta:
+            training = meta.get("training", {})
+            entry["model"] = {
+                "action_map": meta.get("action_map"),
+                "timesteps": training.get("timesteps"),
+                "seed": training.get("seed"),
+                "git_commit": training.get("git_commit"),
+                "package_version": meta.get("package_version"),
+            }
+        notes = getattr(loaded.get(label), "notes", None)
+        if notes:
+            entry["notes"] = notes
+        policies[label] = entry
+    data = {"benchmark": header, "policies": policies, "comparison_vs_yoyo": comparison(results)}
+    if result.vs_optimal is not None:
+        data["comparison_vs_optimal"] = result.vs_optimal
+    written = []
+    path = out / "results.json"
+    path.write_text(dumps(data))
+    written.append(path)
+    path = out / "summary.md"
+    path.write_text(
+        summary_markdown(
+            results,
+            scenario,
+            seed,
+            episodes,
+            command,
+            result.partial,
+            params,
+            result.sensing.label(),
+            result.vs_optimal,
+        )
+    )
+    written.append(path)
+    if plots and results:
+        written.append(figs.plot_capture_times(results, out / "capture_times.png"))
+        written.append(figs.plot_success_vs_amplitude(results, out / "success_vs_amplitude.png"))
+        written.append(figs.plot_trajectories(results, out / "example_trajectory.png"))
+    return written

@@ -1,0 +1,102 @@
+"""``tether-rl benchmark``: several policies on the same randomized initial conditions, compared."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+from agents.app.commands.common import (
+    add_env_arguments,
+    add_sensing_arguments,
+    env_params,
+    nonnegative_int,
+    positive_int,
+    sensing_of,
+    single_thread_torch,
+)
+from agents.files import check_output_dir
+
+
+def policy_list(text: str) -> list[str]:
+    """A comma-separated list of policy specs."""
+    items = [p.strip() for p in text.split(",")]
+    if not items or any(not p for p in items):
+        raise argparse.ArgumentTypeError(f"expected a comma-separated list of policies, got {text!r}")
+    return items
+
+
+def cmd_benchmark(args: argparse.Namespace) -> int:
+    from agents.app.benchmark.run import DEFAULT_POLICIES, BenchmarkInterrupted, run_benchmark
+    from agents.app.benchmark.summary import summary_table, verdict
+
+    check_output_dir(args.out)
+    params = env_params(args)
+    sensing = sensing_of(args, params)
+    single_thread_torch()
+    policies = args.policies or list(DEFAULT_POLICIES)
+    optimal = None
+    if args.optimal is not None:
+        from dataclasses import asdict
+
+        from agents.app.optimal.reference import check_reference, read_reference
+
+        optimal = read_reference(args.optimal)
+        check_reference(optimal, args.seed, args.scenario, asdict(params))
+    try:
+        result = run_benchmark(
+            policies, out_dir=args.out, episodes=args.episodes, seed=args.seed, scenario=args.scenario,
+            params=params, progress=not args.no_progress, command=args.argv, sensing=sensing, optimal=optimal,
+        )  # fmt: skip
+    except BenchmarkInterrupted as exc:
+        print(
+            f"tether-rl: interrupted; partial results ({', '.join(exc.done) or 'no policy finished'}) "
+            f"written to {exc.out_dir}",
+            file=sys.stderr,
+        )
+        return 130
+    for label, spec in result.specs.items():
+        for note in result.notes.get(label, []):
+            print(f"tether-rl: note: {spec} was trained with {note}", file=sys.stderr)
+    print(summary_table(result.results, result.vs_optimal))
+    if result.vs_optimal is not None:
+        from agents.app.optimal.reference import optimal_note
+
+        print(optimal_note(result.vs_optimal))
+    print(verdict(result.results))
+    print()
+    print(f"{len(policies)} policies x {args.episodes} episodes in {result.wall_time_s:.1f} s; wrote "
+          + ", ".join(str(p) for p in result.files))  # fmt: skip
+    return 0
+
+
+def register(sub: Any) -> None:
+    """Add ``benchmark`` to the ``tether-rl`` subparsers."""
+    from agents.app.benchmark.run import DEFAULT_EPISODES, DEFAULT_POLICIES, DEFAULT_SEED
+
+    bm = sub.add_parser(
+        "benchmark",
+        help="compare policies on the same randomized initial conditions",
+        description="Evaluate policies (default: the yo-yo law, the shipped PPO model and zero control) on "
+        "the same initial conditions; write results.json, summary.md and PNG plots.",
+    )
+    bm.add_argument(
+        "--policies", type=policy_list, default=None, metavar="LIST",
+        help="comma-separated policies: names (yoyo, pump, zero, ppo, ppo_e2e, ...) or model paths "
+        f"(default {','.join(DEFAULT_POLICIES)})",
+    )  # fmt: skip
+    bm.add_argument("--episodes", type=positive_int, default=DEFAULT_EPISODES, help="episodes per policy")
+    bm.add_argument(
+        "--seed", type=nonnegative_int, default=DEFAULT_SEED, help="seed of episode 0 (episode i: seed + i)"
+    )
+    add_env_arguments(bm, "for every policy")
+    add_sensing_arguments(bm)
+    bm.add_argument(
+        "--optimal", type=Path, default=None, metavar="DIR",
+        help="a `tether-rl optimal` run with the same seed, scenario and env: adds each policy's median "
+        "capture time over the optimum ('x optimal') on the episodes both have",
+    )  # fmt: skip
+    bm.add_argument("--out", type=Path, default=Path("benchmark"), help="output directory")
+    bm.add_argument("--no-progress", action="store_true", help="no progress bars")
+    bm.set_defaults(func=cmd_benchmark)

@@ -1,0 +1,123 @@
+"""``tether-rl optimal``: the minimum-time capture of benchmark initial states, and each policy against it."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from agents.app.commands.benchmark import policy_list
+from agents.app.commands.common import add_env_arguments, env_params, nonnegative_int, positive_float, positive_int
+from agents.errors import UserError
+from agents.files import check_output_dir
+
+DEFAULT_EPISODES = 100
+
+
+def _require_casadi() -> None:
+    from baselines.optimal.model import import_casadi
+
+    try:
+        import_casadi()
+    except ImportError as exc:
+        raise UserError(str(exc)) from None
+
+
+def _options(args: argparse.Namespace, episode_orbits: float) -> Any:
+    """The solver's options; the latest capture considered leaves the hold window inside the episode."""
+    from baselines.optimal import OptimalParams
+
+    room = episode_orbits - OptimalParams.hold_orbits
+    latest = args.max_capture_orbits if args.max_capture_orbits is not None else min(OptimalParams.horizon_orbits, room)
+    if latest > room or latest <= 0:
+        raise UserError(
+            f"--max-capture-orbits {latest:g}: a capture and its {OptimalParams.hold_orbits:g}-orbit hold must fit "
+            f"in the episode ({episode_orbits:g} orbits)"
+        )
+    try:
+        return OptimalParams(
+            decision_steps=args.decision_steps,
+            horizon_orbits=latest,
+            max_total_time_s=args.max_solve_time,
+            max_solve_time_s=min(args.max_solve_time, OptimalParams.max_solve_time_s),
+        )
+    except ValueError as exc:
+        raise UserError(str(exc)) from None
+
+
+def cmd_optimal(args: argparse.Namespace) -> int:
+    from agents.app.commands.common import single_thread_torch
+    from agents.app.optimal.run import OptimalInterrupted, load_policies, run_optimal
+
+    out = check_output_dir(args.out)
+    _require_casadi()
+    params = env_params(args)
+    options = _options(args, params.horizon_orbits)
+    single_thread_torch()
+    policies = load_policies(args.policies, params)  # every policy checked before any solve
+    started = time.perf_counter()
+
+    def progress(line: str) -> None:
+        if not args.no_progress:
+            print(f"[{time.perf_counter() - started:6.0f} s] {line}", file=sys.stderr, flush=True)
+
+    try:
+        results = run_optimal(
+            out, n_episodes=args.episodes, seed=args.seed, params=params, options=options, policies=policies,
+            scenario=args.scenario, progress=progress, command=args.argv,
+        )  # fmt: skip
+    except OptimalInterrupted as exc:
+        print(f"tether-rl: interrupted; {exc.done} of {args.episodes} episodes (and every finished solve, in "
+              f"{out / 'cache'}) written to {out}", file=sys.stderr)  # fmt: skip
+        return 130
+    from agents.app.optimal.run import summary_table
+
+    print(summary_table(results))
+    s = results["summary"]
+    print(f"{s['n_episodes']} episodes, {s['n_solved']} solved, median solve time "
+          f"{s['solve_time_s_median']:.1f} s; wrote {', '.join(results['files'])} in {out}")  # fmt: skip
+    return 0
+
+
+def register(sub: Any) -> None:
+    """Add ``optimal`` to the ``tether-rl`` subparsers."""
+    from agents.app.benchmark.run import DEFAULT_SEED
+    from baselines.optimal import OptimalParams
+
+    op = sub.add_parser(
+        "optimal",
+        help="minimum-time capture of benchmark initial states (CasADi + IPOPT), each policy against it",
+        description="Solve the minimum-time capture of the first N initial states of `tether-rl benchmark "
+        "--seed S` (same states, same order) on the env's model and limits, replay each solution in the env, "
+        "and compare each policy's capture time with it. Writes results.json, optimal.md, optimal_ratios.png "
+        "and actions/episode_NNNN.npy; solutions are cached in OUT/cache/, so a rerun solves nothing twice. "
+        "Needs the `optimal` extra (CasADi).",
+    )
+    op.add_argument("--episodes", type=positive_int, default=DEFAULT_EPISODES, help="initial states to solve")
+    op.add_argument(
+        "--seed", type=nonnegative_int, default=DEFAULT_SEED, help="benchmark seed of episode 0 (episode i: seed + i)"
+    )
+    op.add_argument(
+        "--policies", type=policy_list, default=["yoyo", "ppo", "ppo_e2e"], metavar="LIST",
+        help="comma-separated policies compared with the optimum: names (yoyo, pump, zero, ppo, ppo_e2e, ...) or "
+        "model paths (default yoyo,ppo,ppo_e2e)",
+    )  # fmt: skip
+    add_env_arguments(op, "for the solver and every policy")
+    op.add_argument(
+        "--decision-steps", type=positive_int, default=OptimalParams.decision_steps,
+        help="env control steps (10 s) per decision interval of the solver",
+    )  # fmt: skip
+    op.add_argument(
+        "--max-capture-orbits", type=positive_float, default=None,
+        help=f"latest capture the solver considers (orbits); a state needing longer is a failure (default "
+        f"{OptimalParams.horizon_orbits:g}, or less where the episode is too short for it and its hold window)",
+    )  # fmt: skip
+    op.add_argument(
+        "--max-solve-time", type=positive_float, default=OptimalParams.max_total_time_s,
+        help="time limit of the search for one state (s); a state without a capture by then is a failure",
+    )  # fmt: skip
+    op.add_argument("--out", type=Path, default=Path("optimal"), help="output directory")
+    op.add_argument("--no-progress", action="store_true", help="no progress lines on stderr")
+    op.set_defaults(func=cmd_optimal)

@@ -1,0 +1,179 @@
+"""``tether-rl train``: PPO with the shipped config, a user's config laid over it, or a resumed checkpoint."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from agents.app.commands.common import nonnegative_int, positive_int, single_thread_torch
+from agents.errors import UserError
+from agents.files import check_output_dir
+
+
+def _config(args: argparse.Namespace) -> tuple[Any, Path]:
+    """The run's TrainConfig and run directory, from ``--config`` or ``--resume`` and the overrides."""
+    from agents.learning.config import DEFAULT_CONFIG_PATH, default_config, load_config
+    from agents.learning.training import default_run_dir_for, resume_config
+
+    if args.resume is not None:
+        clashes = [flag for flag, value in (("--config", args.config), ("--seed", args.seed),
+                                            ("--n-envs", args.n_envs)) if value is not None]  # fmt: skip
+        if clashes:
+            raise UserError(
+                f"{', '.join(clashes)} cannot be combined with --resume: the checkpoint's config is used "
+                "(only --timesteps and --out may change)"
+            )
+        config, ckpt_dir, _ = resume_config(args.resume)
+        out = args.out or default_run_dir_for(ckpt_dir)
+        if out is None:
+            raise UserError(f"cannot tell which run {ckpt_dir} belongs to; pass --out DIR for the continued run")
+    else:
+        try:
+            config = default_config() if args.config is None else load_config(args.config, base=default_config())
+        except ValueError as exc:
+            where = "" if args.config is not None else f" ({DEFAULT_CONFIG_PATH})"
+            raise UserError(f"{exc}{where}") from None
+        out = args.out or Path("runs") / time.strftime("ppo-%Y%m%d-%H%M%S")
+    changes = {
+        key: value
+        for key, value in (("total_timesteps", args.timesteps), ("seed", args.seed), ("n_envs", args.n_envs))
+        if value is not None
+    }
+    try:
+        config = config.replace(**changes) if changes else config
+    except ValueError as exc:
+        raise UserError(str(exc)) from None
+    return config, Path(out)
+
+
+def cmd_train(args: argparse.Namespace) -> int:
+    from agents.learning.training import check_run, train
+    from agents.learning.training.train import rollout_size, timesteps_trained
+
+    if args.seeds is not None:
+        return _cmd_seeds(args)
+    config, out = _config(args)
+    check_output_dir(out)
+    resume_dir = check_run(config, out, args.resume, force=args.force)
+    start = 0 if resume_dir is None else int(_done(resume_dir))
+    reached = timesteps_trained(config, start)
+    rounding = (
+        ""
+        if reached == config.total_timesteps
+        else f" (asked {config.total_timesteps:,}; rounded up to whole rollouts of n_steps x n_envs = "
+        f"{rollout_size(config):,})"
+    )
+    print(
+        f"training PPO to {reached:,} timesteps{rounding} on {config.n_envs} envs "
+        f"(scenario {config.scenario!r}, seed {config.seed}) -> {out}",
+        file=sys.stderr,
+    )
+    result = train(config, out, resume=args.resume, progress=not args.no_progress, command=args.argv, force=args.force)
+    if result.interrupted:
+        print(
+            f"tether-rl: interrupted at {result.timesteps:,} timesteps; checkpoint saved to {result.checkpoint_dir}; "
+            f"continue with: tether-rl train --resume {result.checkpoint_dir}",
+            file=sys.stderr,
+        )
+        return 130
+    best = f"; best validation model: {result.best_model_dir}" if result.best_model_dir else ""
+    print(
+        f"trained {result.timesteps:,} timesteps in {result.wall_time_s:.1f} s; model: {result.model_dir}{best}; "
+        f"record: {out / 'run.json'}"
+    )
+    print(f"evaluate it with: tether-rl evaluate --policy {result.model_dir}")
+    return 0
+
+
+def _cmd_seeds(args: argparse.Namespace) -> int:
+    """``train --seeds``: one run per seed on Ray Tune, then each on the benchmark and the rliable aggregate."""
+    from agents.learning.seeds_report import report_seeds
+    from agents.learning.sweep import parse_seeds, run_seeds
+    from agents.runinfo import command_line
+
+    if args.resume is not None or args.seed is not None:
+        raise UserError("--seeds cannot be combined with --seed or --resume (rerun the same command to resume)")
+    try:
+        seeds = parse_seeds(args.seeds)
+    except ValueError as exc:
+        raise UserError(f"--seeds: {exc}") from None
+    if args.out is None:
+        raise UserError("--seeds needs --out DIR (one run directory per seed goes below it)")
+    config, out = _config(args)
+    check_output_dir(out)
+
+    def say(line: str) -> None:
+        print(f"tether-rl: {line}", file=sys.stderr)
+
+    records = run_seeds(
+        config,
+        seeds,
+        out,
+        address=args.address,
+        max_concurrent=args.max_concurrent,
+        command=command_line(args.argv),
+        say=say,
+    )
+    say(f"trained seeds {', '.join(str(s) for s in records)}; benchmarking each seed's validation-best model")
+    single_thread_torch()  # one process evaluates; torch's own threads only contend with it
+    data = report_seeds(
+        out, seeds, episodes=args.benchmark_episodes, params=config.params(), sensing=config.sensing(), say=say
+    )
+    from agents.learning.seeds_report import seeds_markdown
+
+    print(seeds_markdown(data))
+    print(f"wrote {out / 'seeds.json'}, {out / 'seeds.md'}, {out / 'learning_curves.png'}")
+    return 0
+
+
+def _done(resume_dir: Path) -> int:
+    from agents.learning.model_dir import read_model_meta
+
+    return int(read_model_meta(resume_dir)["training"]["timesteps"])
+
+
+def register(sub: Any) -> None:
+    """Add ``train`` to the ``tether-rl`` subparsers."""
+    tr = sub.add_parser(
+        "train",
+        help="train PPO (the defaults reproduce the shipped model)",
+        description="Train PPO on the batched tether env. With no options this trains with the shipped "
+        "config (agents/configs/ppo_default.yaml), which produced agents/models/ppo_default/. PPO trains "
+        "whole rollouts of n_steps x n_envs timesteps (16,384 with the shipped config): a run stops at the "
+        "first multiple of that at or above --timesteps.",
+    )
+    tr.add_argument("--config", type=Path, default=None, help="YAML config laid over the shipped defaults")
+    tr.add_argument(
+        "--timesteps", type=positive_int, default=None,
+        help="total timesteps (overrides the config; rounded up to whole rollouts of n_steps x n_envs)",
+    )  # fmt: skip
+    tr.add_argument("--seed", type=nonnegative_int, default=None, help="seed (overrides the config)")
+    tr.add_argument("--n-envs", type=positive_int, default=None, help="parallel sub-envs (overrides the config)")
+    tr.add_argument("--out", type=Path, default=None, help="run directory (default runs/ppo-<date>-<time>)")
+    tr.add_argument("--force", action="store_true", help="write into a non-empty --out that holds no run")
+    tr.add_argument(
+        "--resume", type=Path, default=None, metavar="CHECKPOINT",
+        help="continue from a checkpoint directory (RUN/checkpoints/step_N) or model directory",
+    )  # fmt: skip
+    tr.add_argument("--no-progress", action="store_true", help="no progress bar")
+    tr.add_argument(
+        "--seeds",
+        default=None,
+        metavar="LIST",
+        help="train once per seed (e.g. 0-4 or 0,3,7) on Ray Tune, then report each on the benchmark and the "
+        "aggregate over seeds (rliable); needs --out; the same command resumes an interrupted sweep",
+    )
+    tr.add_argument("--address", default=None, help="with --seeds: a Ray cluster address (default: this machine)")
+    tr.add_argument(
+        "--max-concurrent",
+        type=positive_int,
+        default=None,
+        help="with --seeds: seeds trained at a time (default: one per CPU)",
+    )
+    tr.add_argument(
+        "--benchmark-episodes", type=positive_int, default=1000, help="with --seeds: benchmark episodes per seed"
+    )
+    tr.set_defaults(func=cmd_train)

@@ -1,0 +1,256 @@
+"""Policies by name or path, all with Stable-Baselines3's ``predict`` acting in the env's action units.
+
+:func:`load_policy` turns a spec into an object with
+``predict(obs, state=None, episode_start=None, deterministic=True)`` that returns the *env's*
+normalized action, float32, shape ``(n, 1)`` (or ``(1,)`` for one observation):
+
+* ``"yoyo"``: the note's yo-yo law (:class:`baselines.YoYoPolicy`);
+* ``"pump"``: the smooth pump law (:class:`baselines.PumpPolicy`);
+* ``"yoyo"``: the note's yo-yo law (:class:`baselines.YoYoPolicy`; on an elastic tether with its
+  stretch limits, the fix of issue 12);
+* ``"yoyo_unlimited"``, ``"yoyo_limited"``: the law without / with the stretch limits on either tether;
+* ``"zero"``: no reeling (:class:`baselines.ZeroPolicy`);
+* ``"ppo"``: the shipped PPO hybrid, ``agents/models/ppo_default/``; ``"ppo_e2e"``: the shipped end-to-end
+  PPO policy, ``agents/models/ppo_e2e/``; ``"ppo_elastic"``: the hybrid trained on the elastic tether,
+  ``agents/models/ppo_elastic/``; ``"ppo_measured"``: the hybrid trained on measured angles (1e-3 rad, through
+  the Kalman filter), ``agents/models/ppo_measured/``;
+* a path to a model directory (:mod:`agents.learning.model_dir`), or to the ``model.zip`` inside one.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import numpy.typing as npt
+
+from agents.errors import UserError
+from agents.learning.hybrid import YoYoFinisher
+from agents.learning.model_dir import (
+    MODEL_FILE,
+    check_compatible,
+    check_sensing,
+    load_policy_network,
+    read_model_meta,
+    resolve_model_dir,
+)
+from agents.sensing import STATE, Sensing
+from baselines import PumpPolicy, YoYoPolicy, ZeroPolicy
+from tether_env import TetherParams, params_of
+from tether_env.envs.interface import AgentInterface
+
+if TYPE_CHECKING:
+    from stable_baselines3.common.policies import ActorCriticPolicy
+
+MODELS_DIR = Path(__file__).resolve().parents[1] / "models"
+SHIPPED_MODELS = {
+    "ppo": "ppo_default",
+    "ppo_e2e": "ppo_e2e",
+    "ppo_elastic": "ppo_elastic",
+    "ppo_measured": "ppo_measured",
+}
+"""The shipped learned policies by name: their model directories under ``agents/models/``."""
+
+
+def _yoyo_unlimited(env: Any) -> YoYoPolicy:
+    return YoYoPolicy(env, stretch_limits=False)
+
+
+def _yoyo_limited(env: Any) -> YoYoPolicy:
+    return YoYoPolicy(env, stretch_limits=True)
+
+
+BASELINES: dict[str, Callable[[Any], Any]] = {
+    "yoyo": YoYoPolicy,
+    "yoyo_unlimited": _yoyo_unlimited,
+    "yoyo_limited": _yoyo_limited,
+    "pump": PumpPolicy,
+    "zero": ZeroPolicy,
+}
+SHIPPED_NAME = "ppo"
+POLICY_NAMES = ("yoyo", "pump", "zero", *SHIPPED_MODELS, "yoyo_unlimited", "yoyo_limited")
+"""Every policy name, the common ones first."""
+
+
+class LearnedPolicy:
+    """A trained PPO policy network acting in the env's action units.
+
+    The network sees the interface's features of the observation; its output (the mean action when
+    ``deterministic``) goes through the interface's target-length command, and, for the
+    ``"yoyo_finish"`` hybrid, through the :class:`~agents.learning.hybrid.YoYoFinisher`.
+    """
+
+    def __init__(
+        self,
+        network: ActorCriticPolicy,
+        interface: AgentInterface,
+        base_policy: str = "none",
+        name: str = "ppo",
+        meta: dict[str, Any] | None = None,
+        notes: list[str] | None = None,
+    ) -> None:
+        if base_policy not in ("none", "yoyo_finish"):
+            raise ValueError(f"unknown base_policy {base_policy!r}; choose 'none' or 'yoyo_finish'")
+        self.network = network
+        self.interface = interface
+        self.params = interface.params
+        self.base_policy = base_policy
+        self.finisher = YoYoFinisher(interface) if base_policy == "yoyo_finish" else None
+        self.name = name
+        self.meta = meta or {}
+        self.notes = notes or []
+
+    def predict(
+        self,
+        observation: npt.ArrayLike,
+        state: Any = None,
+        episode_start: npt.ArrayLike | None = None,
+        deterministic: bool = True,
+    ) -> tuple[npt.NDArray[np.float32], Any]:
+        obs = np.asarray(observation, dtype=np.float32)
+        single = obs.ndim == 1
+        raw = obs.reshape(-1, 6)
+        start = None if episode_start is None else np.asarray(episode_start, dtype=np.bool_).reshape(-1)
+        output = self._network_output(self.interface.features(raw), deterministic)
+        command = self.interface.command(output, raw)
+        if self.interface.accel_step_limit > 0.0:
+            # The state carries the last action per env (SB3's recurrent-state slot): the step limit's memory.
+            previous = np.zeros_like(command)
+            if state is not None:
+                previous = np.array(state, dtype=np.float64).reshape(command.shape)
+            if start is not None:
+                previous[start] = 0.0
+            command = self.interface.limit_step(command, previous, raw)
+        if self.finisher is not None:
+            command = self.finisher.combine(raw, command, start)
+        actions = command.astype(np.float32)
+        if self.interface.accel_step_limit > 0.0:
+            state = command.copy()
+        return (actions[0] if single else actions), state
+
+    def _network_output(self, features: npt.NDArray[np.float32], deterministic: bool) -> npt.NDArray[np.float64]:
+        import torch
+
+        network = self.network
+        with torch.no_grad():
+            obs = torch.as_tensor(features)
+            if deterministic:
+                # The Gaussian's mean, clipped to the action space: SB3's deterministic predict, without its overhead.
+                features_t = network.extract_features(obs, network.pi_features_extractor)
+                assert isinstance(features_t, torch.Tensor)
+                raw = network.action_net(network.mlp_extractor.forward_actor(features_t)).numpy()
+            else:
+                raw = network.get_distribution(obs).sample().numpy()
+        return np.clip(raw, -1.0, 1.0).astype(np.float64).reshape(-1, 1)
+
+
+class BaselinePolicy:
+    """A scripted baseline (``baselines.YoYoPolicy`` or ``ZeroPolicy``) under its policy name."""
+
+    def __init__(self, name: str, factory: Callable[[Any], Any], params: TetherParams) -> None:
+        self.name = name
+        self.params = params
+        self.notes: list[str] = []
+        self.inner = factory(params)
+
+    def predict(
+        self,
+        observation: npt.ArrayLike,
+        state: Any = None,
+        episode_start: npt.ArrayLike | None = None,
+        deterministic: bool = True,
+    ) -> tuple[npt.NDArray[np.float32], Any]:
+        actions, new_state = self.inner.predict(
+            observation, state=state, episode_start=episode_start, deterministic=deterministic
+        )
+        return np.asarray(actions, dtype=np.float32), new_state
+
+
+def interface_of(meta: dict[str, Any], params: TetherParams) -> AgentInterface:
+    """The :class:`AgentInterface` a model was trained with, for an env with ``params``."""
+    spec = meta["interface"]
+    if not isinstance(spec, dict) or spec.get("kind") != "target_length":
+        raise UserError(f"{MODEL_FILE}: unknown agent interface {spec!r}")
+    try:
+        return AgentInterface(
+            params,
+            target_range=float(spec["target_range_m"]),
+            tracking_rate=float(spec["tracking_rate_rad_s"]),
+            cap_share=float(spec["cap_share"]),
+            target_shape=str(spec.get("target_shape", "linear")),
+            accel_step_limit=float(spec.get("accel_step_limit_m_s2", 0.0)),
+        )
+    except (KeyError, TypeError, ValueError) as exc:
+        raise UserError(f"model.json: bad agent interface {spec!r} ({exc})") from None
+
+
+def policy_label(spec: str | Path) -> str:
+    """Short name of a policy spec for tables and plots."""
+    text = str(spec)
+    if text in POLICY_NAMES:
+        return text
+    path = Path(text)
+    if path.suffix == ".zip":
+        path = path.parent
+    if path.name in ("model", "best_model") or path.parent.name == "checkpoints":
+        # RUN/model, RUN/best_model, RUN/checkpoints/step_N: name the run too
+        run = path.parent.parent if path.parent.name == "checkpoints" else path.parent
+        if run.name:
+            return f"{run.name}/{path.name}"
+    return path.name or text
+
+
+def load_policy(spec: str | Path, env_or_params: Any = None, sensing: Sensing = STATE) -> Any:
+    """A policy with SB3's ``predict`` interface, acting in the env's action units.
+
+    ``spec``: a name of :data:`POLICY_NAMES` (a baseline or a shipped model) or a path to a model directory or
+    its ``model.zip``.  ``env_or_params``: the evaluation env (single, vector or SB3 adapter) or its
+    :class:`~tether_env.TetherParams` (default parameters if None).  ``sensing``: what the policy will be
+    shown (default: the exact state).  Raises :class:`~agents.errors.UserError` for an unknown name, a
+    missing or corrupt model, or a model trained for another env or on measured angles for an exact one.
+    """
+    params = TetherParams() if env_or_params is None else params_of(env_or_params)
+    text = str(spec)
+    if text in BASELINES:
+        return BaselinePolicy(text, BASELINES[text], params)
+    if text in SHIPPED_MODELS:
+        model_dir = MODELS_DIR / SHIPPED_MODELS[text]
+        if not (model_dir / MODEL_FILE).is_file():
+            raise UserError(
+                f"the shipped {text} model is missing ({model_dir}); train one with `tether-rl train` "
+                "and pass its model directory, or choose other policies (e.g. --policies yoyo,zero)"
+            )
+        return load_model_dir(model_dir, params, name=text, sensing=sensing)
+    path = Path(text).expanduser()
+    if not path.exists() and not _looks_like_path(text):
+        raise UserError(
+            f"unknown policy {text!r}; choose one of {', '.join(POLICY_NAMES)} or give a path to a model "
+            f"directory or its {MODEL_FILE}"
+        )
+    zip_path = path if path.is_file() and path.suffix == ".zip" else None
+    return load_model_dir(resolve_model_dir(path), params, name=policy_label(text), zip_path=zip_path, sensing=sensing)
+
+
+def _looks_like_path(text: str) -> bool:
+    return "/" in text or "\\" in text or text.endswith(".zip") or text.startswith((".", "~"))
+
+
+def load_model_dir(
+    model_dir: Path,
+    params: TetherParams,
+    name: str = "ppo",
+    zip_path: Path | None = None,
+    sensing: Sensing = STATE,
+) -> LearnedPolicy:
+    """Load a model directory as a :class:`LearnedPolicy` for an env with ``params``, shown ``sensing``.
+
+    ``zip_path``: the SB3 zip to read the weights from, if not the directory's ``model.zip``.
+    """
+    meta = read_model_meta(model_dir)
+    notes = check_compatible(meta, params, where=f"model {model_dir}")
+    notes += check_sensing(meta, sensing, where=f"model {model_dir}")
+    interface = interface_of(meta, params)
+    network = load_policy_network(model_dir, meta, interface, zip_path)
+    return LearnedPolicy(network, interface, base_policy=meta["base_policy"], name=name, meta=meta, notes=notes)

@@ -1,0 +1,168 @@
+"""Validation on the fixed set and checkpoints during training, as an SB3 callback."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.vec_env import VecNormalize
+
+from agents.evaluation import evaluate_policy
+from agents.learning.model_dir import MODEL_FILE, model_metadata, save_model_dir
+from agents.learning.policies import LearnedPolicy
+from agents.learning.training.envs import make_interface
+from agents.learning.training.record import RunRecord
+
+EVAL_JSONL = "evaluations.jsonl"
+EVAL_CSV = "evaluations.csv"
+EVAL_CSV_FIELDS = (
+    "timesteps",
+    "wall_time_s",
+    "success_rate",
+    "capture_time_median_orbits",
+    "capture_time_p90_orbits",
+    "capture_time_mean_orbits",
+    "mean_return",
+    "tension_violations",
+    "terminations",
+    "final_roll_amplitude",
+    "final_pitch_amplitude",
+    "final_length_error",
+    "tether_travel_m",
+)
+
+
+def save_model(run: RunRecord, path: Path, model: BaseAlgorithm, vecnorm: VecNormalize | None, kind: str) -> Path:
+    """Save ``model`` as a model directory with the run's record (``kind``: checkpoint, best, final...)."""
+    config = run.config
+    meta = model_metadata(
+        env_id=config.env_id,
+        interface=make_interface(config),
+        base_policy=config.base_policy,
+        net_arch=config.net_arch,
+        log_std_init=config.log_std_init,
+        reward=config.reward_config(),
+        scenario=config.scenario,
+        normalize_reward=config.normalize_reward,
+        training=run.training_record(model.num_timesteps, kind),
+        sensing=config.sensing().describe(),
+    )
+    return save_model_dir(path, model, vecnorm, meta)
+
+
+def _eval_key(summary: dict[str, Any]) -> tuple[float, float, float]:
+    """Sort key of a validation result: success rate, then shorter median capture, then return."""
+    median = summary["capture_time_orbits"]["median"]
+    return (summary["success_rate"], -(median if median is not None else math.inf), summary["mean_return"])
+
+
+class EvalCheckpointCallback(BaseCallback):
+    """Validation every ``eval_every`` and checkpoints every ``checkpoint_every`` timesteps."""
+
+    def __init__(self, run: RunRecord, vecnorm: VecNormalize | None) -> None:
+        super().__init__(verbose=0)
+        self.run = run
+        self.vecnorm = vecnorm
+        self.config = run.config
+        self.next_eval = math.inf
+        self.next_checkpoint = math.inf
+        self.last_checkpoint: Path | None = None
+        best = run.dir / "best_model"
+        self.best_dir: Path | None = best if (best / MODEL_FILE).is_file() else None
+        self.last_eval_step = -1
+
+    def _on_training_start(self) -> None:
+        n = self.num_timesteps
+        if n == 0 and self.run.kickstart is not None and self.config.eval_every > 0:
+            self.evaluate()  # the kickstarted start, before any PPO update
+        if self.config.eval_every > 0:
+            self.next_eval = (n // self.config.eval_every + 1) * self.config.eval_every
+        if self.config.checkpoint_every > 0:
+            self.next_checkpoint = (n // self.config.checkpoint_every + 1) * self.config.checkpoint_every
+
+    def _on_step(self) -> bool:
+        n = self.num_timesteps
+        if n >= self.next_eval:
+            self.evaluate()
+            while self.next_eval <= n:
+                self.next_eval += self.config.eval_every
+        if n >= self.next_checkpoint:
+            self.checkpoint()
+            while self.next_checkpoint <= n:
+                self.next_checkpoint += self.config.checkpoint_every
+        return True
+
+    def checkpoint(self, kind: str = "checkpoint") -> Path:
+        # The model's count, not the callback's copy: after Ctrl-C the latter can lag one step.
+        steps = int(self.model.num_timesteps)
+        path = self.run.dir / "checkpoints" / f"step_{steps:010d}"
+        self.last_checkpoint = save_model(self.run, path, self.model, self.vecnorm, kind)
+        self.run.record(steps)
+        return path
+
+    def evaluate(self) -> dict[str, Any]:
+        config = self.config
+        policy = LearnedPolicy(self.model.policy, make_interface(config), base_policy=config.base_policy)  # type: ignore[arg-type]
+        # Validation judges as the benchmark does: to the horizon, with no early end at a held capture.
+        params = replace(config.params(), capture_hold_orbits=0.0)
+        result = evaluate_policy(
+            policy,
+            n_episodes=config.eval_episodes,
+            seed=config.eval_seed,
+            scenario=config.scenario,
+            params=params,
+            reward=config.reward_config(),
+            policy_name="validation",
+            batch_size=max(config.eval_episodes, 1),
+            sensing=config.sensing(),
+        )
+        summary = result.summary()
+        capture = summary["capture_time_orbits"]
+        row = {
+            "timesteps": int(self.num_timesteps),
+            "wall_time_s": round(self.run.total_elapsed(), 3),
+            "success_rate": summary["success_rate"],
+            "capture_time_median_orbits": capture["median"],
+            "capture_time_p90_orbits": capture["p90"],
+            "capture_time_mean_orbits": capture["mean"],
+            "mean_return": summary["mean_return"],
+            "tension_violations": summary["tension_violations"],
+            "terminations": sum(summary["terminations"].values()),
+            "final_roll_amplitude": summary["final_roll_amplitude"],
+            "final_pitch_amplitude": summary["final_pitch_amplitude"],
+            "final_length_error": summary["final_length_error"],
+            "tether_travel_m": summary["tether_travel_m"],
+        }
+        with (self.run.dir / EVAL_JSONL).open("a") as fh:
+            fh.write(json.dumps(row) + "\n")
+        csv_path = self.run.dir / EVAL_CSV
+        new = not csv_path.exists()
+        with csv_path.open("a", newline="") as fh:
+            writer = csv.DictWriter(fh, fieldnames=EVAL_CSV_FIELDS)
+            if new:
+                writer.writeheader()
+            writer.writerow({k: ("" if row[k] is None else row[k]) for k in EVAL_CSV_FIELDS})
+        nan = float("nan")
+        self.logger.record("eval/success_rate", row["success_rate"])
+        self.logger.record("eval/capture_time_median_orbits", nan if capture["median"] is None else capture["median"])
+        self.logger.record("eval/mean_return", row["mean_return"])
+        self.logger.record("eval/tension_violations", row["tension_violations"])
+        self.logger.record("eval/terminations", row["terminations"])
+        self.run.last_eval = row
+        if self.run.best is None or _eval_key(summary) > _row_key(self.run.best):
+            self.run.best = row
+            self.best_dir = save_model(self.run, self.run.dir / "best_model", self.model, self.vecnorm, "best")
+        self.last_eval_step = int(self.num_timesteps)
+        self.run.record(self.num_timesteps)
+        return row
+
+
+def _row_key(row: dict[str, Any]) -> tuple[float, float, float]:
+    median = row.get("capture_time_median_orbits")
+    return (float(row["success_rate"]), -(median if median is not None else math.inf), float(row["mean_return"]))

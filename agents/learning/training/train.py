@@ -1,0 +1,254 @@
+"""Train PPO on the batched tether env, keeping a run directory.
+
+:func:`train` runs Stable-Baselines3's PPO on the env stack of :mod:`agents.learning.training.envs`
+and keeps a run directory::
+
+    RUN/
+      run.json            config, seed, versions, git commit, command, timesteps, wall time, status
+      config.yaml         the resolved TrainConfig (loadable with --config)
+      evaluations.jsonl   one line per validation evaluation (also evaluations.csv)
+      training_curve.png  the validation metrics against timesteps
+      tensorboard/PPO_1/  TensorBoard event files (SB3 losses, rollout stats, eval/*)
+      checkpoints/step_<timesteps>/   model directories (resumable)
+      best_model/         the model directory with the best validation result
+      model/              the final model directory
+
+A model directory is described in :mod:`agents.learning.model_dir`.  Ctrl-C saves a checkpoint, records
+the run as interrupted and returns; ``resume=CHECKPOINT`` continues the timestep count with the
+saved weights, optimizer state and reward statistics (nothing is unpickled).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+from stable_baselines3 import PPO
+from stable_baselines3.common.callbacks import BaseCallback, CallbackList, ProgressBarCallback
+from stable_baselines3.common.vec_env import VecNormalize
+
+from agents.errors import UserError
+from agents.learning.config import TrainConfig
+from agents.learning.model_dir import (
+    MODEL_FILE,
+    read_model_meta,
+    read_weights,
+    resolve_model_dir,
+    restore_normalization,
+)
+from agents.learning.training.callbacks import EVAL_JSONL, EvalCheckpointCallback, save_model
+from agents.learning.training.envs import make_interface, make_model, make_training_env
+from agents.learning.training.kickstart import kickstart
+from agents.learning.training.record import RUN_FILE, RunRecord
+from agents.plots import plot_training_curve
+from agents.runinfo import command_line
+
+TRAINING_CURVE = "training_curve.png"
+#: Config fields that may change when resuming (the rest fix the model and its env).
+RESUMABLE_CHANGES = frozenset({"total_timesteps", "eval_every", "checkpoint_every", "torch_threads", "eval_episodes"})
+
+
+@dataclass
+class TrainResult:
+    """What a call to :func:`train` produced."""
+
+    run_dir: Path
+    timesteps: int
+    """Timesteps done (the model's ``num_timesteps``)."""
+    interrupted: bool
+    wall_time_s: float
+    """Wall time of this call."""
+    model_dir: Path | None
+    """Final model directory (None when interrupted)."""
+    checkpoint_dir: Path | None
+    """Latest checkpoint (the Ctrl-C one when interrupted)."""
+    best_model_dir: Path | None
+    model: PPO
+    vecnormalize: VecNormalize | None
+
+
+def rollout_size(config: TrainConfig) -> int:
+    """Timesteps per PPO rollout, ``n_steps * n_envs``: a run trains whole rollouts."""
+    return config.n_steps * config.n_envs
+
+
+def timesteps_trained(config: TrainConfig, start: int = 0) -> int:
+    """The timesteps a run to ``config.total_timesteps`` actually reaches: whole rollouts from ``start``."""
+    size = rollout_size(config)
+    return start + max(1, math.ceil((config.total_timesteps - start) / size)) * size
+
+
+def resume_config(checkpoint: str | Path) -> tuple[TrainConfig, Path, int]:
+    """The config, model directory and timesteps stored in a checkpoint (or model) directory."""
+    model_dir = resolve_model_dir(checkpoint)
+    meta = read_model_meta(model_dir)
+    training = meta.get("training")
+    if not isinstance(training, dict) or not isinstance(training.get("config"), dict):
+        raise UserError(f"{model_dir} has no training record in its model.json: cannot resume from it")
+    if meta.get("format_version") == 1 or "converted" in meta:
+        raise UserError(f"{model_dir} was made by the first-round format; it can be evaluated but not resumed")
+    try:
+        config = TrainConfig.from_dict(training["config"])
+    except ValueError as exc:
+        raise UserError(f"{model_dir}: its stored config is invalid: {exc}") from None
+    for member in ("policy.pth", "policy.optimizer.pth"):
+        read_weights(model_dir / MODEL_FILE, member)  # a corrupt checkpoint fails here, before any output
+    return config, model_dir, int(training.get("timesteps", 0))
+
+
+def default_run_dir_for(checkpoint_dir: Path) -> Path | None:
+    """The run directory a checkpoint belongs to (``RUN/checkpoints/step_N`` or ``RUN/model``)."""
+    if checkpoint_dir.parent.name == "checkpoints":
+        return checkpoint_dir.parent.parent
+    if checkpoint_dir.name in ("model", "best_model") and (checkpoint_dir.parent / RUN_FILE).is_file():
+        return checkpoint_dir.parent
+    return None
+
+
+def check_run(config: TrainConfig, out_dir: Path, resume: str | Path | None, force: bool = False) -> Path | None:
+    """Check a run can start (UserError if not); returns the checkpoint directory to resume."""
+    if resume is None:
+        if (out_dir / RUN_FILE).exists():
+            raise UserError(
+                f"{out_dir} already holds a run; choose another output directory, or resume one of its checkpoints"
+            )
+        if out_dir.is_dir() and any(out_dir.iterdir()) and not force:
+            raise UserError(
+                f"{out_dir} is not empty and holds no run; choose an empty or new directory, or pass --force"
+            )
+        return None
+    stored, resume_dir, done = resume_config(resume)
+    diffs = sorted(k for k, v in config.to_dict().items() if k not in RESUMABLE_CHANGES and stored.to_dict()[k] != v)
+    if diffs:
+        raise UserError(
+            f"cannot change {diffs} when resuming from {resume_dir}; only {sorted(RESUMABLE_CHANGES)} may change"
+        )
+    if config.total_timesteps <= done:
+        raise UserError(
+            f"the checkpoint {resume_dir} already has {done} timesteps; ask for more total timesteps than that"
+        )
+    return resume_dir
+
+
+def _resumed_model(config: TrainConfig, env: object, resume_dir: Path, vecnorm: VecNormalize | None,
+                   tb_dir: str) -> PPO:  # fmt: skip
+    """A PPO model with the checkpoint's weights, optimizer state, timestep count and reward statistics."""
+    model = make_model(config, env, tb_dir)  # type: ignore[arg-type]
+    zip_path = resume_dir / MODEL_FILE
+    model.policy.load_state_dict(read_weights(zip_path, "policy.pth"))
+    model.policy.optimizer.load_state_dict(read_weights(zip_path, "policy.optimizer.pth"))
+    meta = read_model_meta(resume_dir)
+    model.num_timesteps = int(meta["training"]["timesteps"])
+    if vecnorm is not None:
+        restore_normalization(vecnorm, resume_dir)
+    # New initial conditions for the continued run, still a function of the seed.
+    model.set_random_seed(int(np.random.SeedSequence([config.seed, model.num_timesteps]).generate_state(1)[0]))
+    return model
+
+
+def train(
+    config: TrainConfig,
+    out_dir: str | Path,
+    resume: str | Path | None = None,
+    progress: bool = True,
+    command: Sequence[str] | str | None = None,
+    callbacks: Sequence[BaseCallback] = (),
+    force: bool = False,
+) -> TrainResult:
+    """Train PPO with ``config``, writing the run directory ``out_dir``.
+
+    ``resume``: a checkpoint (or model) directory, or its ``model.zip``: training continues to
+    ``config.total_timesteps`` (the count is not reset).  The config may differ from the
+    checkpoint's only in :data:`RESUMABLE_CHANGES`.  ``command`` is recorded in ``run.json``
+    (default: ``sys.argv``).  Ctrl-C saves a checkpoint and returns with ``interrupted=True``.
+    """
+    out_dir = Path(out_dir)
+    resume_dir = check_run(config, out_dir, resume, force)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    (out_dir / "config.yaml").write_text(config.to_yaml())
+    run = RunRecord(out_dir, config, command if isinstance(command, str) else command_line(command), resume_dir)
+    previous_threads = torch.get_num_threads()
+    torch.set_num_threads(config.torch_threads)
+    env = make_training_env(config)
+    vecnorm = env if isinstance(env, VecNormalize) else None
+    tb_dir = str(out_dir / "tensorboard")
+    try:
+        if resume_dir is not None:
+            model = _resumed_model(config, env, resume_dir, vecnorm, tb_dir)
+            run.segment["timesteps_start"] = int(model.num_timesteps)
+        else:
+            model = make_model(config, env, tb_dir)
+            if config.kickstart != "none":
+                record = kickstart(model, env, make_interface(config), config.kickstart, config.kickstart_steps,
+                                   config.kickstart_epochs, config.seed)  # fmt: skip
+                run.kickstart = {**record.to_dict(), "wall_time_s": round(run.elapsed(), 3)}
+        cb = EvalCheckpointCallback(run, vecnorm)
+        bar = ProgressBarCallback() if progress else None
+        run.record(model.num_timesteps, "running")
+        interrupted = _learn(model, CallbackList([cb, *([bar] if bar else []), *callbacks]), config, resume_dir, bar)
+        model_dir, checkpoint = _close_run(run, cb, model, vecnorm, interrupted)
+        plot_training_curve(out_dir / EVAL_JSONL, out_dir / TRAINING_CURVE)
+    finally:
+        torch.set_num_threads(previous_threads)
+        env.close()
+    return TrainResult(
+        run_dir=out_dir,
+        timesteps=int(model.num_timesteps),
+        interrupted=interrupted,
+        wall_time_s=run.elapsed(),
+        model_dir=model_dir,
+        checkpoint_dir=checkpoint,
+        best_model_dir=cb.best_dir,
+        model=model,
+        vecnormalize=vecnorm,
+    )
+
+
+def _learn(model: PPO, callbacks: CallbackList, config: TrainConfig, resume_dir: Path | None,
+           bar: ProgressBarCallback | None) -> bool:  # fmt: skip
+    """Run PPO to the config's timesteps; True if Ctrl-C stopped it."""
+    try:
+        model.learn(
+            total_timesteps=config.total_timesteps - model.num_timesteps,
+            callback=callbacks,
+            reset_num_timesteps=resume_dir is None,
+            tb_log_name="PPO",
+            progress_bar=False,
+        )
+    except KeyboardInterrupt:
+        if bar is not None and hasattr(bar, "pbar"):
+            bar.pbar.close()
+        return True
+    return False
+
+
+def _close_run(run: RunRecord, cb: EvalCheckpointCallback, model: PPO, vecnorm: VecNormalize | None,
+               interrupted: bool) -> tuple[Path | None, Path | None]:  # fmt: skip
+    """Final evaluation and model (or the Ctrl-C checkpoint); returns (model dir, latest checkpoint)."""
+    model_dir: Path | None = None
+    checkpoint: Path | None
+    if interrupted:
+        checkpoint = cb.checkpoint(kind="interrupted")
+        run.record(model.num_timesteps, "interrupted")
+    else:
+        if run.config.eval_every > 0 and cb.last_eval_step != model.num_timesteps:
+            cb.evaluate()
+            model.logger.dump(model.num_timesteps)  # learn() has returned: write the eval scalars now
+        model_dir = save_model(run, run.dir / "model", model, vecnorm, "final")
+        checkpoint = cb.last_checkpoint
+        run.record(model.num_timesteps, "completed")
+    if model.logger is not None:
+        model.logger.close()
+    return model_dir, checkpoint
+
+
+def policy_params_snapshot(model: PPO) -> dict[str, np.ndarray]:
+    """The policy's weights as numpy arrays (for reproducibility checks)."""
+    return {k: v.detach().cpu().numpy().copy() for k, v in model.policy.state_dict().items()}
+
+
+__all__ = ["RESUMABLE_CHANGES", "TRAINING_CURVE", "TrainResult", "check_run", "resume_config", "train"]

@@ -1,0 +1,1 @@
+"""The Gymnasium front ends (single, vector, capture) and the learning agent's interface wrappers."""

@@ -1,0 +1,1 @@
+"""What a policy can measure: angle and reel sensors, and the estimators that rebuild the state from them."""

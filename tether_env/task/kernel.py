@@ -1,0 +1,384 @@
+"""The reinforcement-learning task built on the dynamics.
+
+Action scaling, observation, reward, capture and termination, and the
+drawing of initial librations.  Written once, as numba kernels over a batch,
+and shared by :class:`~tether_env.envs.libration.TetherLibrationEnv` (a batch of one) and
+:class:`~tether_env.envs.vector.TetherLibrationVectorEnv`.  No gymnasium import.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, NamedTuple
+
+import numpy as np
+import numpy.typing as npt
+
+from tether_env.jit import jitable, njit
+from tether_env.params import RewardConfig, Scenario, TetherParams, as_real_array, get_scenario
+from tether_env.physics.rigid import (
+    EVENT_NAMES,
+    STATE_FIELDS,
+    FloatArray,
+    IntegratorParams,
+    StepResult,
+    integrate_batch,
+    linear_mode_state,
+)
+
+#: Observation scales: obs = (theta / A, theta_dot / (sqrt(3) omega A), phi / A,
+#: phi_dot / (2 omega A), (L - L_nom) / OBS_LENGTH_SCALE, Ldot / OBS_LENGTH_RATE_SCALE).
+OBS_ANGLE_SCALE = 0.2
+"""Angle that maps to 1 in the observation (rad); rates use the same amplitude."""
+OBS_LENGTH_SCALE = 100.0
+"""Length error that maps to 1 in the observation (m)."""
+OBS_LENGTH_RATE_SCALE = 1.0
+"""Length rate that maps to 1 in the observation (m/s)."""
+OBS_NAMES = ("theta", "theta_dot", "phi", "phi_dot", "length_error", "length_dot")
+
+
+class KernelParams(NamedTuple):
+    """Everything the task kernels need, built once from the env's parameters (like gymnax's
+    ``EnvParams``): one struct that numba accepts, handed to :func:`step_batch` and
+    :func:`observe_batch`."""
+
+    integrator: IntegratorParams
+    """The RK4 integrator's parameters (orbit rate, substeps, stops, angle limit, slack floor)."""
+    deploy_gain: float
+    """c omega^2: the normalized action +1 commands Lddot = deploy_gain * L (1/s^2)."""
+    brake: float
+    """The normalized action -1 commands Lddot = -brake (m/s^2)."""
+    nominal_length: float
+    """L_nom (m)."""
+    capture_roll: float
+    """Capture bound on the roll equivalent amplitude (rad)."""
+    capture_pitch: float
+    """Capture bound on the pitch equivalent amplitude (rad)."""
+    capture_length: float
+    """Capture bound on |L - L_nom| (m)."""
+    roll_weight: float
+    """Reward weights, scales and shape: the fields of :class:`~tether_env.RewardConfig`."""
+    pitch_weight: float
+    length_weight: float
+    effort_weight: float
+    uncaptured_weight: float
+    amplitude_scale: float
+    length_scale: float
+    log_shape: bool
+    capture_time: bool
+    """``objective="capture_time"``: the step cost below replaces the weighted one."""
+    step_orbits: float
+    """One control interval in orbits (dt of the capture-time cost)."""
+    roll_cost: float
+    pitch_cost: float
+    length_cost: float
+    roll_log_cap: float
+    """ln(angle_limit / capture_roll): the largest roll log excess that is charged."""
+    pitch_log_cap: float
+    """ln(angle_limit / capture_pitch)."""
+    length_log_cap: float
+    """ln(largest distance to a stop / capture_length)."""
+    length_column: int
+    """Column of the state holding the length the observation and capture use (its rate follows):
+    4 (L) for the rigid tether, 6 (the reel length l, what the reel encoder measures) for the elastic one."""
+
+
+def kernel_params(params: TetherParams, reward: RewardConfig) -> KernelParams:
+    """The :class:`KernelParams` of an env with ``params`` and ``reward``."""
+    n_substeps = params.substeps_per_step
+    integrator = IntegratorParams(
+        orbit_rate=params.orbit_rate,
+        n_substeps=n_substeps,
+        substep=params.control_interval / n_substeps,
+        min_length=params.min_length,
+        max_length=params.max_length,
+        angle_limit=params.angle_limit,
+        tension_floor=0.0,
+    )
+    return KernelParams(
+        integrator=integrator,
+        deploy_gain=params.deploy_accel_gain,
+        brake=params.brake_accel_limit,
+        nominal_length=params.nominal_length,
+        capture_roll=params.capture_roll_amplitude,
+        capture_pitch=params.capture_pitch_amplitude,
+        capture_length=params.capture_length_error,
+        roll_weight=reward.roll_weight,
+        pitch_weight=reward.pitch_weight,
+        length_weight=reward.length_weight,
+        effort_weight=reward.effort_weight,
+        uncaptured_weight=reward.uncaptured_weight,
+        amplitude_scale=reward.amplitude_scale,
+        length_scale=reward.length_scale,
+        log_shape=reward.shape == "log",
+        capture_time=reward.objective == "capture_time",
+        step_orbits=params.control_interval / params.orbit_period,
+        roll_cost=reward.roll_cost,
+        pitch_cost=reward.pitch_cost,
+        length_cost=reward.length_cost,
+        roll_log_cap=math.log(params.angle_limit / params.capture_roll_amplitude),
+        pitch_log_cap=math.log(params.angle_limit / params.capture_pitch_amplitude),
+        length_log_cap=math.log(
+            max(params.max_length - params.nominal_length, params.nominal_length - params.min_length)
+            / params.capture_length_error
+        ),
+        length_column=6 if params.is_elastic else 4,
+    )
+
+
+def safety_cost(min_tension: npt.ArrayLike, params: TetherParams, reward: RewardConfig) -> npt.NDArray[np.float64]:
+    """``info["cost"]``: the shortfall of the step's lowest tension below the safety margin, over the margin
+    (see :attr:`RewardConfig.safety_tension_share`); 0 while comfortably taut, 1 at slack, more below."""
+    margin = reward.safety_tension_share * 3.0 * params.orbit_rate**2 * params.nominal_length
+    return np.maximum(0.0, margin - np.asarray(min_tension, dtype=np.float64)) / margin
+
+
+def termination_cost(p: KernelParams, reward: RewardConfig, steps_left: npt.ArrayLike) -> npt.NDArray[np.float64]:
+    """What a termination costs with ``steps_left`` control steps left after it: the largest step cost for
+    this step and every remaining one (plus the penalty, for "capture_time"), so that ending an episode
+    early never pays better than staying in it."""
+    steps = 1.0 + np.asarray(steps_left, dtype=np.float64)
+    if not p.capture_time:
+        return steps
+    largest = 1.0 + p.roll_cost * p.roll_log_cap + p.pitch_cost * p.pitch_log_cap + p.length_cost * p.length_log_cap
+    return p.step_orbits * largest * steps + reward.termination_penalty
+
+
+class StepBuffers(NamedTuple):
+    """Per-system outputs of the kernels, preallocated by :func:`step_buffers`."""
+
+    obs: npt.NDArray[np.float32]
+    """The observation (N, 6)."""
+    cost: FloatArray
+    """The step cost (the reward is its negative)."""
+    length_accel: FloatArray
+    """Lddot applied at the start of the step (m/s^2)."""
+    gain: FloatArray
+    """The zero-order-held law over the step is Lddot = gain * L + offset (1/s^2) ..."""
+    offset: FloatArray
+    """... (m/s^2)."""
+    integration: StepResult
+    """Lowest tension, event code and integrated time of the step."""
+    roll_energy: FloatArray
+    """Eq. 12a metric (1/s^2)."""
+    pitch_energy: FloatArray
+    """Its pitch analogue (1/s^2)."""
+    roll_amplitude: FloatArray
+    """Roll equivalent amplitude (rad)."""
+    pitch_amplitude: FloatArray
+    """Pitch equivalent amplitude (rad)."""
+    length_error: FloatArray
+    """L - L_nom (m)."""
+    captured: npt.NDArray[np.bool_]
+    """All three capture bounds hold."""
+
+
+def step_buffers(n: int) -> StepBuffers:
+    """Zeroed :class:`StepBuffers` for ``n`` systems."""
+    return StepBuffers(
+        obs=np.zeros((n, 6), dtype=np.float32),
+        cost=np.zeros(n),
+        length_accel=np.zeros(n),
+        gain=np.zeros(n),
+        offset=np.zeros(n),
+        integration=StepResult(np.zeros(n), np.zeros(n, dtype=np.int8), np.zeros(n)),
+        roll_energy=np.zeros(n),
+        pitch_energy=np.zeros(n),
+        roll_amplitude=np.zeros(n),
+        pitch_amplitude=np.zeros(n),
+        length_error=np.zeros(n),
+        captured=np.zeros(n, dtype=np.bool_),
+    )
+
+
+@njit
+def observe_batch(state: FloatArray, active: npt.NDArray[np.bool_], p: KernelParams, buf: StepBuffers) -> None:
+    """Observation, equivalent amplitudes, length error and capture of the active rows."""
+    sqrt3 = math.sqrt(3.0)
+    omega = p.integrator.orbit_rate
+    obs = buf.obs
+    for i in range(state.shape[0]):
+        if not active[i]:
+            continue
+        theta = state[i, 0]
+        theta_dot = state[i, 1]
+        phi = state[i, 2]
+        phi_dot = state[i, 3]
+        # Equivalent amplitudes from the energy-like metrics (Eq. 12a and its pitch analogue).
+        e_roll = phi_dot * phi_dot + 4.0 * omega * omega * phi * phi
+        e_pitch = theta_dot * theta_dot + 3.0 * omega * omega * theta * theta
+        buf.roll_energy[i] = e_roll
+        buf.pitch_energy[i] = e_pitch
+        roll_amp = math.sqrt(e_roll) / (2.0 * omega)
+        pitch_amp = math.sqrt(e_pitch) / (sqrt3 * omega)
+        buf.roll_amplitude[i] = roll_amp
+        buf.pitch_amplitude[i] = pitch_amp
+        err = state[i, p.length_column] - p.nominal_length
+        buf.length_error[i] = err
+        buf.captured[i] = roll_amp <= p.capture_roll and pitch_amp <= p.capture_pitch and abs(err) <= p.capture_length
+        obs[i, 0] = theta / OBS_ANGLE_SCALE
+        obs[i, 1] = theta_dot / (sqrt3 * omega * OBS_ANGLE_SCALE)
+        obs[i, 2] = phi / OBS_ANGLE_SCALE
+        obs[i, 3] = phi_dot / (2.0 * omega * OBS_ANGLE_SCALE)
+        obs[i, 4] = err / OBS_LENGTH_SCALE
+        obs[i, 5] = state[i, p.length_column + 1] / OBS_LENGTH_RATE_SCALE
+
+
+@jitable
+def action_law(action: float, p: KernelParams) -> tuple[float, float, float]:
+    """The normalized action, clipped to [-1, 1], and the length law it commands over the step,
+    Lddot = gain * L + offset: (clipped action, gain, offset)."""
+    a = min(1.0, max(-1.0, action))
+    # Asymmetric map: +1 is the tension-safe deployment limit c omega^2 L (it
+    # follows L through the step), -1 the reel's braking limit.
+    if a >= 0.0:
+        return a, a * p.deploy_gain, 0.0
+    return a, 0.0, a * p.brake
+
+
+@njit
+def step_batch(
+    state: FloatArray, action: FloatArray, active: npt.NDArray[np.bool_], p: KernelParams, buf: StepBuffers
+) -> None:
+    """One control step of the active rows: clip the action (in place) and map it, integrate, observe, cost."""
+    n = state.shape[0]
+    for i in range(n):
+        if not active[i]:
+            continue
+        a, gain, offset = action_law(action[i], p)
+        action[i] = a
+        buf.gain[i] = gain
+        buf.offset[i] = offset
+        buf.length_accel[i] = buf.gain[i] * state[i, 4] + buf.offset[i]
+    integrate_batch(state, buf.gain, buf.offset, active, p.integrator, buf.integration)
+    observe_batch(state, active, p, buf)
+    for i in range(n):
+        if active[i]:
+            buf.cost[i] = step_cost(i, action[i], p, buf)
+
+
+@njit
+def _log_excess(value: float, bound: float, cap: float) -> float:
+    """ln(max(value, bound) / bound), at most ``cap``."""
+    return min(cap, math.log(max(value, bound) / bound))
+
+
+@njit
+def step_cost(i: int, action: float, p: KernelParams, buf: StepBuffers) -> float:
+    """The cost of row i's step (the reward is its negative), from the observed amplitudes and length error."""
+    if p.capture_time:
+        c = 0.0 if buf.captured[i] else 1.0
+        c += p.roll_cost * _log_excess(buf.roll_amplitude[i], p.capture_roll, p.roll_log_cap)
+        c += p.pitch_cost * _log_excess(buf.pitch_amplitude[i], p.capture_pitch, p.pitch_log_cap)
+        c += p.length_cost * _log_excess(abs(buf.length_error[i]), p.capture_length, p.length_log_cap)
+        return p.step_orbits * c
+    if p.log_shape:
+        # log(1 + x / bound) / log(1 + scale / bound): 1 at the scale, steep near the capture bound.
+        roll_term = math.log1p(buf.roll_amplitude[i] / p.capture_roll) / math.log1p(p.amplitude_scale / p.capture_roll)
+        pitch_term = math.log1p(buf.pitch_amplitude[i] / p.capture_pitch) / math.log1p(
+            p.amplitude_scale / p.capture_pitch
+        )
+        length_term = math.log1p(abs(buf.length_error[i]) / p.capture_length) / math.log1p(
+            p.length_scale / p.capture_length
+        )
+    else:
+        roll_term = buf.roll_amplitude[i] / p.amplitude_scale
+        pitch_term = buf.pitch_amplitude[i] / p.amplitude_scale
+        length_term = abs(buf.length_error[i]) / p.length_scale
+    c = (
+        p.roll_weight * roll_term
+        + p.pitch_weight * pitch_term
+        + p.length_weight * length_term
+        + p.effort_weight * action * action
+    )
+    if not buf.captured[i]:
+        c += p.uncaptured_weight
+    return min(1.0, c)
+
+
+def resolve_task(
+    params: TetherParams | None, scenario: str | Scenario, reward: RewardConfig | None
+) -> tuple[TetherParams, Scenario, RewardConfig]:
+    """Defaults and checks of the arguments every front end takes (clear ValueErrors)."""
+    params = params if params is not None else TetherParams()
+    if not isinstance(params, TetherParams):
+        raise ValueError(f"params must be a TetherParams, got {type(params).__name__}")
+    resolved = get_scenario(scenario)
+    resolved.check_fits(params)
+    reward = reward if reward is not None else RewardConfig()
+    if not isinstance(reward, RewardConfig):
+        raise ValueError(f"reward must be a RewardConfig, got {type(reward).__name__}")
+    return params, resolved, reward
+
+
+def sample_initial_state(rng: np.random.Generator, scenario: Scenario, params: TetherParams) -> FloatArray:
+    """Draw one initial state (shape (6,)) from ``scenario``: amplitude, phase, length."""
+    u = rng.random(5)
+    roll_amp = scenario.roll_amplitude_min + u[0] * (scenario.roll_amplitude_max - scenario.roll_amplitude_min)
+    pitch_amp = scenario.pitch_amplitude_min + u[2] * (scenario.pitch_amplitude_max - scenario.pitch_amplitude_min)
+    length = scenario.length_min + u[4] * (scenario.length_max - scenario.length_min)
+    return linear_mode_state(roll_amp, 2 * math.pi * u[1], pitch_amp, 2 * math.pi * u[3], length, params.orbit_rate)
+
+
+def parse_initial_state(spec: Any, params: TetherParams, n: int | None = None) -> FloatArray:
+    """Build initial state(s) from a mapping of all six named fields (SI units).
+
+    Every field of :data:`~tether_env.physics.rigid.STATE_FIELDS` is required: the state is
+    exact, nothing is filled in.  With ``n`` given, each field may be a scalar or a
+    sequence of ``n`` values and an ``(n, 6)`` array is returned; otherwise a ``(6,)`` array.
+    """
+    if not isinstance(spec, dict):
+        raise ValueError(f"options['initial_state'] must be a dict with keys {STATE_FIELDS}, got {type(spec).__name__}")
+    unknown = set(spec) - set(STATE_FIELDS)
+    if unknown:
+        raise ValueError(f"unknown initial_state keys {sorted(unknown)}; allowed: {list(STATE_FIELDS)}")
+    missing = [name for name in STATE_FIELDS if name not in spec]
+    if missing:
+        raise ValueError(f"initial_state lacks {missing}: give all six fields {list(STATE_FIELDS)} (SI units)")
+    shape = () if n is None else (n,)
+    columns = [state_column(name, spec[name], shape, n) for name in STATE_FIELDS]
+    state = np.stack(columns, axis=-1).astype(np.float64)
+    lengths = state[..., 4]
+    if np.any(lengths <= params.min_length) or np.any(lengths >= params.max_length):
+        raise ValueError(f"initial_state length must lie inside the stops ({params.min_length}, {params.max_length}) m")
+    if np.any(np.abs(state[..., 0]) >= params.angle_limit) or np.any(np.abs(state[..., 2]) >= params.angle_limit):
+        raise ValueError(f"initial_state angles must be inside the angle limit {params.angle_limit} rad")
+    return np.ascontiguousarray(state)
+
+
+def state_column(name: str, raw: Any, shape: tuple[int, ...], n: int | None) -> FloatArray:
+    """One field of an initial state as a float64 array of ``shape`` (ValueError if not real, finite, broadcastable)."""
+    value = as_real_array(raw, f"initial_state[{name!r}]")
+    try:
+        value = np.broadcast_to(value, shape)
+    except ValueError as exc:
+        raise ValueError(
+            f"initial_state[{name!r}] must be a scalar"
+            + ("" if n is None else f" or have {n} values")
+            + f", got shape {value.shape}"
+        ) from exc
+    if not np.all(np.isfinite(value)):
+        raise ValueError(f"initial_state[{name!r}] must be finite, got {raw!r}")
+    return value
+
+
+def check_reset_options(options: Any, allowed: tuple[str, ...]) -> None:
+    """ValueError unless ``options`` is None or a dict whose keys are all in ``allowed``."""
+    if options is None:
+        return
+    if not isinstance(options, dict):
+        raise ValueError(f"options must be a dict or None, got {type(options).__name__}")
+    unknown = sorted(str(k) for k in options if k not in allowed)
+    if unknown:
+        raise ValueError(f"unknown reset option(s) {unknown}; allowed: {list(allowed)}")
+
+
+#: Termination code of an episode ended by a held capture (``TetherParams.capture_hold_orbits``); the
+#: integrator's event codes are 0-3.
+EVENT_CAPTURED = 4
+TERMINATION_NAMES = {**EVENT_NAMES, EVENT_CAPTURED: "captured"}
+
+
+def termination_reason(code: int) -> str:
+    """Name of a termination code ('' for none)."""
+    return TERMINATION_NAMES[int(code)]
