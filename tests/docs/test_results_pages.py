@@ -1,0 +1,93 @@
+"""Every generated results table in the README and docs/ equals what its data file renders."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import re
+from pathlib import Path
+from types import ModuleType
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+HOOK = ROOT / "docs" / "hooks" / "results_tables.py"
+
+
+def _load_hook() -> ModuleType:
+    spec = importlib.util.spec_from_file_location("results_tables", HOOK)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+tables = _load_hook()
+PAGES = tables.pages()
+BLOCKS = [(page, name) for page in PAGES for name in tables.block_names(page.read_text())]
+
+
+def _block_text(markdown: str, name: str) -> str:
+    for match in tables.BLOCK.finditer(markdown):
+        if match.group(2) == name:
+            return str(match.group(3))
+    raise AssertionError(f"no block {name}")
+
+
+@pytest.mark.parametrize(("page", "name"), BLOCKS, ids=[f"{p.name}:{n}" for p, n in BLOCKS])
+def test_published_table_equals_its_data_file(page: Path, name: str) -> None:
+    published = _block_text(page.read_text(), name)
+    assert published == tables.RENDERERS[name](), (
+        f"{page.relative_to(ROOT)}: the table {name} differs from its data file; "
+        "run `python docs/hooks/results_tables.py --write`"
+    )
+
+
+def test_every_renderer_is_published_and_the_results_page_has_tables() -> None:
+    used = {name for _, name in BLOCKS}
+    assert used == set(tables.RENDERERS)
+    assert {"benchmark_rigid", "seeds_rigid", "seeds_rigid_aggregates"} <= set(
+        tables.block_names((ROOT / "docs" / "results.md").read_text())
+    )
+
+
+def test_a_changed_number_is_caught() -> None:
+    page = ROOT / "docs" / "results.md"
+    text = page.read_text()
+    published = _block_text(text, "benchmark_rigid")
+    edited = published.replace("| 6.45 |", "| 6.46 |", 1)
+    assert edited != published
+    assert tables.render_blocks(text.replace(published, edited)) == text
+
+
+def _markdown_table(text: str) -> list[str]:
+    return [line for line in text.splitlines() if line.startswith("| policy |") or re.match(r"^\|[ -:|]*\|$", line)
+            or (line.startswith("| ") and "%" in line)]
+
+
+@pytest.mark.parametrize("run", ["rigid", "elastic"])
+def test_benchmark_table_renders_as_the_benchmark_command_wrote_it(run: str) -> None:
+    """The renderer against the summary.md that `tether-rl benchmark` wrote in the same run."""
+    summary = (ROOT / "docs" / "data" / "benchmark" / run / "summary.md").read_text()
+    assert _markdown_table(tables.benchmark_full(run)) == _markdown_table(summary)
+
+
+@pytest.mark.parametrize(
+    "relative",
+    sorted(str(p.relative_to(ROOT / "docs" / "data")) for p in (ROOT / "docs" / "data" / "models").rglob("*.json")),
+)
+def test_stored_model_records_equal_the_shipped_ones(relative: str) -> None:
+    stored = json.loads((ROOT / "docs" / "data" / relative).read_text())
+    shipped = json.loads((ROOT / "agents" / relative).read_text())
+    assert stored == shipped, f"docs/data/{relative} is not agents/{relative}: copy it and rewrite the tables"
+
+
+def test_seed_zero_of_each_sweep_is_the_benchmarked_model() -> None:
+    """The seeds table's seed 0 is the shipped model the benchmark table ran."""
+    bench = json.loads((ROOT / "docs" / "data" / "benchmark" / "rigid" / "results.json").read_text())
+    for policy, model in [("ppo", "ppo_default"), ("ppo_e2e", "ppo_e2e")]:
+        seeds = json.loads((ROOT / "docs" / "data" / "models" / model / "seeds.json").read_text())
+        seed0 = seeds["seeds"][0]["benchmark"]
+        ran = bench["policies"][policy]
+        assert seed0["success_rate"] == ran["success_rate"]
+        assert seed0["capture_time_orbits"]["median"] == pytest.approx(ran["capture_time_orbits"]["median"], abs=1e-9)
