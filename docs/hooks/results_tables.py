@@ -149,6 +149,8 @@ RENDERERS: dict[str, Callable[[], str]] = {
     "benchmark_rigid_run": lambda: benchmark_run("rigid"),
     "benchmark_elastic": lambda: benchmark_full("elastic"),
     "benchmark_elastic_run": lambda: benchmark_run("elastic"),
+    "benchmark_measured": lambda: benchmark_full("measured"),
+    "benchmark_measured_run": lambda: benchmark_run("measured"),
     "seeds_rigid": lambda: seeds_table(["ppo_default", "ppo_e2e"]),
     "seeds_rigid_aggregates": lambda: seeds_aggregates(["ppo_default", "ppo_e2e"]),
     "seeds_elastic": lambda: seeds_table(["ppo_elastic"]),

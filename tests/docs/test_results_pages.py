@@ -65,7 +65,7 @@ def _markdown_table(text: str) -> list[str]:
             or (line.startswith("| ") and "%" in line)]
 
 
-@pytest.mark.parametrize("run", ["rigid", "elastic"])
+@pytest.mark.parametrize("run", ["rigid", "elastic", "measured"])
 def test_benchmark_table_renders_as_the_benchmark_command_wrote_it(run: str) -> None:
     """The renderer against the summary.md that `tether-rl benchmark` wrote in the same run."""
     summary = (ROOT / "docs" / "data" / "benchmark" / run / "summary.md").read_text()
