@@ -8,6 +8,8 @@ from typing import NamedTuple
 
 from baselines.stretch_limits import step_trough_ratio
 from tether_env import TetherParams
+from tether_env.physics.elastic import AxialSpring, axial_spring
+from tether_env.task.models import tether_model_of
 
 
 @dataclass(frozen=True)
@@ -122,10 +124,8 @@ class ReelLimitParams(NamedTuple):
     """rho: the first tension trough after a step of the reel acceleration, as a share of the step (-)."""
     envelope: float
     """1 / sqrt(1 - zeta^2): the peak of a step's ringing per unit step (-)."""
-    axial_stiffness: float
-    """k = EA/m of the tether the law assumes (m/s^2)."""
-    damping_ratio: float
-    """zeta of its axial mode (-)."""
+    spring: AxialSpring
+    """The tether the law assumes: its axial stiffness k = EA/m (m/s^2) and damping ratio zeta (-)."""
     tension_margin: float
     """The floor kept under the tension, as a share of the static tension 3 omega^2 l (-)."""
     brake_coeff: float
@@ -226,16 +226,16 @@ def law_params(law: YoYoParams, env: TetherParams) -> LawParams:
 
 
 def reel_limit_params(law: YoYoParams, env: TetherParams) -> ReelLimitParams:
-    """The law's stretch limits for an env (on by default for an elastic tether; the tether the law
-    assumes is the env's ``axial_stiffness`` and ``axial_damping_ratio``)."""
-    enabled = env.is_elastic if law.stretch_limits is None else bool(law.stretch_limits)
-    zeta = env.axial_damping_ratio
+    """The law's stretch limits for an env (on by default for a tether model with a reel, i.e. one that
+    stretches; the tether the law assumes is the env's ``axial_stiffness`` and ``axial_damping_ratio``)."""
+    enabled = tether_model_of(env).has_reel if law.stretch_limits is None else bool(law.stretch_limits)
+    spring = axial_spring(env)
+    zeta = spring.damping_ratio
     return ReelLimitParams(
         enabled=enabled,
         step_trough_ratio=step_trough_ratio(zeta),
         envelope=1.0 / math.sqrt(1.0 - zeta * zeta),
-        axial_stiffness=env.axial_stiffness,
-        damping_ratio=zeta,
+        spring=spring,
         tension_margin=law.stretch_tension_margin,
         brake_coeff=law.stretch_brake_coeff,
         orbit_rate=env.orbit_rate,

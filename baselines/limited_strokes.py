@@ -53,7 +53,7 @@ RESTART_DISTANCE = 0.25
 @njit
 def ring_decay(reel_length: float, interval: float, rp: ReelLimitParams) -> float:
     """Factor by which the axial ringing decays over one interval, exp(-zeta sqrt(k/l) h) (-)."""
-    return math.exp(-rp.damping_ratio * math.sqrt(rp.axial_stiffness / reel_length) * interval)
+    return math.exp(-rp.spring.damping_ratio * math.sqrt(rp.spring.axial_stiffness / reel_length) * interval)
 
 
 @njit
@@ -68,7 +68,7 @@ def ramp_swing_bound(reel_length: float, rp: ReelLimitParams) -> float:
     (inf with no slew limit: a change is then a step, and rings by its own size) (m/s^2)."""
     if not math.isfinite(rp.reel_jerk):
         return math.inf
-    wd = math.sqrt(rp.axial_stiffness / reel_length) / rp.envelope
+    wd = math.sqrt(rp.spring.axial_stiffness / reel_length) / rp.envelope
     return rp.envelope * 2.0 * rp.reel_jerk / wd
 
 

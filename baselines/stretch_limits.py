@@ -1,4 +1,4 @@
-"""Reel-command limits that keep an elastic tether taut, from the 1-D stretch model (issue 12's fix).
+"""Reel-command limits that keep an elastic tether taut, from the 1-D stretch model.
 
 The 1-D stretch model.  With no libration the end mass's radial equation is
 Lddot = 3 omega^2 L - T, with T = K x + C xdot while taut (K = k/l,
@@ -43,6 +43,9 @@ a factor 0.53 per 10-s control step), and the swings of successive steps or
 ramps add: the limits hold from axial rest, and a law should leave time (a few
 1/sigma) between large changes or keep the sum of the swings inside its
 margin.
+
+Every function takes the tether (``axial_stiffness``, ``axial_damping_ratio``), the orbit rate and the
+reel's limits from :class:`~tether_env.TetherParams`.
 """
 
 from __future__ import annotations
@@ -50,7 +53,7 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
-from tether_env.physics.elastic import ElasticParams
+from tether_env.params import TetherParams
 
 
 def step_trough_ratio(damping_ratio: float) -> float:
@@ -73,14 +76,15 @@ def step_tension_low(tension_before: float, accel_step: float, damping_ratio: fl
     return tension_before - accel_step * (1.0 + step_trough_ratio(damping_ratio))
 
 
-def ramp_swing(jerk: float, ramp_time: float, elastic: ElasticParams, reel_length: float) -> float:
+def ramp_swing(jerk: float, ramp_time: float, params: TetherParams, reel_length: float) -> float:
     """Envelope of the tension's ringing just after a ramp of the reel acceleration (N/kg).
 
     (j / wd) |exp(-sigma tau) - exp(-i wd tau)| for a ramp at jerk ``jerk`` lasting ``ramp_time``
-    from axial rest; at most 2 j / wd.
+    from axial rest on the tether of ``params``; at most 2 j / wd.
     """
-    rate = math.sqrt(elastic.axial_stiffness / reel_length)
-    zeta = elastic.axial_damping_ratio
+    _check_params(params)
+    rate = math.sqrt(params.axial_stiffness / reel_length)
+    zeta = params.axial_damping_ratio
     wd = rate * math.sqrt(1.0 - zeta**2)
     decay = math.exp(-zeta * rate * ramp_time)
     return abs(jerk) / wd * math.sqrt(decay * decay - 2.0 * decay * math.cos(wd * ramp_time) + 1.0)
@@ -103,32 +107,25 @@ class StretchLimits(NamedTuple):
     """sigma = zeta sqrt(k / l): the ringing decays as exp(-sigma t) (1/s)."""
 
 
-def stretch_safe_limits(
-    elastic: ElasticParams,
-    orbit_rate: float,
-    length: float,
-    deploy_accel_coeff: float = 2.25,
-    tension_floor: float = 0.0,
-) -> StretchLimits:
+def stretch_safe_limits(params: TetherParams, length: float, tension_floor: float = 0.0) -> StretchLimits:
     """The acceleration-step and jerk limits at tether length ``length`` (see the module docstring).
 
     ``max_accel_step = (3 omega^2 L - floor) / (1 + rho)`` and
-    ``max_jerk = wd ((3 - c) omega^2 L - floor) / 2``; ``tension_floor`` (N/kg) is the
-    margin to keep above zero.  Both shrink with L (as L and sqrt(L)): evaluate them at the
-    shortest length a manoeuvre reaches.
+    ``max_jerk = wd ((3 - c) omega^2 L - floor) / 2`` on the tether, orbit and deployment limit c of
+    ``params``; ``tension_floor`` (N/kg) is the margin to keep above zero.  Both shrink with L (as L
+    and sqrt(L)): evaluate them at the shortest length a manoeuvre reaches.
     """
-    if not isinstance(elastic, ElasticParams):
-        raise ValueError(f"elastic must be an ElasticParams, got {type(elastic).__name__}")
-    if not (orbit_rate > 0 and length > 0):
-        raise ValueError(f"orbit_rate and length must be > 0, got {orbit_rate}, {length}")
-    if not 0 < deploy_accel_coeff < 3:
-        raise ValueError(f"deploy_accel_coeff must be in (0, 3), got {deploy_accel_coeff}")
+    _check_params(params)
+    if not length > 0:
+        raise ValueError(f"length must be > 0, got {length}")
+    orbit_rate = params.orbit_rate
+    deploy_accel_coeff = params.deploy_accel_coeff
     static = 3.0 * orbit_rate**2 * length
     floor_qs = (3.0 - deploy_accel_coeff) * orbit_rate**2 * length
     if not 0 <= tension_floor < floor_qs:
         raise ValueError(f"tension_floor must be in [0, (3 - c) omega^2 L = {floor_qs:.3g}) N/kg, got {tension_floor}")
-    zeta = elastic.axial_damping_ratio
-    rate = math.sqrt(elastic.axial_stiffness / length)
+    zeta = params.axial_damping_ratio
+    rate = math.sqrt(params.axial_stiffness / length)
     wd = rate * math.sqrt(1.0 - zeta**2)
     return StretchLimits(
         max_accel_step=(static - tension_floor) / (1.0 + step_trough_ratio(zeta)),
@@ -140,31 +137,27 @@ def stretch_safe_limits(
     )
 
 
-def interface_step_limit(
-    elastic: ElasticParams,
-    orbit_rate: float,
-    length: float,
-    control_interval: float,
-    cap_share: float = 0.75,
-) -> float:
+def interface_step_limit(params: TetherParams, length: float, cap_share: float = 0.75) -> float:
     """The step limit of the agent interface's reel commands (m/s^2; ``AgentInterface.accel_step_limit``).
 
-    A command may step every ``control_interval``; each step of da rings the axial mode with a first
-    trough of ``rho da`` that decays as exp(-sigma t).  Steps every control interval in the same sense
-    stack their troughs, at worst in phase, to ``rho da / (1 - exp(-sigma dt))``.  The deployment cap leaves
-    ``(1 - cap_share) 3 omega^2 L`` of tension at rest; the largest step whose stacked ringing stays inside
-    it is ``da = (1 - cap_share) 3 omega^2 L / (1 + rho / (1 - exp(-sigma dt)))``.  It shrinks with L:
-    evaluate it at the shortest length the agent reaches.
+    A command may step every control interval dt (``params.control_interval``); each step of da rings
+    the axial mode with a first trough of ``rho da`` that decays as exp(-sigma t).  Steps every control
+    interval in the same sense stack their troughs, at worst in phase, to ``rho da / (1 - exp(-sigma dt))``.
+    The deployment cap leaves ``(1 - cap_share) 3 omega^2 L`` of tension at rest; the largest step whose
+    stacked ringing stays inside it is ``da = (1 - cap_share) 3 omega^2 L / (1 + rho / (1 - exp(-sigma dt)))``.
+    It shrinks with L: evaluate it at the shortest length the agent reaches.
     """
-    if not isinstance(elastic, ElasticParams):
-        raise ValueError(f"elastic must be an ElasticParams, got {type(elastic).__name__}")
-    if not (orbit_rate > 0 and length > 0 and control_interval > 0):
-        raise ValueError(
-            f"orbit_rate, length and control_interval must be > 0, got {orbit_rate}, {length}, {control_interval}"
-        )
+    _check_params(params)
+    if not length > 0:
+        raise ValueError(f"length must be > 0, got {length}")
     if not 0 < cap_share < 1:
         raise ValueError(f"cap_share must be in (0, 1), got {cap_share}")
-    zeta = elastic.axial_damping_ratio
-    sigma = zeta * math.sqrt(elastic.axial_stiffness / length)
-    stacked = step_trough_ratio(zeta) / (1.0 - math.exp(-sigma * control_interval))
-    return (1.0 - cap_share) * 3.0 * orbit_rate**2 * length / (1.0 + stacked)
+    zeta = params.axial_damping_ratio
+    sigma = zeta * math.sqrt(params.axial_stiffness / length)
+    stacked = step_trough_ratio(zeta) / (1.0 - math.exp(-sigma * params.control_interval))
+    return (1.0 - cap_share) * 3.0 * params.orbit_rate**2 * length / (1.0 + stacked)
+
+
+def _check_params(params: TetherParams) -> None:
+    if not isinstance(params, TetherParams):
+        raise ValueError(f"params must be a TetherParams, got {type(params).__name__}")

@@ -35,6 +35,7 @@ from tether_env import (
     get_scenario,
 )
 from tether_env.envs.capture import CAPTURE_REWARD, capture_params
+from tether_env.task.models import tether_model_of
 
 ENV_IDS = (ENV_ID, ENV_ID_CAPTURE)
 KICKSTART_TEACHERS = ("none", "pump")
@@ -228,7 +229,7 @@ class TrainConfig:
         # Build the env objects once: their own validation reports bad overrides.
         params = self.params()
         _check(
-            not (self.observation_mode == "measured" and params.is_elastic),
+            not (self.observation_mode == "measured" and not tether_model_of(params).measurable),
             "observation_mode 'measured' models the rigid tether only; with env.tether_model: elastic "
             "use observation_mode: state",
         )

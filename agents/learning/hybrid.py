@@ -37,7 +37,6 @@ from tether_env.task.elastic import (
     elastic_kernel_params,
     elastic_step_buffers,
     step_elastic_batch,
-    task_kernels,
 )
 from tether_env.task.kernel import (
     OBS_ANGLE_SCALE,
@@ -46,9 +45,10 @@ from tether_env.task.kernel import (
     KernelParams,
     StepBuffers,
     kernel_params,
-    step_batch,
     step_buffers,
 )
+from tether_env.task.models import task_kernels, tether_model_of
+from tether_env.task.rigid import step_batch
 
 
 def handover_threshold() -> float:
@@ -149,7 +149,7 @@ def finish_with_yoyo(
     if law_memory is not None:
         fmem[:], imem[:] = law_memory
     memory = (fmem, imem, np.zeros(n, dtype=np.float32), np.zeros((n, 6)))
-    if params.is_elastic:
+    if tether_model_of(params).has_reel:
         ekernel = elastic_kernel_params(params, RewardConfig())
         ebuf = elastic_step_buffers(n)
         if reel_accel is not None:

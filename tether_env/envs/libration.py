@@ -21,13 +21,6 @@ from tether_env.sensing.sensors import (
     measured_observation_space,
     sensor_entropy,
 )
-from tether_env.task.elastic import (
-    draw_initial_state,
-    initial_state_from_spec,
-    physical_state,
-    task_kernels,
-    tension_at_rest,
-)
 from tether_env.task.kernel import (
     EVENT_CAPTURED,
     check_reset_options,
@@ -36,6 +29,13 @@ from tether_env.task.kernel import (
     safety_cost,
     termination_cost,
     termination_reason,
+)
+from tether_env.task.models import (
+    draw_initial_state,
+    initial_state_from_spec,
+    physical_state,
+    task_kernels,
+    tension_at_rest,
 )
 from tether_env.task.spaces import action_space, check_action, observation_space
 
@@ -226,6 +226,7 @@ class TetherLibrationEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32
             self._sensor = Sensor(self.sensor, 1)
 
         kernels = task_kernels(self.params, self.reward_config, 1)
+        self._model = kernels.model
         self._kernel = kernels.params
         self._buffers = kernels.buffers
         self._task = kernels.task
@@ -267,9 +268,7 @@ class TetherLibrationEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32
         b.integration.min_tension[0] = float(tension_at_rest(self._state[0], self.params))
         b.length_accel[0] = 0.0
         b.integration.event[0] = 0
-        if self.params.is_elastic:
-            self._buffers.reel_accel[0] = 0.0  # type: ignore[union-attr]
-            self._buffers.stretch[0] = self._state[0, 4] - self._state[0, 6]  # type: ignore[union-attr]
+        self._model.start_rows(self._buffers, self._state, self._active)
         self._history.clear()
         self._record()
         if self._sensor is None:
@@ -356,8 +355,8 @@ class TetherLibrationEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32
             "termination_reason": termination_reason(b.integration.event[0]),
             "cost": float(safety_cost(b.integration.min_tension[0], self.params, self.reward_config)),
         }
-        if self.params.is_elastic:
-            info["stretch"] = float(self._buffers.stretch[0])  # type: ignore[union-attr]
+        for key, values in self._model.info_arrays(self._buffers).items():
+            info[key] = float(values[0])
         return info
 
     def _record(self) -> None:

@@ -22,13 +22,6 @@ from tether_env.sensing.sensors import (
     measured_observation_space,
     sensor_entropy,
 )
-from tether_env.task.elastic import (
-    draw_initial_state,
-    initial_state_from_spec,
-    physical_state,
-    task_kernels,
-    tension_at_rest,
-)
 from tether_env.task.kernel import (
     EVENT_CAPTURED,
     TERMINATION_NAMES,
@@ -37,6 +30,13 @@ from tether_env.task.kernel import (
     resolve_task,
     safety_cost,
     termination_cost,
+)
+from tether_env.task.models import (
+    draw_initial_state,
+    initial_state_from_spec,
+    physical_state,
+    task_kernels,
+    tension_at_rest,
 )
 from tether_env.task.spaces import action_space, check_action, observation_space
 
@@ -126,6 +126,7 @@ class TetherLibrationVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np
 
         n = self.num_envs
         kernels = task_kernels(self.params, self.reward_config, n)
+        self._model = kernels.model
         self._kernel = kernels.params
         self._buffers = kernels.buffers
         self._task = kernels.task
@@ -269,8 +270,8 @@ class TetherLibrationVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np
     def reel_accel(self) -> npt.NDArray[np.float64]:
         """Per sub-env, the elastic reel's acceleration now (m/s^2): the state of its slew limit
         (``TetherParams.reel_jerk_limit``); zeros for the rigid tether."""
-        if self.params.is_elastic:
-            return self._buffers.reel_accel.copy()  # type: ignore[union-attr]
+        if self._model.has_reel:
+            return self._buffers.reel_accel.copy()
         return np.zeros(self.num_envs)
 
     @property
@@ -317,15 +318,14 @@ class TetherLibrationVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np
         return self._buf.obs.copy() if self._sensor is None else self._measured.copy()
 
     def _observe(self, mask: npt.NDArray[np.bool_]) -> None:
-        """Observation and reset tension of new episodes (and the elastic reel's acceleration and stretch)."""
+        """Observation and reset tension of new episodes, and the tether model's own entries (the elastic reel's
+        acceleration and stretch)."""
         b = self._buf
         mask = np.ascontiguousarray(mask, dtype=np.bool_)  # the specialized kernel takes C-contiguous arrays
         self._observe_kernel(self._state, mask, self._task, b)
         s = self._state[mask]
         b.integration.min_tension[mask] = tension_at_rest(s, self.params)
-        if self.params.is_elastic:
-            self._buffers.reel_accel[mask] = 0.0  # type: ignore[union-attr]
-            self._buffers.stretch[mask] = s[:, 4] - s[:, 6]  # type: ignore[union-attr]
+        self._model.start_rows(self._buffers, self._state, mask)
 
     def _info(self) -> dict[str, Any]:
         b = self._buf
@@ -342,8 +342,8 @@ class TetherLibrationVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np
             "termination_reason": _REASONS[b.integration.event],
             "cost": safety_cost(b.integration.min_tension, self.params, self.reward_config),
         }
-        if self.params.is_elastic:
-            info["stretch"] = self._buffers.stretch.copy()  # type: ignore[union-attr]
+        for key, values in self._model.info_arrays(self._buffers).items():
+            info[key] = values.copy()
         mask = np.ones(self.num_envs, dtype=np.bool_)
         for key in list(info):
             info["_" + key] = mask

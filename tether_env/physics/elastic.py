@@ -1,4 +1,4 @@
-"""Elastic tether: the end mass on a damped axial spring paid out by the reel (issue 12).
+"""Elastic tether: the end mass on a damped axial spring paid out by the reel.
 
 The note models the tether as a massless rigid rod.  Here it is a massless
 spring-damper whose unstretched length is paid out by the reel.  Per unit end
@@ -47,14 +47,13 @@ functions.  No gymnasium import.
 from __future__ import annotations
 
 import math
-import numbers
-from dataclasses import dataclass
 from typing import Any, NamedTuple
 
 import numpy as np
 import numpy.typing as npt
 
 from tether_env.jit import jitable
+from tether_env.params import TetherParams
 from tether_env.physics.rigid import (
     STATE_FIELDS,
     FloatArray,
@@ -109,63 +108,48 @@ class ElasticTetherState(NamedTuple):
         return cls(*(arr[..., i] for i in range(8)))
 
 
-@dataclass(frozen=True)
-class ElasticParams:
-    """The tether's axial spring: stiffness per unit end mass and damping ratio.
+class AxialSpring(NamedTuple):
+    """The tether's axial spring as the compiled kernels take it (the elastic integrator, the yo-yo law's
+    stretch limits): built from :class:`~tether_env.TetherParams` by :func:`axial_spring`, which is where
+    its two numbers are set and validated."""
 
-    To be folded into ``TetherParams(tether_model="elastic", axial_stiffness=...,
-    axial_damping_ratio=...)``.
-
-    Defaults, and why:
-
-    * ``axial_stiffness`` k = EA/m = 1,570 m/s^2: a 1-mm line (A = pi (0.5 mm)^2
-      = 7.85e-7 m^2) of high-modulus polyethylene (HMPE: Dyneema / Spectra fibre,
-      tensile modulus of order 100 GPa; a braided line is somewhat softer than its
-      fibre) gives EA = 7.85e4 N, on a 50-kg end mass.  The axial mode then runs at
-      sqrt(k/l) = 1.25 rad/s at 1 km (period 5.0 s), 1,300 times the orbit rate.
-      Such a line breaks near 2-3 kN, far above the 0.14 N (2.8e-3 N/kg x 50 kg) of
-      static tension at 1 km, so strength is not the issue; stretch is (1.8 mm).
-    * ``axial_damping_ratio`` zeta = 0.05: braided polymer lines dissipate a few
-      percent of the strain energy per cycle (loss factors of order 0.05-0.1, i.e.
-      damping ratios of a few percent); 0.05 is a middle value, not a measurement
-      of a particular line.  The derived limits depend little on it: the first
-      tension trough after a step is (1 + exp(-pi zeta ...)) times the step, 2.0
-      at zeta = 0 and 1.86 at 0.05.
-    """
-
-    axial_stiffness: float = 1570.0
+    axial_stiffness: float
     """k = EA / m (m/s^2): the spring constant per unit end mass is k / l (1/s^2)."""
-    axial_damping_ratio: float = 0.05
+    damping_ratio: float
     """zeta (-): the damper's coefficient per unit mass is 2 zeta sqrt(k / l) (1/s)."""
 
-    def __post_init__(self) -> None:
-        for name in ("axial_stiffness", "axial_damping_ratio"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value):
-                raise ValueError(f"ElasticParams.{name} must be a finite real number, got {value!r}")
-        if self.axial_stiffness <= 0:
-            raise ValueError(f"axial_stiffness must be > 0 m/s^2, got {self.axial_stiffness}")
-        if not 0 <= self.axial_damping_ratio < 1:
-            raise ValueError(
-                f"axial_damping_ratio must be in [0, 1) (an underdamped axial mode), got {self.axial_damping_ratio}"
-            )
 
-    @classmethod
-    def from_line(
-        cls, young_modulus: float, diameter: float, end_mass: float, damping_ratio: float = 0.05
-    ) -> ElasticParams:
-        """The parameters of a round line: k = E pi (d/2)^2 / m."""
-        if not (young_modulus > 0 and diameter > 0 and end_mass > 0):
-            raise ValueError("young_modulus, diameter and end_mass must be > 0")
-        return cls(young_modulus * math.pi * (0.5 * diameter) ** 2 / end_mass, damping_ratio)
+def axial_spring(params: TetherParams) -> AxialSpring:
+    """The :class:`AxialSpring` of ``params`` (``axial_stiffness``, ``axial_damping_ratio``)."""
+    return AxialSpring(float(params.axial_stiffness), float(params.axial_damping_ratio))
 
-    def axial_rate(self, reel_length: ArrayLike) -> Any:
-        """Undamped axial frequency sqrt(k / l) (rad/s)."""
-        return np.sqrt(self.axial_stiffness / np.asarray(reel_length, dtype=np.float64))
 
-    def axial_period(self, reel_length: ArrayLike) -> Any:
-        """Damped axial period 2 pi / (sqrt(k / l) sqrt(1 - zeta^2)) (s)."""
-        return 2 * math.pi / (self.axial_rate(reel_length) * math.sqrt(1.0 - self.axial_damping_ratio**2))
+def line_axial_stiffness(young_modulus: float, diameter: float, end_mass: float) -> float:
+    """k = E pi (d/2)^2 / m of a round line (m/s^2): ``TetherParams(axial_stiffness=...)`` for a line.
+
+    The default 1,570 m/s^2 is a 1-mm line (A = 7.85e-7 m^2) of high-modulus polyethylene (HMPE:
+    Dyneema / Spectra fibre, tensile modulus of order 100 GPa; a braided line is somewhat softer than
+    its fibre), EA = 7.85e4 N, on a 50-kg end mass.  The axial mode then runs at sqrt(k/l) = 1.25 rad/s
+    at 1 km (period 5.0 s), 1,300 times the orbit rate.  Such a line breaks near 2-3 kN, far above the
+    0.14 N (2.8e-3 N/kg x 50 kg) of static tension at 1 km, so strength is not the issue; stretch is
+    (1.8 mm).  The default damping ratio 0.05: braided polymer lines dissipate a few percent of the
+    strain energy per cycle (loss factors of order 0.05-0.1); a middle value, not a measurement.  The
+    derived limits depend little on it: the first tension trough after a step is (1 + exp(-pi zeta ...))
+    times the step, 2.0 at zeta = 0 and 1.86 at 0.05.
+    """
+    if not (young_modulus > 0 and diameter > 0 and end_mass > 0):
+        raise ValueError("young_modulus, diameter and end_mass must be > 0")
+    return float(young_modulus * math.pi * (0.5 * diameter) ** 2 / end_mass)
+
+
+def axial_rate(axial_stiffness: float, reel_length: ArrayLike) -> Any:
+    """Undamped axial frequency sqrt(k / l) (rad/s)."""
+    return np.sqrt(axial_stiffness / np.asarray(reel_length, dtype=np.float64))
+
+
+def axial_period(axial_stiffness: float, damping_ratio: float, reel_length: ArrayLike) -> Any:
+    """Damped axial period 2 pi / (sqrt(k / l) sqrt(1 - zeta^2)) (s)."""
+    return 2 * math.pi / (axial_rate(axial_stiffness, reel_length) * math.sqrt(1.0 - damping_ratio**2))
 
 
 # ---------------------------------------------------------------------------

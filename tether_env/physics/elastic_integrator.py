@@ -1,38 +1,31 @@
 """Batched integrators of the elastic tether model (:mod:`tether_env.physics.elastic`).
 
-The axial mode (period about 5 s at 1 km) is stiff next to the libration
-(about 3,500 s).  Two integrators share one interface:
+The axial mode (period about 5 s at 1 km) is stiff next to the libration (about 3,500 s).  Two
+integrators share one interface:
 
 * ``"split"`` (the default, chosen by measurement: ``scripts/speed/elastic_accuracy_study.py``):
-  Strang splitting A(h/2) B(h) A(h/2) of the vector field.  A is the axial
-  spring with the slow variables frozen,
-  x'' = -(k/l - F) x - 2 zeta sqrt(k/l) x' + (l F - l_ddot(t)) (F the bracket of
-  Eq. 3), a linear oscillator solved exactly, with the forcing taken affine in
-  time between tension nodes so that the slew limit's ramps are followed
-  exactly.  B is Eqs. (1)-(2) by RK4 (as the rigid model) in L = l + x,
-  Ldot = l_dot + x' with the stretch frozen at its value half-way through the
-  substep in the fast clock (which keeps the coupling second order with a
-  small constant), and the reel by its exact motion
-  (:func:`tether_env.physics.elastic.reel_advance`: the reel is an input).  The
-  tension is checked at ``nodes_per_half`` points of each half A flow (a 2x2
-  product each).  The split holds while the tether is taut, so it stops at
-  slack (``tension_floor`` must be finite).
-* ``"rk4"``: classical RK4 on all eight components with the exact max(0, .),
-  the tension checked at the substep ends.  With a short substep it is the
-  reference, and it integrates through slack (``tension_floor = -inf``).
+  Strang splitting A(h/2) B(h) A(h/2) of the vector field.  A is the axial spring with the slow
+  variables frozen, x'' = -(k/l - F) x - 2 zeta sqrt(k/l) x' + (l F - l_ddot(t)) (F the bracket of
+  Eq. 3), a linear oscillator solved exactly, with the forcing taken affine in time between tension
+  nodes so that the slew limit's ramps are followed exactly.  B is Eqs. (1)-(2) by RK4 (as the rigid
+  model) in L = l + x, Ldot = l_dot + x' with the stretch frozen at its value half-way through the
+  substep in the fast clock (which keeps the coupling second order with a small constant), and the
+  reel by its exact motion (:func:`tether_env.physics.elastic.reel_advance`: the reel is an input).
+  The tension is checked at ``nodes_per_half`` points of each half A flow (a 2x2 product each).  The
+  split holds while the tether is taut, so it stops at slack (``tension_floor`` must be finite).
+* ``"rk4"`` (:mod:`tether_env.physics.elastic_rk4`): classical RK4 on all eight components with the
+  exact max(0, .), the tension checked at the substep ends.  With a short substep it is the reference,
+  and it integrates through slack (``tension_floor = -inf``).
 
-The reel law over an interval is zero-order held: l_ddot = gain * l + offset,
-plus, with a slew limit (``max_jerk`` finite), a lag that the reel closes at
-the jerk limit: the reel acceleration ``reel_accel`` carried in from the last
-interval approaches the command continuously at ``max_jerk``
-(:func:`tether_env.physics.elastic.slew_lag`); ``max_jerk = inf`` is the instantaneous
-reel of the rigid env.  ``reel_accel`` is updated to the reel acceleration at
-the end of the interval.
+The reel law over an interval is zero-order held: l_ddot = gain * l + offset, plus, with a slew limit
+(``max_jerk`` finite), a lag that the reel closes at the jerk limit: the reel acceleration
+``reel_accel`` carried in from the last interval approaches the command continuously at ``max_jerk``
+(:func:`tether_env.physics.elastic.slew_lag`); ``max_jerk = inf`` is the instantaneous reel of the
+rigid env.  ``reel_accel`` is updated to the reel acceleration at the end of the interval.
 
-Events, checked at the nodes: 1 slack (the spring-damper force below
-``tension_floor``, 0: the tether's tension is 0), 2 the reel length l outside
-[min_length, max_length] (the stops are the reel's: tether on the drum), 3 an
-angle beyond the limit.  The reported lowest tension is that of the
+Events, checked at the nodes: 1 slack (the spring-damper force below ``tension_floor``, 0: the
+tether's tension is 0), 2 the reel length l outside [min_length, max_length] (the stops are the
+reel's: tether on the drum), 3 an angle beyond the limit.  The reported lowest tension is that of the
 spring-damper force, negative when slack.
 """
 
@@ -47,19 +40,19 @@ import numpy.typing as npt
 from tether_env.jit import njit
 from tether_env.params import TetherParams
 from tether_env.physics.elastic import (
-    ElasticParams,
-    axial_tension,
-    end_mass_accel_from_trig,
+    AxialSpring,
+    axial_period,
+    axial_spring,
     reel_advance,
     slew_lag,
     spring_damper_force,
 )
+from tether_env.physics.elastic_rk4 import integrate_rk4_batch
 from tether_env.physics.rigid import FloatArray, StepResult, accelerations_from_trig, tension_from_trig
 
 METHODS = ("split", "rk4")
 
 Slow = tuple[float, float, float, float, float, float]
-State8 = tuple[float, float, float, float, float, float, float, float]
 Trig = tuple[float, float, float, float]
 Flow = tuple[float, float, float, float, float, float, float, float]
 
@@ -69,10 +62,8 @@ class ElasticIntegratorParams(NamedTuple):
 
     orbit_rate: float
     """omega (rad/s)."""
-    axial_stiffness: float
-    """k = EA/m (m/s^2)."""
-    damping_ratio: float
-    """zeta of the axial mode (-)."""
+    spring: AxialSpring
+    """The tether's axial stiffness k = EA/m (m/s^2) and damping ratio zeta (-)."""
     n_substeps: int
     """Equal substeps per interval."""
     substep: float
@@ -92,68 +83,43 @@ class ElasticIntegratorParams(NamedTuple):
 
 
 def elastic_integrator_params(
-    elastic: ElasticParams,
-    orbit_rate: float,
-    duration: float,
+    params: TetherParams,
     *,
-    min_length: float,
-    max_length: float = math.inf,
-    angle_limit: float = math.inf,
-    max_substep: float = 1.0,
+    duration: float | None = None,
+    max_substep: float | None = None,
     nodes_per_axial_period: float = 40.0,
     max_jerk: float = math.inf,
     stop_on_slack: bool = True,
 ) -> ElasticIntegratorParams:
-    """Validated :class:`ElasticIntegratorParams` for intervals of ``duration`` s.
-
-    The split's tension nodes are spaced at most 1/``nodes_per_axial_period`` of
-    the axial period at ``min_length`` (the shortest, fastest tether).
-    """
-    if not isinstance(elastic, ElasticParams):
-        raise ValueError(f"elastic must be an ElasticParams, got {type(elastic).__name__}")
+    """:class:`ElasticIntegratorParams` of the tether, stops and angle limit of ``params`` (which has checked
+    them), for intervals of ``duration`` s (default ``params.control_interval``) in substeps of at most
+    ``max_substep`` s (default ``params.physics_substep``), with the reel's slew limit ``max_jerk`` (inf: none).
+    The split's tension nodes are spaced at most 1/``nodes_per_axial_period`` of the axial period at
+    ``params.min_length`` (the shortest, fastest tether)."""
+    if not isinstance(params, TetherParams):
+        raise ValueError(f"params must be a TetherParams, got {type(params).__name__}")
+    duration = params.control_interval if duration is None else duration
+    max_substep = params.physics_substep if max_substep is None else max_substep
     if not (duration > 0 and max_substep > 0 and nodes_per_axial_period > 0):
         raise ValueError("duration, max_substep and nodes_per_axial_period must be > 0")
-    if not (0 < min_length < max_length):
-        raise ValueError(f"lengths must satisfy 0 < min_length < max_length, got {min_length}, {max_length}")
     if not max_jerk > 0:
         raise ValueError(f"max_jerk must be > 0 m/s^3 (inf: no slew limit), got {max_jerk}")
-    slowest = math.sqrt(elastic.axial_stiffness / max_length) if math.isfinite(max_length) else 0.0
-    if math.isfinite(max_length) and slowest < 10.0 * orbit_rate:
-        raise ValueError(
-            f"the axial mode ({slowest:.3g} rad/s at {max_length} m) must be fast next to the orbit rate "
-            f"({orbit_rate:.3g} rad/s): axial_stiffness is too low"
-        )
+    spring = axial_spring(params)
     n_substeps = max(1, math.ceil(duration / max_substep - 1e-9))
     substep = duration / n_substeps
-    node_spacing = elastic.axial_period(min_length) / nodes_per_axial_period
+    axial = axial_period(spring.axial_stiffness, spring.damping_ratio, params.min_length)
+    node_spacing = axial / nodes_per_axial_period
     return ElasticIntegratorParams(
-        orbit_rate=float(orbit_rate),
-        axial_stiffness=float(elastic.axial_stiffness),
-        damping_ratio=float(elastic.axial_damping_ratio),
+        orbit_rate=float(params.orbit_rate),
+        spring=spring,
         n_substeps=n_substeps,
         substep=substep,
         nodes_per_half=max(1, math.ceil(0.5 * substep / node_spacing - 1e-9)),
         max_jerk=float(max_jerk),
-        min_length=float(min_length),
-        max_length=float(max_length),
-        angle_limit=float(angle_limit),
+        min_length=float(params.min_length),
+        max_length=float(params.max_length),
+        angle_limit=float(params.angle_limit),
         tension_floor=0.0 if stop_on_slack else -math.inf,
-    )
-
-
-def env_integrator_params(
-    params: TetherParams, elastic: ElasticParams, max_jerk: float = math.inf
-) -> ElasticIntegratorParams:
-    """The integrator of one control step of an env with ``params`` (the stops, limits and substep of the rigid env)."""
-    return elastic_integrator_params(
-        elastic,
-        params.orbit_rate,
-        params.control_interval,
-        min_length=params.min_length,
-        max_length=params.max_length,
-        angle_limit=params.angle_limit,
-        max_substep=params.physics_substep,
-        max_jerk=max_jerk,
     )
 
 
@@ -176,8 +142,8 @@ def _axial_flow(slow: Slow, trig: Trig, gain: float, offset: float, tau: float, 
     (y, ydot)(t + tau) = P (y, ydot)(t) for y = x minus the particular solution.
     """
     bracket = tension_from_trig(trig[1], trig[3], slow[1], slow[3], 1.0, 0.0, p.orbit_rate)
-    stiffness = p.axial_stiffness / slow[4]
-    sigma = p.damping_ratio * math.sqrt(stiffness)
+    stiffness = p.spring.axial_stiffness / slow[4]
+    sigma = p.spring.damping_ratio * math.sqrt(stiffness)
     w0_sq = stiffness - bracket
     wd = math.sqrt(w0_sq - sigma * sigma)
     decay = math.exp(-sigma * tau)
@@ -276,7 +242,7 @@ def _split_row(
     h = p.substep
     tau = 0.5 * h / p.nodes_per_half
     trig = _trig(slow[0], slow[2])
-    lowest = spring_damper_force(x, xd, slow[4], p.axial_stiffness, p.damping_ratio)
+    lowest = spring_damper_force(x, xd, slow[4], p.spring.axial_stiffness, p.spring.damping_ratio)
     t = 0.0
     slack_at = 0.0 if lowest < p.tension_floor else math.inf
     if slack_at == math.inf:
@@ -331,87 +297,6 @@ def integrate_split_batch(
         out.min_tension[i] = lowest
         out.event[i] = code
         out.elapsed[i] = elapsed
-
-
-# ---------------------------------------------------------------------------
-# RK4 on all eight components (the reference, and through slack)
-# ---------------------------------------------------------------------------
-
-
-@njit
-def _rates(s: State8, trig: Trig, reel_accel: float, p: ElasticIntegratorParams) -> State8:
-    """d/dt of an elastic state (the same equations as :func:`tether_env.physics.elastic.elastic_derivatives`)."""
-    a, b = accelerations_from_trig(trig[0], trig[1], trig[2], trig[3], s[1], s[3], s[4], s[5], p.orbit_rate)
-    tension = axial_tension(s[4] - s[6], s[5] - s[7], s[6], p.axial_stiffness, p.damping_ratio)
-    length_ddot = end_mass_accel_from_trig(trig[1], trig[3], s[1], s[3], s[4], tension, p.orbit_rate)
-    return (s[1], a, s[3], b, s[5], length_ddot, s[7], reel_accel)
-
-
-@njit
-def _axpy(s: State8, w: float, d: State8) -> State8:
-    return (s[0] + w * d[0], s[1] + w * d[1], s[2] + w * d[2], s[3] + w * d[3],
-            s[4] + w * d[4], s[5] + w * d[5], s[6] + w * d[6], s[7] + w * d[7])  # fmt: skip
-
-
-@njit
-def _rk4_step(
-    s: State8, trig: Trig, gain: float, offset: float, lag0: float, t0: float, p: ElasticIntegratorParams
-) -> State8:
-    h = p.substep
-    lag_mid = slew_lag(lag0, p.max_jerk, t0 + 0.5 * h)
-    k1 = _rates(s, trig, gain * s[6] + offset + slew_lag(lag0, p.max_jerk, t0), p)
-    s2 = _axpy(s, 0.5 * h, k1)
-    k2 = _rates(s2, _trig(s2[0], s2[2]), gain * s2[6] + offset + lag_mid, p)
-    s3 = _axpy(s, 0.5 * h, k2)
-    k3 = _rates(s3, _trig(s3[0], s3[2]), gain * s3[6] + offset + lag_mid, p)
-    s4 = _axpy(s, h, k3)
-    k4 = _rates(s4, _trig(s4[0], s4[2]), gain * s4[6] + offset + slew_lag(lag0, p.max_jerk, t0 + h), p)
-    w = h / 6.0
-    out = _axpy(s, w, k1)
-    out = _axpy(out, 2.0 * w, k2)
-    out = _axpy(out, 2.0 * w, k3)
-    return _axpy(out, w, k4)
-
-
-@njit
-def integrate_rk4_batch(
-    state: FloatArray,
-    gain: FloatArray,
-    offset: FloatArray,
-    reel_accel: FloatArray,
-    active: npt.NDArray[np.bool_],
-    p: ElasticIntegratorParams,
-    out: StepResult,
-) -> None:
-    """Advance the active rows of an (N, 8) ``state`` over one interval by RK4 on all components."""
-    for i in range(state.shape[0]):
-        if not active[i]:
-            continue
-        s: State8 = (state[i, 0], state[i, 1], state[i, 2], state[i, 3],
-                     state[i, 4], state[i, 5], state[i, 6], state[i, 7])  # fmt: skip
-        lag0 = reel_accel[i] - (gain[i] * s[6] + offset[i]) if math.isfinite(p.max_jerk) else 0.0
-        lowest = spring_damper_force(s[4] - s[6], s[5] - s[7], s[6], p.axial_stiffness, p.damping_ratio)
-        code = 1 if lowest < p.tension_floor else 0
-        t = 0.0
-        k = 0
-        while code == 0 and k < p.n_substeps:
-            s = _rk4_step(s, _trig(s[0], s[2]), gain[i], offset[i], lag0, t, p)
-            k += 1
-            t += p.substep
-            force = spring_damper_force(s[4] - s[6], s[5] - s[7], s[6], p.axial_stiffness, p.damping_ratio)
-            lowest = min(lowest, force)
-            if force < p.tension_floor:
-                code = 1
-            elif s[6] < p.min_length or s[6] > p.max_length:
-                code = 2
-            elif abs(s[0]) > p.angle_limit or abs(s[2]) > p.angle_limit:
-                code = 3
-        for j in range(8):
-            state[i, j] = s[j]
-        reel_accel[i] = gain[i] * s[6] + offset[i] + slew_lag(lag0, p.max_jerk, t)
-        out.min_tension[i] = lowest
-        out.event[i] = code
-        out.elapsed[i] = t
 
 
 # ---------------------------------------------------------------------------

@@ -36,6 +36,7 @@ from gymnasium import spaces
 from tether_env.params import TetherParams
 from tether_env.physics.rigid import integrate
 from tether_env.task.kernel import OBS_ANGLE_SCALE, OBS_LENGTH_RATE_SCALE, OBS_LENGTH_SCALE
+from tether_env.task.models import tether_model_of
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -126,7 +127,7 @@ def check_observation_mode(observation_mode: object, sensor: object, params: Tet
         if sensor is not None:
             raise ValueError('sensor is used only with observation_mode="measured"; the state observation is exact')
         return None
-    if params.is_elastic:
+    if not tether_model_of(params).measurable:
         raise ValueError(
             'observation_mode="measured" models the rigid tether only (its history and estimators integrate '
             "Eqs. (1)-(3)); use tether_model='rigid' or the state observation"

@@ -1,4 +1,4 @@
-"""The task on the elastic tether, and the choice between the two tether models.
+"""The task on the elastic tether: its step kernel and its :data:`ELASTIC` bundle.
 
 With ``TetherParams(tether_model="elastic")`` the state has eight fields
 (:data:`~tether_env.physics.elastic.ELASTIC_STATE_FIELDS`: the six of the rigid model, then the reel's
@@ -7,10 +7,7 @@ integrator is the elastic split of :mod:`tether_env.physics.elastic_integrator`,
 reward and capture use the reel length and rate: what the reel encoder measures, so every
 policy runs unchanged on either model.  The step kernel :func:`step_elastic_batch` has the
 rigid :func:`~tether_env.task.kernel.step_batch`'s signature, with :class:`ElasticKernelParams` and
-:class:`ElasticStepBuffers` in place of the rigid structs.
-
-:func:`task_kernels` and the functions after it are what both env front ends call: they pick
-the rigid objects (unchanged) or the elastic ones from ``params.tether_model``.  No gymnasium import.
+:class:`ElasticStepBuffers` in place of the rigid structs.  No gymnasium import.
 """
 
 from __future__ import annotations
@@ -22,27 +19,29 @@ import numpy as np
 import numpy.typing as npt
 
 from tether_env.jit import njit
-from tether_env.params import RewardConfig, Scenario, TetherParams
+from tether_env.params import RewardConfig, TetherParams
 from tether_env.physics.elastic import (
     ELASTIC_STATE_FIELDS,
     REEL_LENGTH,
-    ElasticParams,
     ElasticTetherState,
     elastic_state_from_rigid,
     spring_damper_force,
 )
-from tether_env.physics.elastic_integrator import ElasticIntegratorParams, env_integrator_params, integrate_split_batch
-from tether_env.physics.rigid import STATE_FIELDS, FloatArray, TetherState, tension_from_trig, tension_per_mass
+from tether_env.physics.elastic_integrator import (
+    ElasticIntegratorParams,
+    elastic_integrator_params,
+    integrate_split_batch,
+)
+from tether_env.physics.rigid import STATE_FIELDS, FloatArray, tension_from_trig
 from tether_env.task.kernel import (
     KernelParams,
     StepBuffers,
+    TetherModel,
     action_law,
     kernel_params,
     observe_batch,
     parse_initial_state,
-    sample_initial_state,
     state_column,
-    step_batch,
     step_buffers,
     step_cost,
 )
@@ -70,17 +69,12 @@ class ElasticStepBuffers(NamedTuple):
     """L - l at the end of the step (m)."""
 
 
-def elastic_params(params: TetherParams) -> ElasticParams:
-    """The tether's axial spring (:class:`~tether_env.physics.elastic.ElasticParams`) of ``params``."""
-    return ElasticParams(params.axial_stiffness, params.axial_damping_ratio)
-
-
 def elastic_kernel_params(params: TetherParams, reward: RewardConfig) -> ElasticKernelParams:
     """The :class:`ElasticKernelParams` of an elastic env with ``params`` and ``reward``."""
     jerk = params.reel_jerk_limit if params.reel_jerk_limit > 0 else math.inf
     return ElasticKernelParams(
-        task=kernel_params(params, reward),
-        integrator=env_integrator_params(params, elastic_params(params), max_jerk=jerk),
+        task=kernel_params(params, reward, REEL_LENGTH),
+        integrator=elastic_integrator_params(params, max_jerk=jerk),
         slew_limited=math.isfinite(jerk),
     )
 
@@ -169,65 +163,47 @@ def equilibrium_or_slack(rigid: FloatArray, params: TetherParams) -> FloatArray:
     return np.concatenate([rigid, rigid[4:6]])
 
 
-# ---------------------------------------------------------------------------
-# What the env front ends call: the rigid objects, or the elastic ones
-# ---------------------------------------------------------------------------
-
-
-class TaskKernels(NamedTuple):
-    """The step kernel of an env's tether model, its parameters and buffers (built once per env)."""
-
-    step: Any
-    """:func:`~tether_env.task.kernel.step_batch` or :func:`step_elastic_batch`."""
-    params: KernelParams | ElasticKernelParams
-    """Its parameter struct."""
-    buffers: StepBuffers | ElasticStepBuffers
-    """Its buffers."""
-    task: KernelParams
-    """The observation's parameters (for :func:`~tether_env.task.kernel.observe_batch`)."""
-    task_buffers: StepBuffers
-    """The buffers the observation, tension, events and rewards are read from."""
-    width: int
-    """Components of the state (6 rigid, 8 elastic)."""
-
-
-def task_kernels(params: TetherParams, reward: RewardConfig, n: int) -> TaskKernels:
-    """The :class:`TaskKernels` of ``n`` systems of an env with ``params`` and ``reward``."""
-    if not params.is_elastic:
-        kp = kernel_params(params, reward)
-        buf = step_buffers(n)
-        return TaskKernels(step_batch, kp, buf, kp, buf, 6)
-    ekp = elastic_kernel_params(params, reward)
-    ebuf = elastic_step_buffers(n)
-    return TaskKernels(step_elastic_batch, ekp, ebuf, ekp.task, ebuf.task, 8)
-
-
-def initial_state_from_spec(spec: Any, params: TetherParams, n: int | None = None) -> FloatArray:
-    """``options["initial_state"]`` as state(s) of the env's tether model (six fields; eight for the elastic one)."""
-    if params.is_elastic:
-        return parse_elastic_initial_state(spec, params, n)
-    return parse_initial_state(spec, params, n)
-
-
-def draw_initial_state(rng: np.random.Generator, scenario: Scenario, params: TetherParams) -> FloatArray:
-    """One initial state of the env's tether model drawn from ``scenario`` (the same draws for both models)."""
-    rigid = sample_initial_state(rng, scenario, params)
-    return equilibrium_or_slack(rigid, params) if params.is_elastic else rigid
-
-
-def tension_at_rest(state: FloatArray, params: TetherParams) -> Any:
-    """Tension per unit mass of a state row (a float) or (N, width) rows at a reset (N/kg): rigid,
-    Eq. (3) at Lddot = 0; elastic, the spring-damper force (negative: slack)."""
+def elastic_tension_at_rest(state: FloatArray, params: TetherParams) -> Any:
+    """The spring-damper force (negative: slack) of a state row (a float) or (N, 8) rows (N/kg)."""
     s = state.T  # components first: s[j] is a float for a row, an (N,) array for rows
-    if params.is_elastic:
-        return spring_damper_force(s[4] - s[6], s[5] - s[7], s[6], params.axial_stiffness, params.axial_damping_ratio)
-    return tension_per_mass(s[0], s[1], s[2], s[3], s[4], 0.0, params.orbit_rate)
+    return spring_damper_force(s[4] - s[6], s[5] - s[7], s[6], params.axial_stiffness, params.axial_damping_ratio)
 
 
-def physical_state(state: FloatArray, params: TetherParams) -> TetherState | ElasticTetherState:
-    """A state row (floats) or (N, width) rows (arrays) as the model's named tuple."""
-    if state.ndim == 1:
-        values = [float(v) for v in state]
-    else:
-        values = [state[:, j].copy() for j in range(state.shape[1])]
-    return ElasticTetherState(*values) if params.is_elastic else TetherState(*values)
+def start_elastic_rows(buf: ElasticStepBuffers, state: FloatArray, mask: npt.NDArray[np.bool_]) -> None:
+    """Rows that start an episode: the reel at rest on its command (slew limit's state 0), their stretch."""
+    buf.reel_accel[mask] = 0.0
+    s = state[mask]
+    buf.stretch[mask] = s[:, 4] - s[:, 6]
+
+
+def _task_params(kp: ElasticKernelParams) -> KernelParams:
+    return kp.task
+
+
+def _task_buffers(buf: ElasticStepBuffers) -> StepBuffers:
+    return buf.task
+
+
+def _stretch_info(buf: ElasticStepBuffers) -> dict[str, FloatArray]:
+    return {"stretch": buf.stretch}
+
+
+ELASTIC = TetherModel(
+    name="elastic",
+    state_fields=ELASTIC_STATE_FIELDS,
+    state_type=ElasticTetherState,
+    length_column=REEL_LENGTH,
+    has_reel=True,
+    measurable=False,
+    kernel_params=elastic_kernel_params,
+    step_buffers=elastic_step_buffers,
+    step=step_elastic_batch,
+    task_params=_task_params,
+    task_buffers=_task_buffers,
+    from_rigid=equilibrium_or_slack,
+    parse_initial_state=parse_elastic_initial_state,
+    tension_at_rest=elastic_tension_at_rest,
+    start_rows=start_elastic_rows,
+    info_arrays=_stretch_info,
+)
+"""The elastic tether model: a massless spring-damper paid out by the reel."""

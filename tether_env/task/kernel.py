@@ -1,14 +1,17 @@
-"""The reinforcement-learning task built on the dynamics.
+"""The reinforcement-learning task built on the dynamics, shared by both tether models.
 
-Action scaling, observation, reward, capture and termination, and the
-drawing of initial librations.  Written once, as numba kernels over a batch,
-and shared by :class:`~tether_env.envs.libration.TetherLibrationEnv` (a batch of one) and
-:class:`~tether_env.envs.vector.TetherLibrationVectorEnv`.  No gymnasium import.
+Action scaling, observation, reward, capture and termination, and the drawing of initial
+librations.  Written once, as numba kernels over a batch, and shared by
+:class:`~tether_env.envs.libration.TetherLibrationEnv` (a batch of one) and
+:class:`~tether_env.envs.vector.TetherLibrationVectorEnv`.  :class:`TetherModel` is what each
+tether model supplies to them (:mod:`tether_env.task.rigid`, :mod:`tether_env.task.elastic`; the
+choice between them is :func:`tether_env.task.models.tether_model_of`).  No gymnasium import.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -18,11 +21,11 @@ from tether_env.jit import jitable, njit
 from tether_env.params import RewardConfig, Scenario, TetherParams, as_real_array, get_scenario
 from tether_env.physics.rigid import (
     EVENT_NAMES,
+    LENGTH,
     STATE_FIELDS,
     FloatArray,
     IntegratorParams,
     StepResult,
-    integrate_batch,
     linear_mode_state,
 )
 
@@ -83,8 +86,9 @@ class KernelParams(NamedTuple):
     4 (L) for the rigid tether, 6 (the reel length l, what the reel encoder measures) for the elastic one."""
 
 
-def kernel_params(params: TetherParams, reward: RewardConfig) -> KernelParams:
-    """The :class:`KernelParams` of an env with ``params`` and ``reward``."""
+def kernel_params(params: TetherParams, reward: RewardConfig, length_column: int = LENGTH) -> KernelParams:
+    """The :class:`KernelParams` of an env with ``params`` and ``reward``, observing the length in
+    ``length_column`` (its tether model's :attr:`TetherModel.length_column`)."""
     n_substeps = params.substeps_per_step
     integrator = IntegratorParams(
         orbit_rate=params.orbit_rate,
@@ -122,7 +126,7 @@ def kernel_params(params: TetherParams, reward: RewardConfig) -> KernelParams:
             max(params.max_length - params.nominal_length, params.nominal_length - params.min_length)
             / params.capture_length_error
         ),
-        length_column=6 if params.is_elastic else 4,
+        length_column=length_column,
     )
 
 
@@ -234,27 +238,6 @@ def action_law(action: float, p: KernelParams) -> tuple[float, float, float]:
     if a >= 0.0:
         return a, a * p.deploy_gain, 0.0
     return a, 0.0, a * p.brake
-
-
-@njit
-def step_batch(
-    state: FloatArray, action: FloatArray, active: npt.NDArray[np.bool_], p: KernelParams, buf: StepBuffers
-) -> None:
-    """One control step of the active rows: clip the action (in place) and map it, integrate, observe, cost."""
-    n = state.shape[0]
-    for i in range(n):
-        if not active[i]:
-            continue
-        a, gain, offset = action_law(action[i], p)
-        action[i] = a
-        buf.gain[i] = gain
-        buf.offset[i] = offset
-        buf.length_accel[i] = buf.gain[i] * state[i, 4] + buf.offset[i]
-    integrate_batch(state, buf.gain, buf.offset, active, p.integrator, buf.integration)
-    observe_batch(state, active, p, buf)
-    for i in range(n):
-        if active[i]:
-            buf.cost[i] = step_cost(i, action[i], p, buf)
 
 
 @njit
@@ -382,3 +365,50 @@ TERMINATION_NAMES = {**EVENT_NAMES, EVENT_CAPTURED: "captured"}
 def termination_reason(code: int) -> str:
     """Name of a termination code ('' for none)."""
     return TERMINATION_NAMES[int(code)]
+
+
+class TetherModel(NamedTuple):
+    """One tether model: everything the env's task and its consumers need of it, in one bundle (gymnax's
+    one struct and one step per model).  :data:`tether_env.task.rigid.RIGID` and
+    :data:`tether_env.task.elastic.ELASTIC`; :func:`tether_env.task.models.tether_model_of` picks one."""
+
+    name: str
+    """Its ``TetherParams.tether_model``."""
+    state_fields: tuple[str, ...]
+    """The state's components in column order (SI units)."""
+    state_type: type
+    """The named tuple of a physical state (``TetherState``, ``ElasticTetherState``)."""
+    length_column: int
+    """Column of the length the observation and capture use; its rate is the next column."""
+    has_reel: bool
+    """The state carries the reel's length and rate after the end mass's, the tether stretching between
+    them: the reel's slew limit and ``info["stretch"]`` exist, the yo-yo law keeps its stretch limits."""
+    measurable: bool
+    """The measured observation models it (its readings before t = 0 and its estimators integrate the
+    rigid Eqs. (1)-(3))."""
+    kernel_params: Callable[[TetherParams, RewardConfig], Any]
+    """The step kernel's parameter struct of an env's ``params`` and ``reward``."""
+    step_buffers: Callable[[int], Any]
+    """The step kernel's zeroed buffers for n systems."""
+    step: Any
+    """The compiled step: ``step(state (N, width), action (N,), active (N,), kernel params, buffers)``
+    clips the actions in place, integrates the active rows over one control interval, observes, costs."""
+    task_params: Callable[[Any], KernelParams]
+    """The :class:`KernelParams` inside the kernel params (what :func:`observe_batch` takes)."""
+    task_buffers: Callable[[Any], StepBuffers]
+    """The :class:`StepBuffers` inside the buffers (observation, cost, tension, events, amplitudes)."""
+    from_rigid: Callable[[FloatArray, TetherParams], FloatArray]
+    """A drawn rigid state (6,) as a state of this model: every model starts from the same draws."""
+    parse_initial_state: Callable[[Any, TetherParams, int | None], FloatArray]
+    """``options["initial_state"]`` as one state (n None) or (n, width) states; ValueError if bad."""
+    tension_at_rest: Callable[[FloatArray, TetherParams], Any]
+    """Tension per unit mass of a state row (a float) or (N, width) rows (an array) at a reset (N/kg)."""
+    start_rows: Callable[[Any, FloatArray, npt.NDArray[np.bool_]], None]
+    """Set the model's own entries of the buffers for the rows in a mask that start an episode."""
+    info_arrays: Callable[[Any], dict[str, FloatArray]]
+    """The model's own info entries, one value per system, read from the buffers (empty: none)."""
+
+    @property
+    def width(self) -> int:
+        """Components of the state."""
+        return len(self.state_fields)

@@ -8,6 +8,7 @@ from typing import Any
 from agents.app.optimal.reference import optimal_note
 from agents.evaluation import EvaluationResult
 from tether_env import TetherParams
+from tether_env.task.models import tether_model_of
 
 REFERENCE = "yoyo"
 GOAL = "success rate at least the yo-yo's, median capture time at most 0.7x the yo-yo's, zero tension violations"
@@ -163,7 +164,7 @@ def summary_markdown(
         "",
     ]
     p = params or TetherParams()
-    if p.is_elastic:
+    if tether_model_of(p).has_reel:
         slew = f"reel slew limit {p.reel_jerk_limit:g} m/s^3" if p.reel_jerk_limit > 0 else "no reel slew limit"
         lines += [
             f"Tether: elastic (axial stiffness k = EA/m = {p.axial_stiffness:g} m/s^2, damping ratio "

@@ -11,6 +11,7 @@ from agents.errors import UserError
 from agents.sensing import Sensing
 from agents.values import as_float, as_nonnegative_int, as_positive_float, as_positive_int
 from tether_env import ESTIMATORS, OBSERVATION_MODES, SCENARIOS, SensorParams, TetherParams, get_scenario
+from tether_env.task.models import tether_model_of
 
 
 class _DefaultsHelpFormatter(argparse.HelpFormatter):
@@ -156,7 +157,7 @@ def sensing_of(args: argparse.Namespace, params: TetherParams) -> Sensing:
 def check_rigid_tether(params: TetherParams) -> None:
     """UserError for measured angles on the elastic tether (the sensors' history and the estimators model the
     rigid one)."""
-    if params.is_elastic:
+    if not tether_model_of(params).measurable:
         raise UserError(
             "measured angles model the rigid tether only (the estimators integrate Eqs. (1)-(3)); "
             "leave out --env tether_model=elastic"
