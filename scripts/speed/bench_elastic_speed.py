@@ -28,8 +28,8 @@ import numpy as np
 from baselines.stretch_limits import stretch_safe_limits
 from tether_env import TetherLibrationVectorEnv
 from tether_env.params import TetherParams
-from tether_env.physics.elastic import ElasticParams, elastic_state_from_rigid, reel_law_from_action
-from tether_env.physics.elastic_integrator import env_integrator_params, integrate_split_batch
+from tether_env.physics.elastic import elastic_state_from_rigid, reel_law_from_action
+from tether_env.physics.elastic_integrator import elastic_integrator_params, integrate_split_batch
 from tether_env.physics.rigid import (
     STATE_FIELDS,
     IntegratorParams,
@@ -42,7 +42,7 @@ TARGET_RATIO = 5.0
 INTERVALS = 5  # control intervals per timed block
 
 
-def systems(n: int, params: TetherParams, elastic: ElasticParams) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def systems(n: int, params: TetherParams) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(rigid (n, 6), elastic (n, 8)) starts and gentle actions that keep both taut and inside the stops."""
     rng = np.random.default_rng(0)
     rigid = linear_mode_state(
@@ -51,7 +51,7 @@ def systems(n: int, params: TetherParams, elastic: ElasticParams) -> tuple[np.nd
     )  # fmt: skip
     return (
         rigid,
-        elastic_state_from_rigid(rigid, params.orbit_rate, elastic.axial_stiffness),
+        elastic_state_from_rigid(rigid, params.orbit_rate, params.axial_stiffness),
         rng.uniform(-0.01, 0.5, n),
     )
 
@@ -93,9 +93,9 @@ def main() -> None:
     parser.add_argument("--trials", type=int, default=15)
     args = parser.parse_args()
     pin_to_one_core()
-    params, elastic = TetherParams(), ElasticParams()
+    params = TetherParams()
     n = args.n
-    rigid0, elastic0, action = systems(n, params, elastic)
+    rigid0, elastic0, action = systems(n, params)
     gain, offset = reel_law_from_action(action, params.deploy_accel_gain, params.brake_accel_limit)
     active = np.ones(n, dtype=np.bool_)
     out = StepResult(np.zeros(n), np.zeros(n, dtype=np.int8), np.zeros(n))
@@ -103,9 +103,9 @@ def main() -> None:
         params.orbit_rate, params.substeps_per_step, params.control_interval / params.substeps_per_step,
         params.min_length, params.max_length, params.angle_limit, 0.0,
     )  # fmt: skip
-    jerk = stretch_safe_limits(elastic, params.orbit_rate, 1000.0, params.deploy_accel_coeff).max_jerk
-    split_p = env_integrator_params(params, elastic)
-    slew_p = env_integrator_params(params, elastic, max_jerk=jerk)
+    jerk = stretch_safe_limits(params, 1000.0).max_jerk
+    split_p = elastic_integrator_params(params)
+    slew_p = elastic_integrator_params(params, max_jerk=jerk)
 
     def rigid_run() -> None:
         s = rigid0.copy()

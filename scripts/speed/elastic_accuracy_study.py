@@ -28,7 +28,7 @@ import numpy as np
 
 from baselines.stretch_limits import stretch_safe_limits
 from tether_env.params import TetherParams
-from tether_env.physics.elastic import ElasticParams, elastic_state_from_rigid, reel_law_from_action
+from tether_env.physics.elastic import elastic_state_from_rigid, reel_law_from_action
 from tether_env.physics.elastic_integrator import elastic_integrator_params, integrate_elastic
 from tether_env.physics.rigid import IntegratorParams, StepResult, integrate_batch, linear_mode_state
 
@@ -45,7 +45,7 @@ CANDIDATES: list[tuple[str, str, float, float]] = [
 ]
 
 
-def draw_cases(n: int, params: TetherParams, elastic: ElasticParams, seed: int) -> tuple[np.ndarray, np.ndarray]:
+def draw_cases(n: int, params: TetherParams, seed: int) -> tuple[np.ndarray, np.ndarray]:
     """(states (n, 8) in equilibrium, actions (n, 2)): half narrow-range actions, half full range."""
     rng = np.random.default_rng(seed)
     omega = params.orbit_rate
@@ -57,7 +57,7 @@ def draw_cases(n: int, params: TetherParams, elastic: ElasticParams, seed: int) 
     actions = np.where(
         (np.arange(n) % 2 == 0)[:, None], rng.uniform(-0.03, 0.7, (n, 2)), rng.uniform(-1.0, 1.0, (n, 2))
     )
-    return elastic_state_from_rigid(rigid, omega, elastic.axial_stiffness), actions
+    return elastic_state_from_rigid(rigid, omega, params.axial_stiffness), actions
 
 
 def run(
@@ -70,23 +70,22 @@ def run(
     return s, result, ra
 
 
-def make_params(elastic: ElasticParams, params: TetherParams, substep: float, nodes: float, jerk: float) -> Any:
+def make_params(params: TetherParams, substep: float, nodes: float, jerk: float) -> Any:
     return elastic_integrator_params(
-        elastic, params.orbit_rate, params.control_interval, min_length=500.0, max_length=1500.0,
-        angle_limit=params.angle_limit, max_substep=substep, nodes_per_axial_period=max(nodes, 1.0), max_jerk=jerk,
-    )  # fmt: skip
+        params, max_substep=substep, nodes_per_axial_period=max(nodes, 1.0), max_jerk=jerk
+    )  # min_length 500 m, max_length 1500 m, the env's angle limit and control interval
 
 
-def study_set(label: str, cases: int, jerk: float, seed: int, params: TetherParams, elastic: ElasticParams) -> None:
-    state0, actions = draw_cases(cases, params, elastic, seed)
-    ref_p = make_params(elastic, params, 0.002, 1.0, jerk)
+def study_set(label: str, cases: int, jerk: float, seed: int, params: TetherParams) -> None:
+    state0, actions = draw_cases(cases, params, seed)
+    ref_p = make_params(params, 0.002, 1.0, jerk)
     zero = np.zeros(cases)
     # The step that sets up the ringing, by the reference; cases that go slack there are dropped.
     pre_state, pre, pre_accel = run(state0, actions[:, 0], zero, ref_p, "rk4", params)
     keep = pre.event == 0
     start, accel0, act = pre_state[keep], pre_accel[keep], actions[keep, 1]
     ref_state, ref, _ = run(start, act, accel0, ref_p, "rk4", params)
-    check_state, check, _ = run(start, act, accel0, make_params(elastic, params, 0.004, 1.0, jerk), "rk4", params)
+    check_state, check, _ = run(start, act, accel0, make_params(params, 0.004, 1.0, jerk), "rk4", params)
     taut = ref.event == 0
     print(f"\n## {label}: {keep.sum()} cases after the set-up step, {taut.sum()} taut in the measured step")
     static = 3 * params.orbit_rate**2 * start[:, 6]
@@ -100,7 +99,7 @@ def study_set(label: str, cases: int, jerk: float, seed: int, params: TetherPara
           "| T_min err / (3 omega^2 L), max | slack agree | slack time err max (s) |")  # fmt: skip
     print("|---|---|---|---|---|---|---|")
     for name, method, substep, nodes in CANDIDATES:
-        s, res, _ = run(start, act, accel0, make_params(elastic, params, substep, nodes, jerk), method, params)
+        s, res, _ = run(start, act, accel0, make_params(params, substep, nodes, jerk), method, params)
         ang = np.abs(s - ref_state)[taut][:, [0, 2]].max()
         lng = np.abs(s - ref_state)[taut][:, [4, 6]].max()
         rel = np.abs(res.min_tension - ref.min_tension)[sig] / ref.min_tension[sig]
@@ -114,10 +113,10 @@ def study_set(label: str, cases: int, jerk: float, seed: int, params: TetherPara
         )
 
 
-def cost_table(params: TetherParams, elastic: ElasticParams, trials: int) -> None:
+def cost_table(params: TetherParams, trials: int) -> None:
     """ns per system per simulated second at N = 1,000 (medians of interleaved trials), and the ratio to rigid."""
     n = 1000
-    state0, actions = draw_cases(n, params, elastic, 7)
+    state0, actions = draw_cases(n, params, 7)
     act = np.clip(actions[:, 0], -0.03, 0.5)
     gain, offset = reel_law_from_action(act, params.deploy_accel_gain, params.brake_accel_limit)
     rigid0 = np.ascontiguousarray(state0[:, :6])
@@ -133,7 +132,7 @@ def cost_table(params: TetherParams, elastic: ElasticParams, trials: int) -> Non
         return (time.perf_counter_ns() - t) / (n * 50.0)
 
     def elastic_run(method: str, substep: float, nodes: float) -> Any:
-        p = make_params(elastic, params, substep, nodes, math.inf)
+        p = make_params(params, substep, nodes, math.inf)
 
         def trial() -> float:
             s = state0.copy()
@@ -166,12 +165,11 @@ def main() -> None:
     args = parser.parse_args()
     pin_to_one_core()
     params = TetherParams()
-    elastic = ElasticParams()
-    jerk = stretch_safe_limits(elastic, params.orbit_rate, 1000.0, params.deploy_accel_coeff).max_jerk
-    print(f"# Elastic integrators: k = {elastic.axial_stiffness} m/s^2, zeta = {elastic.axial_damping_ratio}")
-    study_set("slew off", args.cases, math.inf, args.seed, params, elastic)
-    study_set(f"slew on, max_jerk = {jerk:.3g} m/s^3", args.cases, jerk, args.seed + 1, params, elastic)
-    cost_table(params, elastic, args.trials)
+    jerk = stretch_safe_limits(params, 1000.0).max_jerk
+    print(f"# Elastic integrators: k = {params.axial_stiffness} m/s^2, zeta = {params.axial_damping_ratio}")
+    study_set("slew off", args.cases, math.inf, args.seed, params)
+    study_set(f"slew on, max_jerk = {jerk:.3g} m/s^3", args.cases, jerk, args.seed + 1, params)
+    cost_table(params, args.trials)
 
 
 if __name__ == "__main__":

@@ -20,7 +20,6 @@ from agents.evaluation import evaluate_policy
 from agents.learning.policies import load_policy
 from baselines.stretch_limits import interface_step_limit
 from tether_env import TetherParams
-from tether_env.physics.elastic import ElasticParams
 
 TETHERS: list[dict[str, Any]] = [{}, {"axial_stiffness": 150.0}, {"axial_damping_ratio": 0.01}]
 
@@ -34,8 +33,7 @@ def main() -> None:
     print("|---|---:|---:|---:|---:|")
     for overrides in TETHERS:
         params = TetherParams(tether_model="elastic", **overrides)
-        elastic = ElasticParams(axial_stiffness=params.axial_stiffness, axial_damping_ratio=params.axial_damping_ratio)
-        derived = interface_step_limit(elastic, params.orbit_rate, 800.0, params.control_interval)
+        derived = interface_step_limit(params, 800.0)
         policy = load_policy("ppo_elastic", params)
         trained = policy.interface.accel_step_limit
         for limit in dict.fromkeys((trained, derived)):

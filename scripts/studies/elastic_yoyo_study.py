@@ -31,8 +31,8 @@ import numpy as np  # noqa: E402
 
 from baselines.stretch_limits import stretch_safe_limits  # noqa: E402
 from tether_env.params import TetherParams  # noqa: E402
-from tether_env.physics.elastic import ElasticParams, elastic_state_from_rigid, reel_law_from_action  # noqa: E402
-from tether_env.physics.elastic_integrator import env_integrator_params, integrate_elastic  # noqa: E402
+from tether_env.physics.elastic import elastic_state_from_rigid, reel_law_from_action  # noqa: E402
+from tether_env.physics.elastic_integrator import elastic_integrator_params, integrate_elastic  # noqa: E402
 from tether_env.physics.rigid import integrate, pitch_amplitude, roll_amplitude  # noqa: E402
 from tether_env.task.kernel import OBS_ANGLE_SCALE, OBS_LENGTH_RATE_SCALE, OBS_LENGTH_SCALE  # noqa: E402
 from tether_env.task.metrics import CaptureTracker  # noqa: E402
@@ -79,14 +79,14 @@ def captured(state: np.ndarray, length_col: int, params: TetherParams) -> np.nda
     )
 
 
-def run_episodes(start: np.ndarray, params: TetherParams, elastic: ElasticParams | None, max_jerk: float) -> dict:
+def run_episodes(start: np.ndarray, params: TetherParams, elastic: bool, max_jerk: float) -> dict:
     """Run the yo-yo law on every start to its end; counts of successes and terminations by kind."""
     n = start.shape[0]
-    if elastic is None:
+    if not elastic:
         state, length_col = np.ascontiguousarray(start.copy()), 4
     else:
-        state, length_col = elastic_state_from_rigid(start, params.orbit_rate, elastic.axial_stiffness), 6
-        p = env_integrator_params(params, elastic, max_jerk)
+        state, length_col = elastic_state_from_rigid(start, params.orbit_rate, params.axial_stiffness), 6
+        p = elastic_integrator_params(params, max_jerk=max_jerk)
         reel_accel = np.zeros(n)
     policy = make_policy(params)
     tracker = CaptureTracker(captured(state, length_col, params))
@@ -105,7 +105,7 @@ def run_episodes(start: np.ndarray, params: TetherParams, elastic: ElasticParams
         new_command = gain * state[:, length_col] + offset
         rise, was_braking = new_command - command, command < 0
         command = new_command
-        if elastic is None:
+        if not elastic:
             result = integrate(
                 state, gain, offset, params.orbit_rate, params.control_interval, params.physics_substep,
                 params.min_length, params.max_length, params.angle_limit, active=running,
@@ -125,7 +125,7 @@ def run_episodes(start: np.ndarray, params: TetherParams, elastic: ElasticParams
     orbit = params.orbit_period
     slack = event == 1
     # max_accel_step is proportional to L (3 omega^2 L / (1 + rho)): scale the 1-km value to each reel length.
-    per_metre = stretch_safe_limits(ElasticParams(), params.orbit_rate, 1000.0).max_accel_step / 1000.0
+    per_metre = stretch_safe_limits(TetherParams(), 1000.0).max_accel_step / 1000.0
     step_limit = per_metre * state[:, length_col]
     return {
         "slack_on_rise": int((slack & (rise_at_end > step_limit)).sum()),
@@ -146,16 +146,16 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=100)
     parser.add_argument("--seed", type=int, default=10_000)
     args = parser.parse_args()
-    params, elastic = TetherParams(), ElasticParams()
-    jerk = stretch_safe_limits(elastic, params.orbit_rate, params.nominal_length, params.deploy_accel_coeff).max_jerk
+    params = TetherParams()
+    jerk = stretch_safe_limits(params, params.nominal_length).max_jerk
     start = initial_states(args.episodes, args.seed)
-    variants: list[tuple[str, ElasticParams | None, float]] = [
-        ("rigid", None, math.inf),
-        ("elastic, law unchanged", elastic, math.inf),
-        (f"elastic, reel slew limit {jerk:.3g} m/s^3, law unchanged", elastic, jerk),
+    variants: list[tuple[str, bool, float]] = [
+        ("rigid", False, math.inf),
+        ("elastic, law unchanged", True, math.inf),
+        (f"elastic, reel slew limit {jerk:.3g} m/s^3, law unchanged", True, jerk),
     ]
-    print(f"# Yo-yo law, {args.episodes} paper episodes (seeds {args.seed}+i), k = {elastic.axial_stiffness} m/s^2, "
-          f"zeta = {elastic.axial_damping_ratio}\n")  # fmt: skip
+    print(f"# Yo-yo law, {args.episodes} paper episodes (seeds {args.seed}+i), k = {params.axial_stiffness} m/s^2, "
+          f"zeta = {params.axial_damping_ratio}\n")  # fmt: skip
     print(
         "| model | captured | slack | of which in a step whose command rose > step limit (from a brake) "
         "| length stop | angle | median capture (orbits) | median slack time (s) | run (s) |"

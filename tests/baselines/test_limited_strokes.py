@@ -1,4 +1,4 @@
-"""The yo-yo law under the stretch limits of an elastic tether (issue 12's fix).
+"""The yo-yo law under the stretch limits of an elastic tether.
 
 The governor is checked against the 1-D stretch model it comes from (baselines.stretch_limits), the
 reel kinematics under a slew limit against their closed form, the planned strokes on the elastic env
@@ -30,17 +30,16 @@ from baselines.limited_strokes import (
 from baselines.stretch_limits import stretch_safe_limits
 from baselines.yoyo_kernel import F_ACCEL, F_COMMAND, F_PREV_PHI, F_RING, I_HAS_PREV, I_HAS_RATE
 from tether_env import TetherLibrationEnv, TetherLibrationVectorEnv, TetherParams
-from tether_env.physics.elastic import ElasticParams
 from tether_env.physics.rigid import tension_per_mass
 
 ELASTIC = TetherParams(tether_model="elastic")
 OMEGA = ELASTIC.orbit_rate
-SAFE_JERK = stretch_safe_limits(ElasticParams(), OMEGA, 1000.0).max_jerk
+SAFE_JERK = stretch_safe_limits(TetherParams(), 1000.0).max_jerk
 
 
 def test_governor_from_rest_is_the_step_limit_of_the_stretch_model() -> None:
     rp = reel_limit_params(YoYoParams(stretch_tension_margin=0.0), ELASTIC)
-    limits = stretch_safe_limits(ElasticParams(), OMEGA, 1000.0)
+    limits = stretch_safe_limits(TetherParams(), 1000.0)
     # From axial rest at the static tension, no floor: the largest step is 3 omega^2 L / (1 + rho).
     assert accel_ceiling(0.0, 0.0, 3 * OMEGA**2, 1000.0, rp) == pytest.approx(limits.max_accel_step, rel=1e-12)
     # A ring left by earlier changes costs its amplitude, shared by (1 + rho) like the margin itself.

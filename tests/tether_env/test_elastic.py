@@ -1,4 +1,4 @@
-"""The elastic tether model (issue 12), checked against its mechanics.
+"""The elastic tether model, checked against its mechanics.
 
 Trajectories here come from the eight-component RK4 integrator at short substeps
 (20 ms on an axial mode of 5 s: w h = 0.025), whose truncation errors are far
@@ -16,13 +16,15 @@ from scipy.integrate import simpson
 
 from tether_env.params import TetherParams
 from tether_env.physics.elastic import (
-    ElasticParams,
     ElasticTetherState,
+    axial_period,
+    axial_rate,
     elastic_derivatives,
     elastic_energy,
     elastic_state_from_rigid,
     energy_flows,
     equilibrium_reel,
+    line_axial_stiffness,
     stretch_of_state,
     tension_of_state,
 )
@@ -39,11 +41,11 @@ def librating(length: float = 1000.0) -> np.ndarray:
     return linear_mode_state(0.2, 0.7, 0.1, 2.0, length, OMEGA)
 
 
-def rk4(elastic: ElasticParams, dt: float = DT):
-    return elastic_integrator_params(elastic, OMEGA, dt, min_length=500.0, max_length=1500.0, max_substep=dt)
+def rk4(elastic: TetherParams, dt: float = DT):
+    return elastic_integrator_params(elastic, duration=dt, max_substep=dt)
 
 
-def trajectory(elastic: ElasticParams, start: np.ndarray, pieces: list[tuple[float, float, int]]) -> list[np.ndarray]:
+def trajectory(elastic: TetherParams, start: np.ndarray, pieces: list[tuple[float, float, int]]) -> list[np.ndarray]:
     """RK4 trajectories (sampled every DT) of consecutive reel laws (gain, offset, samples); none may end early."""
     out = []
     state = start
@@ -61,14 +63,17 @@ def trajectory(elastic: ElasticParams, start: np.ndarray, pieces: list[tuple[flo
 
 
 def test_default_stiffness_is_the_one_mm_hmpe_line_on_50_kg() -> None:
-    line = ElasticParams.from_line(young_modulus=100e9, diameter=1e-3, end_mass=50.0)
-    default = ElasticParams()
-    # k = E pi (d/2)^2 / m = 1e11 * 7.854e-7 / 50 = 1,570.8 m/s^2; the issue's 1,570 rounds it.
-    assert line.axial_stiffness == pytest.approx(1570.8, rel=1e-4)
-    assert default.axial_stiffness == pytest.approx(line.axial_stiffness, rel=1e-3)
+    line = line_axial_stiffness(young_modulus=100e9, diameter=1e-3, end_mass=50.0)
+    default = TetherParams()
+    # k = E pi (d/2)^2 / m = 1e11 * 7.854e-7 / 50 = 1,570.8 m/s^2; the default 1,570 rounds it.
+    assert line == pytest.approx(1570.8, rel=1e-4)
+    assert default.axial_stiffness == pytest.approx(line, rel=1e-3)
     # "axial period about 5 s at 1 km": 2 pi / sqrt(1.57 / s^2) = 5.01 s (5.02 s damped).
-    assert default.axial_period(1000.0) == pytest.approx(2 * math.pi / math.sqrt(1.57 * (1 - 0.05**2)), rel=1e-9)
-    assert 4.9 < default.axial_period(1000.0) < 5.1
+    period = axial_period(default.axial_stiffness, default.axial_damping_ratio, 1000.0)
+    assert period == pytest.approx(2 * math.pi / math.sqrt(1.57 * (1 - 0.05**2)), rel=1e-9)
+    assert 4.9 < period < 5.1
+    with pytest.raises(ValueError):
+        line_axial_stiffness(100e9, 0.0, 50.0)
 
 
 @pytest.mark.parametrize(
@@ -85,7 +90,7 @@ def test_default_stiffness_is_the_one_mm_hmpe_line_on_50_kg() -> None:
 )
 def test_bad_parameters_raise(kwargs: dict) -> None:
     with pytest.raises(ValueError):
-        ElasticParams(**kwargs)
+        TetherParams(**kwargs)
 
 
 # ---------------------------------------------------------------------------
@@ -94,7 +99,7 @@ def test_bad_parameters_raise(kwargs: dict) -> None:
 
 
 def test_tension_is_the_spring_damper_force_and_never_negative() -> None:
-    elastic = ElasticParams(1570.0, 0.05)
+    elastic = TetherParams(axial_stiffness=1570.0, axial_damping_ratio=0.05)
     k_over_l = 1570.0 / 1000.0
     state = np.array(
         [[0, 0, 0, 0, 1000.002, 0.0, 1000.0, 0.0],  # stretched 2 mm, at rest
@@ -109,7 +114,7 @@ def test_tension_is_the_spring_damper_force_and_never_negative() -> None:
 
 
 def test_equilibrium_start_carries_the_eq3_tension_at_rest() -> None:
-    elastic = ElasticParams()
+    elastic = TetherParams()
     rigid = librating(950.0)
     state = elastic_state_from_rigid(rigid, OMEGA, elastic.axial_stiffness)
     s = ElasticTetherState.from_array(state)
@@ -133,9 +138,9 @@ def test_equilibrium_start_does_not_ring() -> None:
     deviation stays below (1 + 2 zeta) max|x_qs'| / w, and we allow twice that.  A start 0.5 mm
     off equilibrium rings by 0.5 mm (a third of the stretch), which the same check rejects.
     """
-    elastic = ElasticParams()
+    elastic = TetherParams()
     start = elastic_state_from_rigid(librating(), OMEGA, elastic.axial_stiffness)
-    rate = float(elastic.axial_rate(1000.0))
+    rate = float(axial_rate(elastic.axial_stiffness, 1000.0))
 
     def deviation_and_bound(state0: np.ndarray) -> tuple[float, float]:
         (states,) = trajectory(elastic, state0, [(0.0, 0.0, 5000)])  # 100 s
@@ -170,7 +175,7 @@ def test_no_taut_equilibrium_raises() -> None:
 # ---------------------------------------------------------------------------
 
 
-def ringing_start(elastic: ElasticParams) -> np.ndarray:
+def ringing_start(elastic: TetherParams) -> np.ndarray:
     """The librating state with the reel 1 mm short of equilibrium: 1 mm of axial ringing, still taut."""
     state = elastic_state_from_rigid(librating(), OMEGA, elastic.axial_stiffness)
     state[6] -= 1e-3
@@ -184,7 +189,7 @@ def test_fixed_reel_undamped_conserves_jacobi_plus_spring_energy() -> None:
     (2e-6 m^2/s^2) per step, 1e-11 of it over 15,000 steps; the end mass's own energy J' swings
     by 5e-6 m^2/s^2 as the spring stores and returns it, so J' alone fails the check.
     """
-    elastic = ElasticParams(1570.0, 0.0)
+    elastic = TetherParams(axial_stiffness=1570.0, axial_damping_ratio=0.0)
     (states,) = trajectory(elastic, ringing_start(elastic), [(0.0, 0.0, 15000)])  # 300 s, 60 axial periods
     energy = elastic_energy(states, OMEGA, elastic.axial_stiffness)
     assert np.max(np.abs(energy - energy[0])) < 1e-11
@@ -200,7 +205,7 @@ def test_damper_removes_energy_at_its_power() -> None:
     dissipated; a damper coefficient off by any factor misses by its whole size.
     """
     zeta = 0.05
-    elastic = ElasticParams(1570.0, zeta)
+    elastic = TetherParams(axial_stiffness=1570.0, axial_damping_ratio=zeta)
     (states,) = trajectory(elastic, ringing_start(elastic), [(0.0, 0.0, 15000)])
     energy = elastic_energy(states, OMEGA, elastic.axial_stiffness)
     flows = energy_flows(states, elastic.axial_stiffness, zeta)
@@ -221,7 +226,7 @@ def test_moving_reel_energy_balance() -> None:
     so dropping it fails.
     """
     zeta = 0.05
-    elastic = ElasticParams(1570.0, zeta)
+    elastic = TetherParams(axial_stiffness=1570.0, axial_damping_ratio=zeta)
     start = elastic_state_from_rigid(librating(), OMEGA, elastic.axial_stiffness)
     pieces = trajectory(
         elastic, start, [(0.5 * PARAMS.deploy_accel_gain, 0.0, 3000), (0.0, -1e-3, 3000), (0.0, 0.0, 3000)]
@@ -249,9 +254,9 @@ def rigid_limit_error(stiffness: float) -> np.ndarray:
     """
     commands = [(0.5 * PARAMS.deploy_accel_gain, 0.0), (0.0, -1e-3), (0.0, 0.0)]
     rigid = librating().reshape(1, 6).copy()
-    elastic = ElasticParams(stiffness, 0.05)
+    elastic = TetherParams(axial_stiffness=stiffness, axial_damping_ratio=0.05)
     dt = DT * math.sqrt(1570.0 / stiffness)  # the same w h = 0.025 at every stiffness
-    p = elastic_integrator_params(elastic, OMEGA, 10.0, min_length=500.0, max_length=1500.0, max_substep=dt)
+    p = elastic_integrator_params(elastic, duration=10.0, max_substep=dt)
     state = elastic_state_from_rigid(rigid, OMEGA, stiffness)
     reel_accel = np.zeros(1)
     worst = np.zeros(3)

@@ -1,4 +1,4 @@
-"""TetherLibration-v0 on the elastic tether (issue 12): parameters, reset, observation, info, events, vector env.
+"""TetherLibration-v0 on the elastic tether: parameters, reset, observation, info, events, vector env.
 
 The model's physics (energy balances, the rigid limit, the split's accuracy) is tested in
 test_elastic.py and test_elastic_integrator.py; here, that the env runs it as documented.  The
@@ -22,7 +22,7 @@ from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 from baselines.stretch_limits import step_trough_ratio, stretch_safe_limits
 from tether_env import TetherLibrationEnv, TetherLibrationVectorEnv, TetherParams, TetherState, observation_to_state
-from tether_env.physics.elastic import ELASTIC_STATE_FIELDS, ElasticParams, ElasticTetherState
+from tether_env.physics.elastic import ELASTIC_STATE_FIELDS, ElasticTetherState, axial_period, line_axial_stiffness
 from tether_env.physics.rigid import tension_per_mass
 
 ELASTIC = TetherParams(tether_model="elastic")
@@ -53,8 +53,8 @@ def test_rigid_stays_the_default() -> None:
 
 def test_defaults_are_the_documented_line() -> None:
     # k = EA/m of a 1-mm line of E = 100 GPa on 50 kg; the axial period about 5 s at 1 km.
-    assert ELASTIC.axial_stiffness == pytest.approx(ElasticParams.from_line(100e9, 1e-3, 50.0).axial_stiffness, 1e-3)
-    assert ElasticParams(K, ELASTIC.axial_damping_ratio).axial_period(1000.0) == pytest.approx(5.0, abs=0.05)
+    assert ELASTIC.axial_stiffness == pytest.approx(line_axial_stiffness(100e9, 1e-3, 50.0), 1e-3)
+    assert axial_period(K, ELASTIC.axial_damping_ratio, 1000.0) == pytest.approx(5.0, abs=0.05)
     assert ELASTIC.axial_damping_ratio == 0.05
 
 
@@ -210,7 +210,7 @@ def test_a_step_past_the_stretch_limit_slackens_the_tether_and_one_below_does_no
 def test_releasing_the_brake_slackens_the_tether_unless_the_reel_slews() -> None:
     """The 0.1 m/s^2 brake is 65 times the step limit: releasing it at once is a slack step; a reel slewing
     at the stretch-safe jerk releases it with the tension's swing inside its margin."""
-    jerk = stretch_safe_limits(ElasticParams(), OMEGA, 1000.0).max_jerk
+    jerk = stretch_safe_limits(TetherParams(), 1000.0).max_jerk
     for slew, slack in ((0.0, True), (jerk, False)):
         env = elastic_env(reel_jerk_limit=slew)
         env.reset(options={"initial_state": AT_REST})

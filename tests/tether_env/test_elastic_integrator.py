@@ -10,24 +10,18 @@ import pytest
 
 from baselines.stretch_limits import stretch_safe_limits
 from tether_env.params import TetherParams
-from tether_env.physics.elastic import ElasticParams, elastic_state_from_rigid, reel_advance, reel_law_from_action
-from tether_env.physics.elastic_integrator import (
-    elastic_integrator_params,
-    env_integrator_params,
-    integrate_elastic,
-)
+from tether_env.physics.elastic import axial_period, elastic_state_from_rigid, reel_advance, reel_law_from_action
+from tether_env.physics.elastic_integrator import elastic_integrator_params, integrate_elastic
 from tether_env.physics.rigid import linear_mode_state
 
 PARAMS = TetherParams()
 OMEGA = PARAMS.orbit_rate
-ELASTIC = ElasticParams()
+ELASTIC = TetherParams()
+AXIAL_PERIOD_500 = axial_period(ELASTIC.axial_stiffness, ELASTIC.axial_damping_ratio, 500.0)
 
 
 def params(substep: float = 1.0, max_jerk: float = math.inf, **kwargs):
-    return elastic_integrator_params(
-        ELASTIC, OMEGA, 10.0, min_length=500.0, max_length=1500.0, angle_limit=PARAMS.angle_limit,
-        max_substep=substep, max_jerk=max_jerk, **kwargs,
-    )  # fmt: skip
+    return elastic_integrator_params(ELASTIC, max_substep=substep, max_jerk=max_jerk, **kwargs)
 
 
 def cases(n: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
@@ -47,7 +41,7 @@ def step(state: np.ndarray, action: np.ndarray, reel_accel: np.ndarray, p, metho
     return s, integrate_elastic(s, gain, offset, p, ra, method=method), ra
 
 
-@pytest.mark.parametrize("max_jerk", [math.inf, stretch_safe_limits(ELASTIC, OMEGA, 1000.0).max_jerk])
+@pytest.mark.parametrize("max_jerk", [math.inf, stretch_safe_limits(ELASTIC, 1000.0).max_jerk])
 def test_split_meets_the_per_step_accuracy_requirement(max_jerk: float) -> None:
     """Per 10-s step against RK4 at 2 ms (its own error: 1e-13 rad, 1e-10 m): 1e-6 rad in the angles,
     1e-4 m in L and l, the reported lowest tension within 5 % where it is at least a fifth of the static
@@ -83,7 +77,7 @@ def test_split_and_rk4_agree_on_when_the_tether_goes_slack() -> None:
     _, got, _ = step(state, np.array([1.0]), np.zeros(1), params(), "split")
     assert ref.event[0] == got.event[0] == 1
     assert 0.5 < ref.elapsed[0] < 2.5
-    assert abs(got.elapsed[0] - ref.elapsed[0]) < ELASTIC.axial_period(500.0) / 40 + 0.002
+    assert abs(got.elapsed[0] - ref.elapsed[0]) < AXIAL_PERIOD_500 / 40 + 0.002
 
 
 def test_reel_motion_is_exact() -> None:
@@ -161,32 +155,35 @@ def test_same_input_same_numbers() -> None:
     assert np.array_equal(a[0], b[0]) and np.array_equal(a[1].min_tension, b[1].min_tension)
 
 
-def test_env_integrator_params_follow_the_env() -> None:
-    p = env_integrator_params(PARAMS, ELASTIC)
-    assert (p.n_substeps, p.substep, p.min_length, p.max_length) == (10, 1.0, 500.0, 1500.0)
+def test_integrator_params_follow_the_env() -> None:
+    tether = TetherParams(min_length=400.0, max_length=1600.0, axial_stiffness=1200.0, axial_damping_ratio=0.02)
+    p = elastic_integrator_params(tether)
+    assert (p.n_substeps, p.substep, p.min_length, p.max_length) == (10, 1.0, 400.0, 1600.0)
+    assert (p.orbit_rate, p.angle_limit) == (tether.orbit_rate, tether.angle_limit)
+    assert p.spring == (1200.0, 0.02)  # the one struct that carries the tether into the kernels
     assert p.tension_floor == 0.0 and p.max_jerk == math.inf
-    # Tension nodes at most 1/40 of the axial period at the shortest tether (3.55 s at 500 m).
-    assert 0.5 / p.nodes_per_half <= ELASTIC.axial_period(500.0) / 40
+    # Tension nodes at most 1/40 of the axial period at the shortest tether (3.1 s at 400 m).
+    assert 0.5 / p.nodes_per_half <= axial_period(1200.0, 0.02, 400.0) / 40
+    assert elastic_integrator_params(tether, duration=5.0, max_substep=0.3).n_substeps == 17
 
 
 @pytest.mark.parametrize(
     "kwargs",
     [
-        {"min_length": 0.0},
+        {"duration": 0.0},
         {"max_jerk": 0.0},
         {"max_substep": 0.0},
         {"nodes_per_axial_period": -1.0},
     ],
 )
 def test_bad_integrator_parameters_raise(kwargs: dict) -> None:
-    base = {"min_length": 500.0, "max_length": 1500.0}
     with pytest.raises(ValueError):
-        elastic_integrator_params(ELASTIC, OMEGA, 10.0, **(base | kwargs))
+        elastic_integrator_params(ELASTIC, **kwargs)
 
 
 def test_bad_calls_raise() -> None:
-    with pytest.raises(ValueError, match="fast next to the orbit rate"):
-        elastic_integrator_params(ElasticParams(1e-4), OMEGA, 10.0, min_length=500.0, max_length=1500.0)
+    with pytest.raises(ValueError, match="must be a TetherParams"):
+        elastic_integrator_params(ELASTIC.__dict__)
     state = elastic_state_from_rigid(np.array([[0, 0, 0, 0, 1000.0, 0.0]]), OMEGA, ELASTIC.axial_stiffness)
     with pytest.raises(ValueError, match="shape"):
         integrate_elastic(state[:, :6].copy(), 0.0, 0.0, params())

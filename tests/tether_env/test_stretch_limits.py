@@ -19,7 +19,7 @@ from tether_env import TetherLibrationVectorEnv
 from tether_env.envs.interface import AgentInterface
 from tether_env.envs.wrappers import VectorAgentInterface
 from tether_env.params import TetherParams
-from tether_env.physics.elastic import ElasticParams, elastic_state_from_rigid
+from tether_env.physics.elastic import elastic_state_from_rigid
 from tether_env.physics.elastic_integrator import elastic_integrator_params, integrate_elastic
 
 PARAMS = TetherParams()
@@ -28,7 +28,7 @@ LENGTH = 1000.0
 
 
 def one_d_tension(
-    elastic: ElasticParams, reel_accel, duration: float, static: float = 3 * OMEGA**2 * LENGTH
+    elastic: TetherParams, reel_accel, duration: float, static: float = 3 * OMEGA**2 * LENGTH
 ) -> tuple[np.ndarray, np.ndarray]:
     """The 1-D stretch model xddot + C xdot + K x = 3 omega^2 L - u(t) from axial rest; (t, T = K x + C xdot)."""
     stiffness = elastic.axial_stiffness / LENGTH
@@ -51,7 +51,7 @@ def test_step_trough_ratio() -> None:
 
 @pytest.mark.parametrize("zeta", [0.0, 0.05, 0.3])
 def test_step_trough_matches_the_one_d_model(zeta: float) -> None:
-    elastic = ElasticParams(1570.0, zeta)
+    elastic = TetherParams(axial_stiffness=1570.0, axial_damping_ratio=zeta)
     static = 3 * OMEGA**2 * LENGTH
     step = 0.5 * static
     _, tension = one_d_tension(elastic, lambda t: step, 8.0)  # the first trough comes at half a period, 2.5 s
@@ -67,7 +67,7 @@ def test_ramp_swing_matches_the_one_d_model(zeta: float, phase: float) -> None:
     """After a ramp at jerk j lasting tau (wd tau = ``phase`` rad) the tension rings about its new
     quasi-static value with the envelope (j / wd)|exp(-sigma tau) - exp(-i wd tau)|: the first peak
     reaches it exactly at zeta = 0, and within the half-period decay exp(-sigma pi / wd) otherwise."""
-    elastic = ElasticParams(1570.0, zeta)
+    elastic = TetherParams(axial_stiffness=1570.0, axial_damping_ratio=zeta)
     wd = math.sqrt(1.57) * math.sqrt(1 - zeta**2)
     tau = phase / wd
     jerk = 1e-4
@@ -83,7 +83,7 @@ def test_ramp_swing_matches_the_one_d_model(zeta: float, phase: float) -> None:
 
 
 def test_limits_at_one_km() -> None:
-    lim = stretch_safe_limits(ElasticParams(), OMEGA, LENGTH, PARAMS.deploy_accel_coeff)
+    lim = stretch_safe_limits(TetherParams(), LENGTH)
     w2l = OMEGA**2 * LENGTH
     assert lim.static_tension == pytest.approx(3 * w2l)
     assert lim.max_accel_step == pytest.approx(3 * w2l / 1.8587, rel=1e-4)  # 1.61 omega^2 L = 1.53e-3 m/s^2
@@ -91,11 +91,13 @@ def test_limits_at_one_km() -> None:
     assert lim.max_jerk == pytest.approx(lim.damped_axial_rate * 0.75 * w2l / 2)  # 4.45e-4 m/s^3
     assert lim.decay_rate == pytest.approx(0.05 * math.sqrt(1.57))
     # A margin lowers both; bad input is refused.
-    tighter = stretch_safe_limits(ElasticParams(), OMEGA, LENGTH, tension_floor=0.1 * w2l)
+    tighter = stretch_safe_limits(TetherParams(), LENGTH, tension_floor=0.1 * w2l)
     assert tighter.max_accel_step < lim.max_accel_step and tighter.max_jerk < lim.max_jerk
-    for kwargs in ({"tension_floor": 0.75 * w2l}, {"deploy_accel_coeff": 3.0}, {"length": 0.0}):
+    for kwargs in ({"tension_floor": 0.75 * w2l}, {"length": 0.0}):
         with pytest.raises(ValueError):
-            stretch_safe_limits(ElasticParams(), OMEGA, **({"length": LENGTH} | kwargs))
+            stretch_safe_limits(TetherParams(), **({"length": LENGTH} | kwargs))
+    with pytest.raises(ValueError, match="TetherParams"):
+        stretch_safe_limits({"axial_stiffness": 1570.0}, LENGTH)
 
 
 # ---------------------------------------------------------------------------
@@ -111,11 +113,9 @@ def full_model_low(
     From 1 km with no libration, the reel paying out at ``reel_rate`` with acceleration ``start_accel``
     and the spring in equilibrium for it, then commanded to ``reel_accel_target`` (an offset law).
     """
-    elastic = ElasticParams()
+    elastic = TetherParams()
     substep = 0.005 if method == "rk4" else 1.0
-    p = elastic_integrator_params(
-        elastic, OMEGA, 10.0, min_length=500.0, max_length=1500.0, max_substep=substep, max_jerk=max_jerk
-    )
+    p = elastic_integrator_params(elastic, max_substep=substep, max_jerk=max_jerk)
     state = elastic_state_from_rigid(np.array([[0, 0, 0, 0, LENGTH, 0.0]]), OMEGA, elastic.axial_stiffness)
     # The spring carries 3 omega^2 L - u: -u (l / k) more stretch than at rest.
     state[0, 6] += start_accel * state[0, 6] / elastic.axial_stiffness
@@ -133,7 +133,7 @@ def full_model_low(
 
 @pytest.mark.parametrize("method", ["split", "rk4"])
 def test_step_at_the_limit_stays_taut_and_above_it_goes_slack(method: str) -> None:
-    lim = stretch_safe_limits(ElasticParams(), OMEGA, LENGTH)
+    lim = stretch_safe_limits(TetherParams(), LENGTH)
     low, event = full_model_low(0.98 * lim.max_accel_step, 0.0, math.inf, method)
     assert event == 0 and low > 0
     # The trough is the 1-D model's to within 1 % of the step (the libration and reel couplings are 1e-3).
@@ -152,7 +152,7 @@ def test_note_commands_go_slack_and_slew_at_the_jerk_limit_keeps_them_taut(metho
     so that its ramp (22 s) ends before the reel turns round: a full 0.1 m/s^2 brake takes 225 s to
     release at this jerk, a law's business to plan.
     """
-    lim = stretch_safe_limits(ElasticParams(), OMEGA, LENGTH, PARAMS.deploy_accel_coeff)
+    lim = stretch_safe_limits(TetherParams(), LENGTH)
     deploy = PARAMS.deploy_accel_coeff * OMEGA**2 * LENGTH
     brake = 0.01
     assert full_model_low(deploy, 0.0, math.inf, method)[1] == 1
@@ -167,8 +167,7 @@ def test_interface_step_limit_keeps_a_stepping_reel_taut() -> None:
     """Commands ramped at the interface's step limit every 10 s, from full braking to the deployment cap and
     back, keep the elastic tether taut at the shortest length the target range reaches."""
     params = TetherParams(tether_model="elastic", horizon_orbits=0.5)
-    limit = interface_step_limit(ElasticParams(params.axial_stiffness, params.axial_damping_ratio),
-                                 params.orbit_rate, 800.0, params.control_interval)  # fmt: skip
+    limit = interface_step_limit(params, 800.0)
     assert limit == pytest.approx(2.1e-4, rel=0.01)
     interface = AgentInterface(params, accel_step_limit=limit)
     venv = VectorAgentInterface(TetherLibrationVectorEnv(1, params=params), interface)
