@@ -229,6 +229,7 @@ class TetherLibrationEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32
         self._model = kernels.model
         self._kernel = kernels.params
         self._buffers = kernels.buffers
+        self._model_info = self._model.info_arrays(self._buffers)  # views of buffers updated in place
         self._task = kernels.task
         self._buf = kernels.task_buffers
         self._active = np.ones(1, dtype=np.bool_)
@@ -355,7 +356,7 @@ class TetherLibrationEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32
             "termination_reason": termination_reason(b.integration.event[0]),
             "cost": float(safety_cost(b.integration.min_tension[0], self.params, self.reward_config)),
         }
-        for key, values in self._model.info_arrays(self._buffers).items():
+        for key, values in self._model_info.items():
             info[key] = float(values[0])
         return info
 

@@ -129,6 +129,7 @@ class TetherLibrationVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np
         self._model = kernels.model
         self._kernel = kernels.params
         self._buffers = kernels.buffers
+        self._model_info = self._model.info_arrays(self._buffers)  # views of buffers updated in place
         self._task = kernels.task
         self._buf = kernels.task_buffers
         self._state = np.zeros((n, kernels.width))
@@ -342,7 +343,7 @@ class TetherLibrationVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np
             "termination_reason": _REASONS[b.integration.event],
             "cost": safety_cost(b.integration.min_tension, self.params, self.reward_config),
         }
-        for key, values in self._model.info_arrays(self._buffers).items():
+        for key, values in self._model_info.items():
             info[key] = values.copy()
         mask = np.ones(self.num_envs, dtype=np.bool_)
         for key in list(info):

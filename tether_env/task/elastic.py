@@ -6,7 +6,7 @@ length l and rate), the action drives the reel (the env's normalized map applied
 integrator is the elastic split of :mod:`tether_env.physics.elastic_integrator`, and the observation,
 reward and capture use the reel length and rate: what the reel encoder measures, so every
 policy runs unchanged on either model.  The step kernel :func:`step_elastic_batch` has the
-rigid :func:`~tether_env.task.kernel.step_batch`'s signature, with :class:`ElasticKernelParams` and
+rigid :func:`~tether_env.task.rigid.step_batch`'s signature, with :class:`ElasticKernelParams` and
 :class:`ElasticStepBuffers` in place of the rigid structs.  No gymnasium import.
 """
 

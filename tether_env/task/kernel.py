@@ -42,7 +42,7 @@ OBS_NAMES = ("theta", "theta_dot", "phi", "phi_dot", "length_error", "length_dot
 
 class KernelParams(NamedTuple):
     """Everything the task kernels need, built once from the env's parameters (like gymnax's
-    ``EnvParams``): one struct that numba accepts, handed to :func:`step_batch` and
+    ``EnvParams``): one struct that numba accepts, handed to each model's step kernel and
     :func:`observe_batch`."""
 
     integrator: IntegratorParams
@@ -406,7 +406,8 @@ class TetherModel(NamedTuple):
     start_rows: Callable[[Any, FloatArray, npt.NDArray[np.bool_]], None]
     """Set the model's own entries of the buffers for the rows in a mask that start an episode."""
     info_arrays: Callable[[Any], dict[str, FloatArray]]
-    """The model's own info entries, one value per system, read from the buffers (empty: none)."""
+    """The model's own info entries, one value per system: views of the buffers, which the kernels update in
+    place (empty: none)."""
 
     @property
     def width(self) -> int:
