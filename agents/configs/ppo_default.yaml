@@ -11,8 +11,8 @@ n_envs: 32
 scenario: paper
 env_id: TetherLibration-v0  # the hybrid learns on v0 through its own objective wrapper
 base_policy: yoyo_finish   # "yoyo_finish" (hybrid: the yo-yo law finishes) or "none" (the env's reward)
-roll_cost: 3.0             # "yoyo_finish" only: per-step charge on the log roll amplitude
-violation_penalty: 12.0    # "yoyo_finish" only: extra cost (orbits) of an episode ended early
+roll_cost: 3.0             # "yoyo_finish" only: per-step charge on the log roll amplitude (its capture-time objective)
+termination_penalty: 12.0  # "yoyo_finish" only: extra cost (orbits) of an episode ended early
 accel_step_limit: 0.0      # m/s^2 per control step of the agent's reel commands (0: none; for the elastic tether)
 torch_threads: 1
 kickstart: pump            # start from the smooth pump law (behaviour cloning), then PPO ("none": from scratch)

@@ -81,11 +81,14 @@ class TrainConfig:
     (``agents.learning.hybrid.HandoverObjective``).  ``"none"``: the agent commands the env alone and learns
     the env's own reward."""
     roll_cost: float = 3.0
-    """``"yoyo_finish"`` only: weight k of an extra per-step charge ``k dt ln(A_roll / 0.01 rad)``
-    (orbits) while the agent acts; a dense signal toward the capture-time objective."""
-    violation_penalty: float = 12.0
-    """``"yoyo_finish"`` only: extra cost (orbits) of an episode that ends early (slack
-    tether, length stop, angle limit), on top of the remaining horizon it then loses."""
+    """``"yoyo_finish"`` only: :attr:`tether_env.RewardConfig.roll_cost` of the hybrid's capture-time objective
+    (:meth:`handover_objective`): weight k of the per-step charge ``k dt ln(A_roll / A_capture)`` (orbits;
+    A_capture = 0.01 rad) while the agent acts; a dense signal toward the capture time.  (The end-to-end
+    env's objective is its ``reward`` table's.)"""
+    termination_penalty: float = 12.0
+    """``"yoyo_finish"`` only: :attr:`tether_env.RewardConfig.termination_penalty` of the hybrid's objective:
+    extra cost (orbits) of an episode that ends early (slack tether, length stop, angle limit), on top of
+    the remaining horizon it then loses."""
     accel_step_limit: float = 0.0
     """Largest change of the agent's commanded reel acceleration from one control step to the next (m/s^2;
     0: none; ``tether_env.envs.interface.AgentInterface.accel_step_limit``): for the elastic tether, where each
@@ -202,7 +205,7 @@ class TrainConfig:
             f"accel_step_limit is an option of {ENV_ID}'s agent interface; {ENV_ID_CAPTURE} has none (tried: git "
             "tag e2e-elastic-step-limit)",
         )
-        _check(self.violation_penalty >= 0, f"violation_penalty must be >= 0, got {self.violation_penalty}")
+        _check(self.termination_penalty >= 0, f"termination_penalty must be >= 0, got {self.termination_penalty}")
         _check(self.torch_threads >= 1, f"torch_threads must be >= 1, got {self.torch_threads}")
         _check(
             self.kickstart in KICKSTART_TEACHERS,
@@ -272,6 +275,11 @@ class TrainConfig:
         base = CAPTURE_REWARD if self.env_id == ENV_ID_CAPTURE else RewardConfig()
         return _build(RewardConfig, self.reward, "reward", base=base)
 
+    def handover_objective(self) -> RewardConfig:
+        """The ``"yoyo_finish"`` hybrid's learning objective (``agents.learning.hybrid.HandoverObjective``):
+        the env's capture-time objective with this config's ``roll_cost`` and ``termination_penalty``."""
+        return RewardConfig(objective="capture_time", roll_cost=self.roll_cost, termination_penalty=self.termination_penalty)
+
     def sensing(self) -> Sensing:
         """What the agent is shown (ValueError, naming the key, for an impossible combination)."""
         _check(
@@ -320,6 +328,7 @@ class TrainConfig:
         if not isinstance(data, Mapping):
             raise ValueError(f"a config must be a mapping of keys to values, got {type(data).__name__}")
         names = [f.name for f in fields(cls)]
+        data = renamed_keys(data)
         unknown = sorted(str(k) for k in data if k not in names)
         if unknown:
             raise ValueError(f"unknown config key(s) {unknown}; allowed keys: {names}")
@@ -380,6 +389,21 @@ def env_params(overrides: Mapping[str, Any]) -> TetherParams:
 
 # -- validation helpers ------------------------------------------------------------------------
 
+RENAMED_KEYS = {"violation_penalty": "termination_penalty"}
+"""Config keys of earlier versions (run directories' ``training_config.yaml``, models' training records) by
+their current names: one name per setting, the one :class:`tether_env.RewardConfig` uses."""
+
+
+def renamed_keys(data: Mapping[str, Any]) -> dict[str, Any]:
+    """``data`` with the old keys of :data:`RENAMED_KEYS` under their current names (ValueError if both)."""
+    out = dict(data)
+    for old, new in RENAMED_KEYS.items():
+        if old in out:
+            _check(new not in out, f"{old} is the old name of {new}: give only {new}")
+            out[new] = out.pop(old)
+    return out
+
+
 _INT_FIELDS = {
     "total_timesteps",
     "seed",
@@ -405,7 +429,7 @@ _FLOAT_FIELDS = {
     "max_grad_norm",
     "log_std_init",
     "clip_reward",
-    "violation_penalty",
+    "termination_penalty",
     "roll_cost",
     "accel_step_limit",
 }

@@ -12,7 +12,7 @@ the env enforces its limits as always.
 
 * Acting: :class:`YoYoFinisher` combines the agent's commands with the law's, per sub-env.
 * Training: :class:`HandoverObjective` is the learning problem, a vector-env wrapper: the
-  hand-over ends the agent's episode, and its reward is the capture time, with the law's finish
+  hand-over ends the agent's episode, and its reward is the env's capture-time objective, with the law's finish
   from the hand-over state simulated to the horizon by :func:`finish_with_yoyo` (one numba loop
   over the env's and the law's kernels, exactly what :class:`YoYoFinisher` does in the env).
 """
@@ -46,6 +46,7 @@ from tether_env.task.kernel import (
     KernelParams,
     StepBuffers,
     kernel_params,
+    log_excess_batch,
     step_batch,
     step_buffers,
 )
@@ -274,15 +275,19 @@ def _finish_elastic_batch(
 class HandoverObjective(VectorWrapper):
     """The hybrid's learning problem, over a ``SAME_STEP`` :class:`~tether_env.TetherLibrationVectorEnv`.
 
-    The reward is the capture-time objective in orbits: ``-dt`` per control step (dt = one control
-    interval in orbits); at the hand-over, minus the law's simulated time from there to capture (the
-    whole remaining horizon if it does not capture, plus ``violation_penalty`` if the episode ends
-    early); a termination while the agent acts costs the remaining horizon plus ``violation_penalty``.
-    Time paid in a lump at the end of the agent's episode is paid as the discounted sum of the
-    per-step costs it stands for (discount ``gamma``), so that the discounted return is a monotone
-    function of the total capture time (a plain sum would make a late hand-over look cheaper under
-    discounting); the violation penalty is a lump sum.  ``roll_cost`` k > 0 adds
-    ``-k dt ln(A_roll / 0.01 rad)`` per step (a dense signal toward the objective).
+    ``objective`` is a :class:`~tether_env.RewardConfig` with ``objective="capture_time"``: the env's
+    capture-time objective (its ``roll_cost``, ``pitch_cost``, ``length_cost`` and ``termination_penalty``),
+    charged in orbits from the env's step records with the env kernel's own log excess
+    (:func:`tether_env.task.kernel.log_excess_batch`: bound the capture bound, capped as the env caps it):
+    ``-dt`` per control step (dt = :attr:`KernelParams.step_orbits`, one control interval in orbits; while
+    the agent acts the roll is above the barrier, outside the capture bounds) less ``dt * roll_cost *
+    l(A_roll)`` and the pitch and length charges; at the hand-over, minus the law's simulated time from
+    there to capture (the whole remaining horizon if it does not capture, plus ``termination_penalty`` if the
+    episode ends early); a termination while the agent acts costs the remaining horizon plus
+    ``termination_penalty``.  Unlike the env's own, time paid in a lump at the end of the agent's episode
+    is paid as the discounted sum of the per-step costs it stands for (discount ``gamma``), so that the
+    discounted return is a monotone function of the total capture time (a plain sum would make a late
+    hand-over look cheaper under discounting); the termination penalty is a lump sum.
 
     A hand-over ends the sub-env's episode as a termination (the tail is in the reward, nothing is left
     to bootstrap): its last observation is in ``info["final_obs"]``, and it starts a new episode in the
@@ -291,19 +296,27 @@ class HandoverObjective(VectorWrapper):
     ``info["handover"]`` and ``info["tail_reward"]`` (orbits) report the hand-overs.
     """
 
-    def __init__(
-        self, env: VectorEnv, interface: AgentInterface, gamma: float, roll_cost: float, violation_penalty: float
-    ) -> None:
+    def __init__(self, env: VectorEnv, interface: AgentInterface, gamma: float, objective: RewardConfig) -> None:
         if env.metadata.get("autoreset_mode") != AutoresetMode.SAME_STEP:
             raise ValueError("HandoverObjective needs a vector env in AutoresetMode.SAME_STEP")
+        if not isinstance(objective, RewardConfig) or objective.objective != "capture_time":
+            raise ValueError(f"HandoverObjective's objective must be a capture_time RewardConfig, got {objective!r}")
         super().__init__(env)
         self.interface = interface
         self.params = params_of(env)
         self.gamma = float(gamma)
-        self.roll_cost = float(roll_cost)
-        self.violation_penalty = float(violation_penalty)
-        self._dt = self.params.control_interval / self.params.orbit_period
-        self._threshold = handover_threshold()
+        self.objective = objective
+        kernel = kernel_params(self.params, objective)
+        self._dt = kernel.step_orbits
+        self._charges = [
+            (weight, key, bound, cap)
+            for weight, key, bound, cap in (
+                (objective.roll_cost, "roll_amplitude", kernel.capture_roll, kernel.roll_log_cap),
+                (objective.pitch_cost, "pitch_amplitude", kernel.capture_pitch, kernel.pitch_log_cap),
+                (objective.length_cost, "length_error", kernel.capture_length, kernel.length_log_cap),
+            )
+            if weight > 0.0
+        ]
         self._law = YoYoPolicy(self.params)
         self._follow = bool(self._law.kernel_params.reel.enabled)
         self._obs: npt.NDArray[np.float32] | None = None
@@ -342,12 +355,11 @@ class HandoverObjective(VectorWrapper):
         step_info = info["final_info"] if dones.any() else info
         dt = self._dt
         reward = np.full(self.num_envs, -dt)
-        if self.roll_cost > 0.0:
-            ratio = np.maximum(np.asarray(step_info["roll_amplitude"]) / self._threshold, 1.0)
-            reward -= dt * self.roll_cost * np.log(ratio)
+        for weight, key, bound, cap in self._charges:
+            reward -= dt * weight * log_excess_batch(np.abs(np.asarray(step_info[key], dtype=np.float64)), bound, cap)
         # The env pays -(1 + steps left) at a termination: this step and every remaining one.
         lost = -env_reward[terminated]
-        reward[terminated] = -dt * self._discounted(lost) - self.violation_penalty
+        reward[terminated] = -dt * self._discounted(lost) - self.objective.termination_penalty
         handover = ~dones & handover_due(obs, self.params)
         tail = np.zeros(self.num_envs)
         if handover.any():
@@ -391,7 +403,7 @@ class HandoverObjective(VectorWrapper):
         )
         failed = terminated_at > 0
         tail_steps = np.where(failed, steps_left, last_outside)
-        penalty = np.where(failed, self.violation_penalty, 0.0)
+        penalty = np.where(failed, self.objective.termination_penalty, 0.0)
         tail = np.zeros(self.num_envs)
         reward = np.zeros(self.num_envs)
         tail[idx] = -tail_steps * self._dt - penalty

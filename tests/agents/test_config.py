@@ -144,3 +144,19 @@ def test_the_measured_config_is_the_shipped_one_on_measured_angles() -> None:
     }  # fmt: skip
     differ = {k for k, v in measured.to_dict().items() if v != default_config().to_dict()[k]}
     assert differ == {"observation_mode", "sensor", "estimator"}
+
+
+def test_old_key_names_load_under_their_current_names(tmp_path: Path) -> None:
+    """Run directories of earlier versions name the termination penalty violation_penalty."""
+    old = tmp_path / "training_config.yaml"
+    old.write_text("violation_penalty: 7.0\nroll_cost: 2.0\n")
+    config = load_config(old)
+    assert config.termination_penalty == 7.0 and "violation_penalty" not in config.to_dict()
+    assert config.handover_objective() == RewardConfig(objective="capture_time", roll_cost=2.0, termination_penalty=7.0)
+    with pytest.raises(ValueError, match="old name of termination_penalty"):
+        TrainConfig.from_dict({"violation_penalty": 1.0, "termination_penalty": 2.0})
+
+
+def test_shipped_model_training_configs_load() -> None:
+    for path in sorted((DEFAULT_CONFIG_PATH.parents[1] / "models").glob("*/training_config.yaml")):
+        assert load_config(path).termination_penalty == 12.0, path

@@ -16,7 +16,7 @@ from agents.learning.config import TrainConfig, env_params
 from agents.learning.hybrid import HandoverObjective, YoYoFinisher, finish_with_yoyo, handover_due
 from agents.learning.policies import load_policy
 from baselines import YoYoPolicy, new_memory
-from tether_env import TetherLibrationVectorEnv, TetherParams
+from tether_env import RewardConfig, TetherLibrationVectorEnv, TetherParams
 from tether_env.envs.interface import AgentInterface
 
 ELASTIC = TetherParams(tether_model="elastic")
@@ -151,7 +151,8 @@ def test_the_hybrid_hands_the_law_the_moving_reel() -> None:
 def test_the_objective_follows_the_reel_into_the_simulated_finish() -> None:
     interface = AgentInterface(ELASTIC)
     venv = TetherLibrationVectorEnv(1, params=ELASTIC, autoreset_mode=AutoresetMode.SAME_STEP)
-    objective = HandoverObjective(venv, interface, gamma=0.999, roll_cost=0.0, violation_penalty=12.0)
+    capture_time = RewardConfig(objective="capture_time", termination_penalty=12.0)
+    objective = HandoverObjective(venv, interface, gamma=0.999, objective=capture_time)
     objective.reset(options=INITIAL)
     handovers = []
     for command in AGENT_COMMANDS:

@@ -13,7 +13,7 @@ from agents.evaluation import evaluate_policy
 from agents.learning.hybrid import HandoverObjective, YoYoFinisher, finish_with_yoyo, handover_due, handover_threshold
 from agents.learning.sb3_adapter import SB3VecEnvAdapter
 from baselines import YoYoPolicy
-from tether_env import TetherLibrationVectorEnv, TetherParams, observation_to_state
+from tether_env import RewardConfig, TetherLibrationVectorEnv, TetherParams, observation_to_state
 from tether_env.envs.interface import AgentInterface
 from tether_env.physics.rigid import STATE_FIELDS, roll_amplitude
 
@@ -23,10 +23,11 @@ DT_ORBITS = PARAMS.control_interval / PARAMS.orbit_period
 GAMMA = 0.999
 
 
-def objective_env(n: int, roll_cost: float = 0.0, violation_penalty: float = 12.0) -> SB3VecEnvAdapter:
+def objective_env(n: int, roll_cost: float = 0.0, termination_penalty: float = 12.0) -> SB3VecEnvAdapter:
     """The hybrid's learning problem without the interface (the tests send env commands)."""
     venv = TetherLibrationVectorEnv(n, autoreset_mode=AutoresetMode.SAME_STEP)
-    return SB3VecEnvAdapter(HandoverObjective(venv, INTERFACE, GAMMA, roll_cost, violation_penalty))
+    objective = RewardConfig(objective="capture_time", roll_cost=roll_cost, termination_penalty=termination_penalty)
+    return SB3VecEnvAdapter(HandoverObjective(venv, INTERFACE, GAMMA, objective))
 
 
 class ScriptedHybrid:
@@ -156,7 +157,7 @@ def test_objective_ends_the_agent_episode_at_the_handover() -> None:
 
 
 def test_termination_costs_the_horizon_and_the_penalty() -> None:
-    adapter = objective_env(2, violation_penalty=5.0)
+    adapter = objective_env(2, termination_penalty=5.0)
     adapter.seed(3)
     adapter.reset()
     horizon = PARAMS.max_episode_steps
@@ -208,3 +209,28 @@ def test_roll_cost_charges_the_log_roll_amplitude() -> None:
     amplitude = np.array([info["roll_amplitude"] for info in infos])
     expected = -DT_ORBITS * (1.0 + 2.0 * np.log(np.maximum(amplitude / 0.01, 1.0)))
     assert reward == pytest.approx(expected, rel=1e-5)
+
+
+def test_objective_is_the_env_capture_time_charge() -> None:
+    """The hybrid's per-step charge is the capture env's step cost while outside the capture bounds."""
+    from tether_env.task.kernel import kernel_params, log_excess_batch
+
+    objective = RewardConfig(objective="capture_time", roll_cost=2.0, pitch_cost=0.5, length_cost=0.25)
+    venv = TetherLibrationVectorEnv(3, autoreset_mode=AutoresetMode.SAME_STEP)
+    wrapped = HandoverObjective(venv, INTERFACE, GAMMA, objective)
+    wrapped.reset(seed=5)
+    _, reward, terminated, _, info = wrapped.step(np.zeros((3, 1)))
+    assert not terminated.any() and not info["captured"].any()
+    kernel = kernel_params(PARAMS, objective)
+    log_roll = log_excess_batch(info["roll_amplitude"], kernel.capture_roll, kernel.roll_log_cap)
+    log_pitch = log_excess_batch(info["pitch_amplitude"], kernel.capture_pitch, kernel.pitch_log_cap)
+    log_length = log_excess_batch(np.abs(info["length_error"]), kernel.capture_length, kernel.length_log_cap)
+    env_cost = kernel.step_orbits * (1.0 + 2.0 * log_roll + 0.5 * log_pitch + 0.25 * log_length)
+    assert log_pitch.min() > 0.0 and log_length.min() > 0.0
+    assert reward == pytest.approx(-env_cost, rel=1e-12)
+
+
+def test_objective_must_be_capture_time() -> None:
+    venv = TetherLibrationVectorEnv(1, autoreset_mode=AutoresetMode.SAME_STEP)
+    with pytest.raises(ValueError, match="capture_time RewardConfig"):
+        HandoverObjective(venv, INTERFACE, GAMMA, RewardConfig())

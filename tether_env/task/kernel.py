@@ -258,9 +258,19 @@ def step_batch(
 
 
 @njit
-def _log_excess(value: float, bound: float, cap: float) -> float:
-    """ln(max(value, bound) / bound), at most ``cap``."""
+def log_excess(value: float, bound: float, cap: float) -> float:
+    """ln(max(value, bound) / bound), at most ``cap``: the capture-time objective's log-amplitude charge."""
     return min(cap, math.log(max(value, bound) / bound))
+
+
+@njit
+def log_excess_batch(values: FloatArray, bound: float, cap: float) -> FloatArray:
+    """:func:`log_excess` of each value: the per-row charge :func:`step_cost` makes, for objectives built
+    on this one outside the kernel (the hybrid's hand-over objective in ``agents.learning.hybrid``)."""
+    out = np.empty(values.shape[0])
+    for i in range(values.shape[0]):
+        out[i] = log_excess(values[i], bound, cap)
+    return out
 
 
 @njit
@@ -268,9 +278,9 @@ def step_cost(i: int, action: float, p: KernelParams, buf: StepBuffers) -> float
     """The cost of row i's step (the reward is its negative), from the observed amplitudes and length error."""
     if p.capture_time:
         c = 0.0 if buf.captured[i] else 1.0
-        c += p.roll_cost * _log_excess(buf.roll_amplitude[i], p.capture_roll, p.roll_log_cap)
-        c += p.pitch_cost * _log_excess(buf.pitch_amplitude[i], p.capture_pitch, p.pitch_log_cap)
-        c += p.length_cost * _log_excess(abs(buf.length_error[i]), p.capture_length, p.length_log_cap)
+        c += p.roll_cost * log_excess(buf.roll_amplitude[i], p.capture_roll, p.roll_log_cap)
+        c += p.pitch_cost * log_excess(buf.pitch_amplitude[i], p.capture_pitch, p.pitch_log_cap)
+        c += p.length_cost * log_excess(abs(buf.length_error[i]), p.capture_length, p.length_log_cap)
         return p.step_orbits * c
     if p.log_shape:
         # log(1 + x / bound) / log(1 + scale / bound): 1 at the scale, steep near the capture bound.

@@ -50,7 +50,7 @@ def make_training_env(config: TrainConfig) -> VecEnv:
         config.n_envs, config.params(), config.scenario, config.reward_config(), AutoresetMode.SAME_STEP
     )
     if config.base_policy == "yoyo_finish":
-        venv = HandoverObjective(venv, interface, config.gamma, config.roll_cost, config.violation_penalty)
+        venv = HandoverObjective(venv, interface, config.gamma, config.handover_objective())
     return wrap_normalization(SB3VecEnvAdapter(VectorAgentInterface(venv, interface)), config)
 
 

@@ -5,7 +5,7 @@ scenario: paper
 env_id: TetherLibrationCapture-v0
 base_policy: none
 roll_cost: 3.0
-violation_penalty: 12.0
+termination_penalty: 12.0
 torch_threads: 1
 kickstart: pump
 kickstart_steps: 4096

@@ -5,7 +5,7 @@ scenario: paper
 env_id: TetherLibration-v0
 base_policy: yoyo_finish
 roll_cost: 3.0
-violation_penalty: 12.0
+termination_penalty: 12.0
 accel_step_limit: 0.00021
 torch_threads: 1
 kickstart: pump

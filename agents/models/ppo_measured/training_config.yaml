@@ -5,7 +5,7 @@ scenario: paper
 env_id: TetherLibration-v0
 base_policy: yoyo_finish
 roll_cost: 3.0
-violation_penalty: 12.0
+termination_penalty: 12.0
 torch_threads: 1
 kickstart: pump
 kickstart_steps: 4096
