@@ -278,7 +278,9 @@ class TrainConfig:
     def handover_objective(self) -> RewardConfig:
         """The ``"yoyo_finish"`` hybrid's learning objective (``agents.learning.hybrid.HandoverObjective``):
         the env's capture-time objective with this config's ``roll_cost`` and ``termination_penalty``."""
-        return RewardConfig(objective="capture_time", roll_cost=self.roll_cost, termination_penalty=self.termination_penalty)
+        return RewardConfig(
+            objective="capture_time", roll_cost=self.roll_cost, termination_penalty=self.termination_penalty
+        )
 
     def sensing(self) -> Sensing:
         """What the agent is shown (ValueError, naming the key, for an impossible combination)."""

@@ -1,6 +1,6 @@
 """The model directory: what a trained policy is on disk, and reading it back without running its code.
 
-A model directory (format version 2) holds:
+A model directory (format version 3) holds:
 
 * ``model.json``: what the model is and was trained for: format and version, the algorithm, the
   agent interface (:meth:`~tether_env.envs.interface.AgentInterface.describe`), the base policy
@@ -16,7 +16,9 @@ Loading runs no pickle from the directory: the policy is rebuilt from ``model.js
 weights (``policy.pth``, and ``policy.optimizer.pth`` to resume) are read from the zip, with
 ``torch.load(weights_only=True)``; SB3's pickled entries of the zip and any ``*.pkl`` file are never
 opened.  Version 1 directories (the first round's, with ``vecnormalize.pkl``) load the same way
-when their options still exist.
+when their options still exist; version 2 ones have their old key names translated
+(:data:`VERSION_2_NAMES`: the interface's settings had their units in their names; the training
+record's config keys are translated where it is read, ``agents.learning.config.RENAMED_KEYS``).
 """
 
 from __future__ import annotations
@@ -46,7 +48,7 @@ if TYPE_CHECKING:
     from stable_baselines3.common.vec_env import VecNormalize
 
 MODEL_FORMAT = "tether-rl-model"
-MODEL_FORMAT_VERSION = 2
+MODEL_FORMAT_VERSION = 3
 MODEL_FILE = "model.zip"
 NORMALIZATION_FILE = "normalization.json"
 META_FILE = "model.json"
@@ -219,6 +221,8 @@ def read_model_meta(model_dir: Path) -> dict[str, Any]:
         )
     if version == 1:
         meta = _from_version_1(meta, meta_path)
+    elif version == 2:
+        meta = from_version_2(meta)
     for key in ("interface", "base_policy", "policy", "observation_space", "action_space", "env_params"):
         if key not in meta:
             raise UserError(f"{meta_path} lacks the key {key!r}")
@@ -227,6 +231,19 @@ def read_model_meta(model_dir: Path) -> dict[str, Any]:
             f"{meta_path}: unknown base_policy {meta['base_policy']!r}; expected one of {list(BASE_POLICIES)}"
         )
     return meta
+
+
+VERSION_2_NAMES = {"target_range_m": "target_range", "tracking_rate_rad_s": "tracking_rate",
+                   "accel_step_limit_m_s2": "accel_step_limit"}  # fmt: skip
+"""Format-2 ``interface`` keys by their format-3 names (the :class:`AgentInterface` field names)."""
+
+
+def from_version_2(meta: dict[str, Any]) -> dict[str, Any]:
+    """A format-2 ``model.json`` in format-3 terms: the interface keys of :data:`VERSION_2_NAMES` renamed."""
+    interface = meta.get("interface")
+    if not isinstance(interface, dict):
+        return meta
+    return {**meta, "interface": {VERSION_2_NAMES.get(k, k): v for k, v in interface.items()}}
 
 
 def _from_version_1(meta: dict[str, Any], meta_path: Path) -> dict[str, Any]:

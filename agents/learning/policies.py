@@ -38,6 +38,7 @@ from agents.learning.model_dir import (
 )
 from agents.sensing import STATE, Sensing
 from baselines import PumpPolicy, YoYoPolicy, ZeroPolicy
+from baselines.policy import Acted, BatchedPolicy, Observations, SB3Policy, Starts
 from tether_env import TetherParams, params_of
 from tether_env.envs.interface import AgentInterface
 
@@ -62,7 +63,7 @@ def _yoyo_limited(env: Any) -> YoYoPolicy:
     return YoYoPolicy(env, stretch_limits=True)
 
 
-BASELINES: dict[str, Callable[[Any], Any]] = {
+BASELINES: dict[str, Callable[[Any], BatchedPolicy]] = {
     "yoyo": YoYoPolicy,
     "yoyo_unlimited": _yoyo_unlimited,
     "yoyo_limited": _yoyo_limited,
@@ -74,12 +75,13 @@ POLICY_NAMES = ("yoyo", "pump", "zero", *SHIPPED_MODELS, "yoyo_unlimited", "yoyo
 """Every policy name, the common ones first."""
 
 
-class LearnedPolicy:
+class LearnedPolicy(SB3Policy):
     """A trained PPO policy network acting in the env's action units.
 
     The network sees the interface's features of the observation; its output (the mean action when
     ``deterministic``) goes through the interface's target-length command, and, for the
-    ``"yoyo_finish"`` hybrid, through the :class:`~agents.learning.hybrid.YoYoFinisher`.
+    ``"yoyo_finish"`` hybrid, through the :class:`~agents.learning.hybrid.YoYoFinisher`.  The policy and its
+    finisher hold one interface: setting :attr:`interface` sets the finisher's.
     """
 
     def __init__(
@@ -94,41 +96,41 @@ class LearnedPolicy:
         if base_policy not in ("none", "yoyo_finish"):
             raise ValueError(f"unknown base_policy {base_policy!r}; choose 'none' or 'yoyo_finish'")
         self.network = network
-        self.interface = interface
-        self.params = interface.params
         self.base_policy = base_policy
         self.finisher = YoYoFinisher(interface) if base_policy == "yoyo_finish" else None
+        self.interface = interface
         self.name = name
         self.meta = meta or {}
         self.notes = notes or []
 
-    def predict(
-        self,
-        observation: npt.ArrayLike,
-        state: Any = None,
-        episode_start: npt.ArrayLike | None = None,
-        deterministic: bool = True,
-    ) -> tuple[npt.NDArray[np.float32], Any]:
-        obs = np.asarray(observation, dtype=np.float32)
-        single = obs.ndim == 1
-        raw = obs.reshape(-1, 6)
-        start = None if episode_start is None else np.asarray(episode_start, dtype=np.bool_).reshape(-1)
-        output = self._network_output(self.interface.features(raw), deterministic)
-        command = self.interface.command(output, raw)
+    @property
+    def interface(self) -> AgentInterface:
+        """The agent interface: features in, target-length command out (the finisher's cap too)."""
+        return self._interface
+
+    @interface.setter
+    def interface(self, interface: AgentInterface) -> None:
+        self._interface = interface
+        self.params = interface.params
+        if self.finisher is not None:
+            self.finisher.interface = interface
+
+    def act(self, observation: Observations, state: Any, episode_start: Starts, deterministic: bool) -> Acted:
+        output = self._network_output(self.interface.features(observation), deterministic)
+        command = self.interface.command(output, observation)
         if self.interface.accel_step_limit > 0.0:
             # The state carries the last action per env (SB3's recurrent-state slot): the step limit's memory.
             previous = np.zeros_like(command)
             if state is not None:
                 previous = np.array(state, dtype=np.float64).reshape(command.shape)
-            if start is not None:
-                previous[start] = 0.0
-            command = self.interface.limit_step(command, previous, raw)
+            if episode_start is not None:
+                previous[episode_start] = 0.0
+            command = self.interface.limit_step(command, previous, observation)
         if self.finisher is not None:
-            command = self.finisher.combine(raw, command, start)
-        actions = command.astype(np.float32)
+            command = self.finisher.combine(observation, command, episode_start)
         if self.interface.accel_step_limit > 0.0:
             state = command.copy()
-        return (actions[0] if single else actions), state
+        return command.astype(np.float32), state
 
     def _network_output(self, features: npt.NDArray[np.float32], deterministic: bool) -> npt.NDArray[np.float64]:
         import torch
@@ -146,26 +148,17 @@ class LearnedPolicy:
         return np.clip(raw, -1.0, 1.0).astype(np.float64).reshape(-1, 1)
 
 
-class BaselinePolicy:
+class BaselinePolicy(SB3Policy):
     """A scripted baseline (``baselines.YoYoPolicy`` or ``ZeroPolicy``) under its policy name."""
 
-    def __init__(self, name: str, factory: Callable[[Any], Any], params: TetherParams) -> None:
+    def __init__(self, name: str, factory: Callable[[Any], BatchedPolicy], params: TetherParams) -> None:
         self.name = name
         self.params = params
         self.notes: list[str] = []
         self.inner = factory(params)
 
-    def predict(
-        self,
-        observation: npt.ArrayLike,
-        state: Any = None,
-        episode_start: npt.ArrayLike | None = None,
-        deterministic: bool = True,
-    ) -> tuple[npt.NDArray[np.float32], Any]:
-        actions, new_state = self.inner.predict(
-            observation, state=state, episode_start=episode_start, deterministic=deterministic
-        )
-        return np.asarray(actions, dtype=np.float32), new_state
+    def act(self, observation: Observations, state: Any, episode_start: Starts, deterministic: bool) -> Acted:
+        return self.inner.act(observation, state, episode_start, deterministic)
 
 
 def interface_of(meta: dict[str, Any], params: TetherParams) -> AgentInterface:
@@ -176,11 +169,11 @@ def interface_of(meta: dict[str, Any], params: TetherParams) -> AgentInterface:
     try:
         return AgentInterface(
             params,
-            target_range=float(spec["target_range_m"]),
-            tracking_rate=float(spec["tracking_rate_rad_s"]),
+            target_range=float(spec["target_range"]),
+            tracking_rate=float(spec["tracking_rate"]),
             cap_share=float(spec["cap_share"]),
             target_shape=str(spec.get("target_shape", "linear")),
-            accel_step_limit=float(spec.get("accel_step_limit_m_s2", 0.0)),
+            accel_step_limit=float(spec.get("accel_step_limit", 0.0)),
         )
     except (KeyError, TypeError, ValueError) as exc:
         raise UserError(f"model.json: bad agent interface {spec!r} ({exc})") from None

@@ -10,11 +10,12 @@ import numpy.typing as npt
 
 from baselines.optimal.options import OptimalParams
 from baselines.optimal.solver import OptimalSolution, solve_min_time
+from baselines.policy import Acted, Observations, SB3Policy, Starts
 from tether_env import TetherParams, observation_to_state
 from tether_env.physics.rigid import pitch_amplitude, roll_amplitude
 
 
-class MPCPolicy:
+class MPCPolicy(SB3Policy):
     """Model-predictive control with the minimum-time capture problem, for one env.
 
     ``predict(obs, state=None, episode_start=None, deterministic=True)`` (SB3's
@@ -48,30 +49,26 @@ class MPCPolicy:
         self.decision_times_s: list[float] = []
         self.solutions: list[OptimalSolution] = []
 
-    def predict(
-        self,
-        observation: npt.ArrayLike,
-        state: Any = None,
-        episode_start: npt.ArrayLike | None = None,
-        deterministic: bool = True,
-    ) -> tuple[npt.NDArray[np.float32], Any]:
-        obs = np.asarray(observation, dtype=np.float64)
-        single = obs.shape == (6,)
-        if obs.reshape(-1, 6).shape[0] != 1:
-            raise ValueError(f"MPCPolicy acts on one env: observation must have shape (6,) or (1, 6), got {obs.shape}")
-        if episode_start is not None and bool(np.asarray(episode_start).reshape(-1)[0]):
+    observation_dtype = np.float64
+
+    def act(self, observation: Observations, state: Any, episode_start: Starts, deterministic: bool) -> Acted:
+        if observation.shape[0] != 1:
+            raise ValueError(
+                f"MPCPolicy acts on one env: observation must have shape (6,) or (1, 6), got {observation.shape}"
+            )
+        obs = observation.reshape(6)
+        if episode_start is not None and bool(episode_start[0]):
             self.step = 0
             self.plan = np.zeros(0)
             self.plan_start = 0
             self.solved_at = 0
         due = self.step - self.solved_at >= self.replan_steps
-        if self.step == 0 or (due and not self._holding(obs.reshape(6))):
-            self._replan(obs.reshape(6))
+        if self.step == 0 or (due and not self._holding(obs)):
+            self._replan(obs)
         offset = self.step - self.plan_start
         action = float(self.plan[offset]) if offset < self.plan.size else 0.0
         self.step += 1
-        out = np.array([action], dtype=np.float32)
-        return (out if single else out.reshape(1, 1)), state
+        return np.array([action], dtype=np.float32), state
 
     def _holding(self, obs: npt.NDArray[np.float64]) -> bool:
         """The plan is done and the observed state is captured: nothing to solve."""

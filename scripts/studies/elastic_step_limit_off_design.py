@@ -5,7 +5,7 @@
 (``baselines.stretch_limits.interface_step_limit`` at 800 m).  For each tether below this runs the loaded
 policy on the benchmark's "paper" episodes (seed 10,000, the stepping reel) twice: with its own limit, and
 with the limit ``interface_step_limit`` gives for the tether it runs on (set on the loaded policy's
-interface, which its hand-over finisher shares).  It prints success, median capture and slack terminations.
+interface, the one its hand-over finisher uses).  It prints success, median capture and slack terminations.
 
 Run: ``python scripts/studies/elastic_step_limit_off_design.py --episodes 300`` (a few minutes).
 """
@@ -39,9 +39,7 @@ def main() -> None:
         policy = load_policy("ppo_elastic", params)
         trained = policy.interface.accel_step_limit
         for limit in dict.fromkeys((trained, derived)):
-            policy.interface = replace(policy.interface, accel_step_limit=limit)
-            if policy.finisher is not None:
-                policy.finisher.interface = policy.interface
+            policy.interface = replace(policy.interface, accel_step_limit=limit)  # the finisher's too
             summary = evaluate_policy(policy, n_episodes=args.episodes, seed=args.seed, params=params).summary()
             median = summary["capture_time_orbits"]["median"]
             print(

@@ -1,4 +1,4 @@
-"""The model directory: its format (version 2), loading without unpickling, and clear errors."""
+"""The model directory: its format (version 3; 2 and 1 translated), loading without unpickling, clear errors."""
 
 from __future__ import annotations
 
@@ -15,8 +15,9 @@ import numpy as np
 import pytest
 
 from agents.errors import UserError
-from agents.learning.model_dir import MODEL_FORMAT_VERSION
+from agents.learning.model_dir import MODEL_FORMAT_VERSION, VERSION_2_NAMES
 from agents.learning.policies import SHIPPED_MODELS, LearnedPolicy, load_policy
+from agents.learning.training.train import resume_config
 from agents.sensing import STATE, Sensing
 from tether_env import SensorParams, TetherParams
 
@@ -37,7 +38,7 @@ def _edit_meta(model_dir: Path, **changes: object) -> None:
 def test_model_directory_layout(smoke_model: Path) -> None:
     assert {p.name for p in smoke_model.iterdir()} == {"model.zip", "normalization.json", "model.json"}
     meta = json.loads((smoke_model / "model.json").read_text())
-    assert meta["format"] == "tether-rl-model" and meta["format_version"] == MODEL_FORMAT_VERSION == 2
+    assert meta["format"] == "tether-rl-model" and meta["format_version"] == MODEL_FORMAT_VERSION == 3
     assert meta["observation_space"]["shape"] == [6] and meta["policy_observation_space"]["shape"] == [13]
     assert meta["action_space"] == {"type": "Box", "shape": [1], "dtype": "float32", "low": [-1.0], "high": [1.0]}
     assert meta["env_params"]["horizon_orbits"] == 0.5
@@ -121,12 +122,31 @@ def test_a_malicious_pickle_in_a_model_folder_is_never_run(tmp_path: Path, smoke
 def test_shipped_models_load_with_their_training_record(name: str) -> None:
     sensing = Sensing("measured", SensorParams(angle_noise_std=1e-3), "kalman") if name == "ppo_measured" else STATE
     policy = load_policy(name, sensing=sensing)
-    assert isinstance(policy, LearnedPolicy) and policy.meta["format_version"] == 2
+    assert isinstance(policy, LearnedPolicy) and policy.meta["format_version"] == 3
     training = policy.meta["training"]
     assert training["kind"] == "best" and training["command"].startswith("tether-rl train")
     assert training["timesteps"] <= training["config"]["total_timesteps"] + training["config"]["n_steps"] * training[
         "config"
     ]["n_envs"]  # fmt: skip
+
+
+def test_version_2_names_are_translated(tmp_path: Path, smoke_model: Path) -> None:
+    """A format-2 model.json named the interface's settings with their units: it loads, and acts the same."""
+    model = _copy_model(smoke_model, tmp_path / "m")
+    meta = json.loads((model / "model.json").read_text())
+    old_names = {new: old for old, new in VERSION_2_NAMES.items()}
+    interface = {old_names.get(k, k): v for k, v in meta["interface"].items()}
+    interface["accel_step_limit_m_s2"] = 1e-4
+    renamed = {"termination_penalty": "violation_penalty"}
+    config = {renamed.get(k, k): v for k, v in meta["training"]["config"].items()}
+    (model / "model.json").write_text(json.dumps({**meta, "format_version": 2, "interface": interface,
+                                                  "training": {**meta["training"], "config": config}}))  # fmt: skip
+    assert "target_range_m" in interface and "violation_penalty" in config
+    policy = load_policy(model, SMOKE_PARAMS)
+    assert isinstance(policy, LearnedPolicy)
+    assert policy.interface.target_range == meta["interface"]["target_range"]
+    assert policy.interface.accel_step_limit == 1e-4
+    assert resume_config(model)[0].termination_penalty == meta["training"]["config"]["termination_penalty"]
 
 
 def test_version_1_with_a_removed_option_is_refused(tmp_path: Path, smoke_model: Path) -> None:

@@ -93,3 +93,29 @@ def test_step_limited_model_carries_its_last_command_in_the_state(smoke_model: P
     assert np.all(np.abs(change) <= limit * 1.0001)
     again, _ = policy.predict(obs, state=state2, episode_start=np.ones(8, dtype=bool))
     np.testing.assert_array_equal(again, first)  # an episode start: limited from rest again
+
+
+def test_hybrid_and_its_finisher_hold_one_interface(smoke_model: Path) -> None:
+    """Setting a hybrid's interface sets its finisher's: the deployment cap the law's commands pass is the same."""
+    from agents.learning.hybrid import YoYoFinisher
+    from baselines.policy import SB3Policy
+
+    network = load_policy(smoke_model, SMOKE_PARAMS).network
+    policy = LearnedPolicy(network, AgentInterface(SMOKE_PARAMS), base_policy="yoyo_finish")
+    assert isinstance(policy, SB3Policy) and isinstance(policy.finisher, YoYoFinisher)
+    assert policy.finisher.interface is policy.interface
+    policy.interface = replace(policy.interface, cap_share=0.5)
+    assert policy.finisher.interface is policy.interface and policy.finisher.interface.cap_share == 0.5
+
+
+@pytest.mark.parametrize("name", ["yoyo", "pump", "ppo"])
+def test_every_policy_has_sb3s_shapes_and_checks(name: str) -> None:
+    policy = load_policy(name)
+    obs, _ = TetherLibrationVectorEnv(num_envs=3).reset(seed=2)
+    batch, _ = policy.predict(obs, episode_start=np.ones(3, dtype=bool))
+    single, _ = policy.predict(obs[0], episode_start=np.ones(1, dtype=bool))
+    assert batch.shape == (3, 1) and single.shape == (1,) and batch.dtype == single.dtype == np.float32
+    with pytest.raises(ValueError, match=r"shape \(6,\) or \(N, 6\)"):
+        policy.predict(np.zeros(5))
+    with pytest.raises(ValueError, match="episode_start must have 3 entries"):
+        policy.predict(obs, episode_start=np.ones(2, dtype=bool))

@@ -122,4 +122,4 @@ def test_limit_step_moves_the_acceleration_by_at_most_the_limit() -> None:
     assert out[3, 0] == 0.001  # within the limit: unchanged
     assert np.all(np.abs(accel(out) - accel(previous)) <= limit * (1 + 1e-12))
     assert np.array_equal(INTERFACE.limit_step(wanted, previous, obs), wanted)  # no limit: identity
-    assert AgentInterface(PARAMS, accel_step_limit=limit).describe()["accel_step_limit_m_s2"] == limit
+    assert AgentInterface(PARAMS, accel_step_limit=limit).describe()["accel_step_limit"] == limit

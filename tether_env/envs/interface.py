@@ -211,13 +211,13 @@ class AgentInterface:
         return np.clip(share * static / (p.deploy_accel_gain * state.length), 0.0, 1.0)
 
     def describe(self) -> dict[str, Any]:
-        """The interface's settings, for records (``model.json``)."""
+        """The interface's settings under their field names (units in the field docs), for records (``model.json``)."""
         return {
             "kind": "target_length",
-            "target_range_m": self.target_range,
-            "tracking_rate_rad_s": self.tracking_rate,
+            "target_range": self.target_range,
+            "tracking_rate": self.tracking_rate,
             "cap_share": self.cap_share,
             "target_shape": self.target_shape,
-            "accel_step_limit_m_s2": self.accel_step_limit,
+            "accel_step_limit": self.accel_step_limit,
             "features": list(FEATURE_NAMES),
         }
