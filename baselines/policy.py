@@ -73,14 +73,7 @@ class SB3Policy:
         out = np.asarray(actions, dtype=np.float32).reshape(n, 1)
         return (out[0] if single else out), state
 
-    def __call__(
-        self,
-        observation: npt.ArrayLike,
-        state: Any = None,
-        episode_start: npt.ArrayLike | None = None,
-        deterministic: bool = True,
-    ) -> tuple[npt.NDArray[np.float32], Any]:
-        return self.predict(observation, state, episode_start, deterministic)
+    __call__ = predict
 
 
 class BatchedPolicy(SB3Policy):

@@ -17,8 +17,9 @@ weights (``policy.pth``, and ``policy.optimizer.pth`` to resume) are read from t
 ``torch.load(weights_only=True)``; SB3's pickled entries of the zip and any ``*.pkl`` file are never
 opened.  Version 1 directories (the first round's, with ``vecnormalize.pkl``) load the same way
 when their options still exist; version 2 ones have their old key names translated
-(:data:`VERSION_2_NAMES`: the interface's settings had their units in their names; the training
-record's config keys are translated where it is read, ``agents.learning.config.RENAMED_KEYS``).
+(:data:`VERSION_2_NAMES`: the interface's settings had their units in their names, the normalization
+record its own name; the training record's config keys are translated where it is read,
+``agents.learning.config.RENAMED_KEYS``).
 """
 
 from __future__ import annotations
@@ -116,7 +117,10 @@ def model_metadata(
         "env_params": asdict(params),
         "reward_config": asdict(reward),
         "scenario": scenario,
-        "normalization": {"reward": normalize_reward, "file": NORMALIZATION_FILE if normalize_reward else None},
+        "normalization": {
+            "normalize_reward": normalize_reward,
+            "file": NORMALIZATION_FILE if normalize_reward else None,
+        },
         "files": {"model": MODEL_FILE},
         "package_version": package_version(),
         "training": training,
@@ -233,17 +237,22 @@ def read_model_meta(model_dir: Path) -> dict[str, Any]:
     return meta
 
 
-VERSION_2_NAMES = {"target_range_m": "target_range", "tracking_rate_rad_s": "tracking_rate",
-                   "accel_step_limit_m_s2": "accel_step_limit"}  # fmt: skip
-"""Format-2 ``interface`` keys by their format-3 names (the :class:`AgentInterface` field names)."""
+VERSION_2_NAMES = {
+    "interface": {"target_range_m": "target_range", "tracking_rate_rad_s": "tracking_rate",
+                  "accel_step_limit_m_s2": "accel_step_limit"},
+    "normalization": {"reward": "normalize_reward"},
+}  # fmt: skip
+"""Format-2 keys of the ``interface`` and ``normalization`` records by their format-3 names (the names of the
+:class:`AgentInterface` and ``TrainConfig`` fields they record)."""
 
 
 def from_version_2(meta: dict[str, Any]) -> dict[str, Any]:
-    """A format-2 ``model.json`` in format-3 terms: the interface keys of :data:`VERSION_2_NAMES` renamed."""
-    interface = meta.get("interface")
-    if not isinstance(interface, dict):
-        return meta
-    return {**meta, "interface": {VERSION_2_NAMES.get(k, k): v for k, v in interface.items()}}
+    """A format-2 ``model.json`` in format-3 terms: the keys of :data:`VERSION_2_NAMES` renamed."""
+    out = {**meta}
+    for record, names in VERSION_2_NAMES.items():
+        if isinstance(out.get(record), dict):
+            out[record] = {names.get(k, k): v for k, v in out[record].items()}
+    return out
 
 
 def _from_version_1(meta: dict[str, Any], meta_path: Path) -> dict[str, Any]:
@@ -271,7 +280,7 @@ def _from_version_1(meta: dict[str, Any], meta_path: Path) -> dict[str, Any]:
             "log_std_init": float(config.get("log_std_init", 0.0)),
             "activation": "tanh",
         },
-        "normalization": {"reward": bool(meta.get("normalize_reward", False)), "file": None},
+        "normalization": {"normalize_reward": bool(meta.get("normalize_reward", False)), "file": None},
     }
 
 

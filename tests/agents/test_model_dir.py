@@ -44,7 +44,7 @@ def test_model_directory_layout(smoke_model: Path) -> None:
     assert meta["env_params"]["horizon_orbits"] == 0.5
     assert meta["interface"]["kind"] == "target_length" and meta["base_policy"] == "none"
     assert meta["policy"] == {"net_arch": [64, 64], "log_std_init": -2.0, "activation": "tanh"}
-    assert meta["normalization"] == {"reward": True, "file": "normalization.json"}
+    assert meta["normalization"] == {"normalize_reward": True, "file": "normalization.json"}
     stats = json.loads((smoke_model / "normalization.json").read_text())
     assert stats["norm_reward"] is True and stats["obs_rms"] is None and stats["ret_rms"]["count"] > 0
     training = meta["training"]
@@ -134,18 +134,20 @@ def test_version_2_names_are_translated(tmp_path: Path, smoke_model: Path) -> No
     """A format-2 model.json named the interface's settings with their units: it loads, and acts the same."""
     model = _copy_model(smoke_model, tmp_path / "m")
     meta = json.loads((model / "model.json").read_text())
-    old_names = {new: old for old, new in VERSION_2_NAMES.items()}
+    old_names = {new: old for old, new in VERSION_2_NAMES["interface"].items()}
     interface = {old_names.get(k, k): v for k, v in meta["interface"].items()}
     interface["accel_step_limit_m_s2"] = 1e-4
     renamed = {"termination_penalty": "violation_penalty"}
     config = {renamed.get(k, k): v for k, v in meta["training"]["config"].items()}
     (model / "model.json").write_text(json.dumps({**meta, "format_version": 2, "interface": interface,
+                                                  "normalization": {"reward": True, "file": "normalization.json"},
                                                   "training": {**meta["training"], "config": config}}))  # fmt: skip
     assert "target_range_m" in interface and "violation_penalty" in config
     policy = load_policy(model, SMOKE_PARAMS)
     assert isinstance(policy, LearnedPolicy)
     assert policy.interface.target_range == meta["interface"]["target_range"]
     assert policy.interface.accel_step_limit == 1e-4
+    assert policy.meta["normalization"] == meta["normalization"]
     assert resume_config(model)[0].termination_penalty == meta["training"]["config"]["termination_penalty"]
 
 
