@@ -1,6 +1,6 @@
 """The model directory: what a trained policy is on disk, and reading it back without running its code.
 
-A model directory (format version 2) holds:
+A model directory (format version 3) holds:
 
 * ``model.json``: what the model is and was trained for: format and version, the algorithm, the
   agent interface (:meth:`~tether_env.envs.interface.AgentInterface.describe`), the base policy
@@ -16,7 +16,10 @@ Loading runs no pickle from the directory: the policy is rebuilt from ``model.js
 weights (``policy.pth``, and ``policy.optimizer.pth`` to resume) are read from the zip, with
 ``torch.load(weights_only=True)``; SB3's pickled entries of the zip and any ``*.pkl`` file are never
 opened.  Version 1 directories (the first round's, with ``vecnormalize.pkl``) load the same way
-when their options still exist.
+when their options still exist; version 2 ones have their old key names translated
+(:data:`VERSION_2_NAMES`: the interface's settings had their units in their names, the normalization
+record its own name; the training record's config keys are translated where it is read,
+``agents.learning.config.RENAMED_KEYS``).
 """
 
 from __future__ import annotations
@@ -46,7 +49,7 @@ if TYPE_CHECKING:
     from stable_baselines3.common.vec_env import VecNormalize
 
 MODEL_FORMAT = "tether-rl-model"
-MODEL_FORMAT_VERSION = 2
+MODEL_FORMAT_VERSION = 3
 MODEL_FILE = "model.zip"
 NORMALIZATION_FILE = "normalization.json"
 META_FILE = "model.json"
@@ -114,7 +117,10 @@ def model_metadata(
         "env_params": asdict(params),
         "reward_config": asdict(reward),
         "scenario": scenario,
-        "normalization": {"reward": normalize_reward, "file": NORMALIZATION_FILE if normalize_reward else None},
+        "normalization": {
+            "normalize_reward": normalize_reward,
+            "file": NORMALIZATION_FILE if normalize_reward else None,
+        },
         "files": {"model": MODEL_FILE},
         "package_version": package_version(),
         "training": training,
@@ -219,6 +225,8 @@ def read_model_meta(model_dir: Path) -> dict[str, Any]:
         )
     if version == 1:
         meta = _from_version_1(meta, meta_path)
+    elif version == 2:
+        meta = from_version_2(meta)
     for key in ("interface", "base_policy", "policy", "observation_space", "action_space", "env_params"):
         if key not in meta:
             raise UserError(f"{meta_path} lacks the key {key!r}")
@@ -227,6 +235,24 @@ def read_model_meta(model_dir: Path) -> dict[str, Any]:
             f"{meta_path}: unknown base_policy {meta['base_policy']!r}; expected one of {list(BASE_POLICIES)}"
         )
     return meta
+
+
+VERSION_2_NAMES = {
+    "interface": {"target_range_m": "target_range", "tracking_rate_rad_s": "tracking_rate",
+                  "accel_step_limit_m_s2": "accel_step_limit"},
+    "normalization": {"reward": "normalize_reward"},
+}  # fmt: skip
+"""Format-2 keys of the ``interface`` and ``normalization`` records by their format-3 names (the names of the
+:class:`AgentInterface` and ``TrainConfig`` fields they record)."""
+
+
+def from_version_2(meta: dict[str, Any]) -> dict[str, Any]:
+    """A format-2 ``model.json`` in format-3 terms: the keys of :data:`VERSION_2_NAMES` renamed."""
+    out = {**meta}
+    for record, names in VERSION_2_NAMES.items():
+        if isinstance(out.get(record), dict):
+            out[record] = {names.get(k, k): v for k, v in out[record].items()}
+    return out
 
 
 def _from_version_1(meta: dict[str, Any], meta_path: Path) -> dict[str, Any]:
@@ -254,7 +280,7 @@ def _from_version_1(meta: dict[str, Any], meta_path: Path) -> dict[str, Any]:
             "log_std_init": float(config.get("log_std_init", 0.0)),
             "activation": "tanh",
         },
-        "normalization": {"reward": bool(meta.get("normalize_reward", False)), "file": None},
+        "normalization": {"normalize_reward": bool(meta.get("normalize_reward", False)), "file": None},
     }
 
 
