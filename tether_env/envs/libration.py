@@ -30,6 +30,7 @@ from tether_env.task.elastic import (
 )
 from tether_env.task.kernel import (
     EVENT_CAPTURED,
+    EVENT_DIVERGED,
     check_reset_options,
     observe_batch,
     resolve_task,
@@ -326,7 +327,10 @@ class TetherLibrationEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32
     def _observation(self) -> npt.NDArray[np.float32]:
         if self._sensor is None:
             return self._buf.obs[0].copy()
-        return measured_observation(self._sensor.sample(self._state, self._active), self.params)[0]
+        obs = measured_observation(self._sensor.sample(self._state, self._active), self.params)[0]
+        if self._buf.integration.event[0] == EVENT_DIVERGED:  # readings of a non-finite state
+            obs = np.nan_to_num(obs, nan=0.0, posinf=0.0, neginf=0.0)
+        return obs
 
     def _start_measuring(self, reseeded: bool) -> tuple[npt.NDArray[np.float32], dict[str, Any]]:
         """Measured mode at reset: the episode's bias, the readings before t = 0, the t = 0 reading."""

@@ -31,6 +31,7 @@ from tether_env.task.elastic import (
 )
 from tether_env.task.kernel import (
     EVENT_CAPTURED,
+    EVENT_DIVERGED,
     TERMINATION_NAMES,
     check_reset_options,
     observe_batch,
@@ -302,6 +303,9 @@ class TetherLibrationVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np
         if self._sensor is not None and mask.any():
             z = self._sensor.sample(self._state, mask)
             self._measured[mask] = measured_observation(z[mask], self.params)
+            diverged = mask & (self._buf.integration.event == EVENT_DIVERGED)  # readings of non-finite states
+            if diverged.any():
+                self._measured[diverged] = np.nan_to_num(self._measured[diverged], nan=0.0, posinf=0.0, neginf=0.0)
 
     def _measure_start(self, mask: npt.NDArray[np.bool_]) -> None:
         """New episodes in ``mask``: their biases, their readings before t = 0, their first reading."""

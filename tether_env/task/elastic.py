@@ -37,6 +37,9 @@ from tether_env.task.kernel import (
     KernelParams,
     StepBuffers,
     action_law,
+    check_rate,
+    end_diverged,
+    initial_rate_bounds,
     kernel_params,
     observe_batch,
     parse_initial_state,
@@ -119,6 +122,7 @@ def step_elastic_batch(
                 out.length_accel[i] = buf.reel_accel[i]
             buf.stretch[i] = state[i, 4] - state[i, REEL_LENGTH]
             out.cost[i] = step_cost(i, action[i], task, out)
+    end_diverged(state, active, out)
 
 
 # ---------------------------------------------------------------------------
@@ -148,6 +152,7 @@ def parse_elastic_initial_state(spec: Any, params: TetherParams, n: int | None =
             raise ValueError(
                 f"initial_state reel_length must lie inside the stops ({params.min_length}, {params.max_length}) m"
             )
+        check_rate("reel_rate", reel[1], initial_rate_bounds(params)["length_dot"], params)
         return np.ascontiguousarray(np.concatenate([rigid, np.stack(reel, axis=-1)], axis=-1))
     if isinstance(spec, dict):
         unknown = set(spec) - set(ELASTIC_STATE_FIELDS)

@@ -35,6 +35,9 @@ OBS_LENGTH_SCALE = 100.0
 OBS_LENGTH_RATE_SCALE = 1.0
 """Length rate that maps to 1 in the observation (m/s)."""
 OBS_NAMES = ("theta", "theta_dot", "phi", "phi_dot", "length_error", "length_dot")
+OBS_RATE_BOUND = 100.0
+"""Bound of the observation space on each rate component (observation units): an initial rate
+whose observation would pass it is refused (:func:`initial_rate_bounds`)."""
 
 
 class KernelParams(NamedTuple):
@@ -255,6 +258,30 @@ def step_batch(
     for i in range(n):
         if active[i]:
             buf.cost[i] = step_cost(i, action[i], p, buf)
+    end_diverged(state, active, buf)
+
+
+@njit
+def end_diverged(state: FloatArray, active: npt.NDArray[np.bool_], buf: StepBuffers) -> None:
+    """End every active row whose state, observation or cost is not finite (event "diverged"), with its
+    non-finite observation entries zeroed and the largest step cost.  Rows with finite values are left
+    untouched, so every finite trajectory is the same bit for bit."""
+    obs = buf.obs
+    for i in range(state.shape[0]):
+        if not active[i]:
+            continue
+        finite = math.isfinite(buf.cost[i])
+        for j in range(state.shape[1]):
+            finite = finite and math.isfinite(state[i, j])
+        for j in range(obs.shape[1]):
+            finite = finite and math.isfinite(obs[i, j])
+        if finite:
+            continue
+        buf.integration.event[i] = EVENT_DIVERGED
+        buf.cost[i] = 1.0
+        for j in range(obs.shape[1]):
+            if not math.isfinite(obs[i, j]):
+                obs[i, j] = 0.0
 
 
 @njit
@@ -343,7 +370,41 @@ def parse_initial_state(spec: Any, params: TetherParams, n: int | None = None) -
         raise ValueError(f"initial_state length must lie inside the stops ({params.min_length}, {params.max_length}) m")
     if np.any(np.abs(state[..., 0]) >= params.angle_limit) or np.any(np.abs(state[..., 2]) >= params.angle_limit):
         raise ValueError(f"initial_state angles must be inside the angle limit {params.angle_limit} rad")
+    bounds = initial_rate_bounds(params)
+    for name in ("theta_dot", "phi_dot", "length_dot"):
+        check_rate(name, state[..., STATE_FIELDS.index(name)], bounds[name], params)
     return np.ascontiguousarray(state)
+
+
+def initial_rate_bounds(params: TetherParams) -> dict[str, float]:
+    """The largest |rate| of an initial state, per rate field (SI units), for an env with ``params``.
+
+    Each is the rate whose observation reaches the observation space's bound (:data:`OBS_RATE_BOUND`):
+    theta_dot 100 sqrt(3) omega 0.2 (0.0337 rad/s by default), phi_dot 100 * 2 omega 0.2 (0.0390 rad/s),
+    length_dot (and the elastic reel_rate) 100 m/s, but at most half the lower stop per RK4 substep, so
+    that the length stays positive inside a substep (Eqs. (1)-(2) divide by it).  The reel's braking
+    cannot build more than about 15 m/s between the default stops.
+    """
+    omega = params.orbit_rate
+    substep = params.control_interval / params.substeps_per_step
+    return {
+        "theta_dot": OBS_RATE_BOUND * math.sqrt(3.0) * omega * OBS_ANGLE_SCALE,
+        "phi_dot": OBS_RATE_BOUND * 2.0 * omega * OBS_ANGLE_SCALE,
+        "length_dot": min(OBS_RATE_BOUND * OBS_LENGTH_RATE_SCALE, 0.5 * params.min_length / substep),
+    }
+
+
+def check_rate(name: str, values: FloatArray, bound: float, params: TetherParams) -> None:
+    """ValueError, naming the field and its bound, if any of ``values`` (rad/s or m/s) exceeds ``bound``."""
+    over = np.abs(values) > bound
+    if not np.any(over):
+        return
+    unit = "m/s" if name in ("length_dot", "reel_rate") else "rad/s"
+    first = float(np.asarray(values)[over].flat[0])
+    why = f"{OBS_RATE_BOUND:g} in observation units, the observation space's bound"
+    if unit == "m/s":
+        why += f", and at most half the {params.min_length:g}-m lower stop per substep"
+    raise ValueError(f"initial_state[{name!r}] must be within +-{bound:.6g} {unit} ({why}), got {first!r}")
 
 
 def state_column(name: str, raw: Any, shape: tuple[int, ...], n: int | None) -> FloatArray:
@@ -376,7 +437,9 @@ def check_reset_options(options: Any, allowed: tuple[str, ...]) -> None:
 #: Termination code of an episode ended by a held capture (``TetherParams.capture_hold_orbits``); the
 #: integrator's event codes are 0-3.
 EVENT_CAPTURED = 4
-TERMINATION_NAMES = {**EVENT_NAMES, EVENT_CAPTURED: "captured"}
+#: Termination code of a step whose state, observation or cost went non-finite (:func:`end_diverged`).
+EVENT_DIVERGED = 5
+TERMINATION_NAMES = {**EVENT_NAMES, EVENT_CAPTURED: "captured", EVENT_DIVERGED: "diverged"}
 
 
 def termination_reason(code: int) -> str:
