@@ -25,7 +25,7 @@ from tether_env.physics.elastic import ELASTIC_STATE_FIELDS
 from tether_env.physics.rigid import STATE_FIELDS
 from tether_env.task.kernel import TERMINATION_NAMES, initial_rate_bounds
 
-FUZZ = settings(max_examples=150, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
+FUZZ = settings(max_examples=100, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
 NUM_ENVS = 3
 #: Defaults, and two parameter sets whose integration overflows: the guard's cases.
 PARAMS = {
@@ -33,6 +33,8 @@ PARAMS = {
     "huge_brake": {"brake_accel_limit": 1e300},
     "huge_substep": {"control_interval": 2000.0, "physics_substep": 2000.0},
 }
+#: The measured observation models the rigid tether only.
+MODELS_AND_MODES = [("rigid", "state"), ("elastic", "state"), ("rigid", "measured")]
 REASONS = set(TERMINATION_NAMES.values()) - {""}
 SPECIAL = [0.0, math.inf, -math.inf, math.nan, 1e6, -1e6, 1e40, -1e40, 1e160, -1e160, 1e308, -1e308]
 
@@ -43,13 +45,13 @@ def tether_params(name: str, model: str) -> TetherParams:
 
 
 @lru_cache(maxsize=None)
-def single_env(name: str, model: str) -> TetherLibrationEnv:
-    return TetherLibrationEnv(params=tether_params(name, model))
+def single_env(name: str, model: str, mode: str = "state") -> TetherLibrationEnv:
+    return TetherLibrationEnv(params=tether_params(name, model), observation_mode=mode)
 
 
 @lru_cache(maxsize=None)
-def vector_env(name: str, model: str) -> TetherLibrationVectorEnv:
-    return TetherLibrationVectorEnv(NUM_ENVS, params=tether_params(name, model))
+def vector_env(name: str, model: str, mode: str = "state") -> TetherLibrationVectorEnv:
+    return TetherLibrationVectorEnv(NUM_ENVS, params=tether_params(name, model), observation_mode=mode)
 
 
 def field_bounds(params: TetherParams) -> dict[str, tuple[float, float]]:
@@ -87,13 +89,15 @@ def inside(low: float, high: float) -> st.SearchStrategy[float]:
 @st.composite
 def initial_state(draw: Any, params: TetherParams, n: int | None) -> dict[str, Any]:
     """A six- or (elastic) eight-field state; each field drawn near its bounds or, mostly, inside them,
-    so that most examples are accepted and stepped.  With ``n``, some fields are lists of ``n`` values."""
+    so that many examples are accepted and stepped.  With ``n``, some fields are lists of ``n`` values
+    (then a field is near its bounds less often: one value out of bounds refuses the whole batch)."""
+    odds = 4 if n is None else 8
     bounds = field_bounds(params)
     names = ELASTIC_STATE_FIELDS if params.is_elastic and draw(st.booleans()) else STATE_FIELDS
     spec: dict[str, Any] = {}
     for name in names:
         low, high = bounds[name]
-        value = field_value(low, high) if draw(st.integers(0, 3)) == 0 else inside(low, high)
+        value = field_value(low, high) if draw(st.integers(1, odds)) == 1 else inside(low, high)
         spec[name] = draw(st.lists(value, min_size=n, max_size=n)) if n and draw(st.booleans()) else draw(value)
     return spec
 
@@ -130,13 +134,13 @@ def check_reset(env: Any, obs: Any) -> None:
     assert env.observation_space.contains(obs), obs
 
 
-@pytest.mark.parametrize("model", ["rigid", "elastic"])
+@pytest.mark.parametrize(("model", "mode"), MODELS_AND_MODES)
 @FUZZ
 @given(data=st.data(), name=st.sampled_from(sorted(PARAMS)), actions=ACTIONS)
 def test_single_env_never_returns_non_finite_unterminated(
-    model: str, data: Any, name: str, actions: list[tuple[float, int]]
+    model: str, mode: str, data: Any, name: str, actions: list[tuple[float, int]]
 ) -> None:
-    env = single_env(name, model)
+    env = single_env(name, model, mode)
     spec = data.draw(initial_state(env.params, None))
     reset = reset_or_refusal(env, spec)
     if reset is None:
@@ -155,13 +159,13 @@ def test_single_env_never_returns_non_finite_unterminated(
                 return
 
 
-@pytest.mark.parametrize("model", ["rigid", "elastic"])
+@pytest.mark.parametrize(("model", "mode"), MODELS_AND_MODES)
 @FUZZ
 @given(data=st.data(), name=st.sampled_from(sorted(PARAMS)), actions=ACTIONS)
 def test_vector_env_never_returns_non_finite_unterminated(
-    model: str, data: Any, name: str, actions: list[tuple[float, int]]
+    model: str, mode: str, data: Any, name: str, actions: list[tuple[float, int]]
 ) -> None:
-    env = vector_env(name, model)
+    env = vector_env(name, model, mode)
     spec = data.draw(initial_state(env.params, NUM_ENVS))
     reset = reset_or_refusal(env, spec)
     if reset is None:
@@ -181,11 +185,12 @@ def test_vector_env_never_returns_non_finite_unterminated(
                 event(f"ended: {reason}")
 
 
-@pytest.mark.parametrize("model", ["rigid", "elastic"])
-def test_overflowing_step_ends_as_diverged_with_finite_values(model: str) -> None:
+@pytest.mark.filterwarnings("ignore:overflow encountered in cast:RuntimeWarning")
+@pytest.mark.parametrize(("model", "mode"), MODELS_AND_MODES)
+def test_overflowing_step_ends_as_diverged_with_finite_values(model: str, mode: str) -> None:
     """A brake of 1e300 m/s^2 held for one step overflows the state: the step ends the episode
-    as "diverged" with a finite observation and the termination reward."""
-    env = single_env("huge_brake", model)
+    as "diverged" with a finite observation and the termination reward, in the single and the vector env."""
+    env = single_env("huge_brake", model, mode)
     env.reset(seed=0)
     obs, reward, terminated, truncated, info = env.step(np.array([-1.0]))
     assert terminated and not truncated
@@ -193,6 +198,14 @@ def test_overflowing_step_ends_as_diverged_with_finite_values(model: str) -> Non
     assert np.all(np.isfinite(obs)) and math.isfinite(reward)
     assert reward == -float(env.max_episode_steps)  # the termination cost: this step and every one left
     assert not np.all(np.isfinite(env.state.as_array()))  # the state itself is left as it went
+    vec = vector_env("huge_brake", model, mode)
+    vec.reset(seed=0)
+    obs, rewards, terminated, truncated, info = vec.step(np.array([[-1.0], [0.0], [-1.0]]))
+    assert list(terminated) == [True, False, True] and not truncated.any()
+    assert list(info["termination_reason"]) == ["diverged", "", "diverged"]
+    assert np.all(np.isfinite(obs)) and np.all(np.isfinite(rewards))
+    obs, rewards, terminated, _, info = vec.step(np.zeros((NUM_ENVS, 1)))  # next-step autoreset
+    assert np.all(np.isfinite(obs)) and list(terminated) == [False, False, False]
 
 
 @pytest.mark.parametrize(

@@ -12,8 +12,11 @@ from gymnasium.utils import seeding
 from tether_env.params import TetherParams
 from tether_env.physics.rigid import integrate, linear_mode_state
 from tether_env.sensing.sensors import (
+    MAX_HISTORY,
+    MAX_HISTORY_SAMPLES,
     Sensor,
     SensorParams,
+    check_observation_mode,
     history_states,
     measure,
     measured_observation,
@@ -259,3 +262,15 @@ def test_history_readings_are_taken_in_time_order_before_the_t0_reading() -> Non
     past = history_states(initial, PARAMS, 30)
     expected = [b.sample(past[:, k], mask) for k in range(30)] + [b.sample(initial, mask)]
     np.testing.assert_array_equal(readings, np.stack(expected, axis=1))
+
+
+def test_history_has_an_upper_bound_in_seconds_and_readings() -> None:
+    """Every reading before t = 0 is integrated and held at each reset: the history is bounded."""
+    assert SensorParams(history=MAX_HISTORY).history_samples(PARAMS) == MAX_HISTORY_SAMPLES
+    for too_long in (np.nextafter(MAX_HISTORY, math.inf), 1e9, 1e12):
+        with pytest.raises(ValueError, match=r"SensorParams.history must be at most 10000 s"):
+            SensorParams(history=too_long)
+    fine_steps = TetherParams(control_interval=1.0)  # 10,000 s are 10,000 readings of 1 s
+    with pytest.raises(ValueError, match=r"10000 readings of 1 s; at most 1000"):
+        check_observation_mode("measured", SensorParams(history=MAX_HISTORY), fine_steps)
+    assert check_observation_mode("measured", SensorParams(history=1000.0), fine_steps) is not None

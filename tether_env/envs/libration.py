@@ -16,6 +16,7 @@ from tether_env.physics.rigid import TetherState
 from tether_env.sensing.sensors import (
     Sensor,
     SensorParams,
+    check_history,
     check_observation_mode,
     measured_observation,
     measured_observation_space,
@@ -256,6 +257,8 @@ class TetherLibrationEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32
         check_reset_options(options, ("initial_state",))
         if options and options.get("initial_state") is not None:
             initial = initial_state_from_spec(options["initial_state"], self.params)
+            if self.sensor is not None:
+                check_history(initial, self.sensor, self.params)
         else:
             initial = draw_initial_state(self.np_random, self.scenario, self.params)
         self._state[0] = initial

@@ -17,6 +17,7 @@ from tether_env.physics.rigid import TetherState
 from tether_env.sensing.sensors import (
     Sensor,
     SensorParams,
+    check_history,
     check_observation_mode,
     measured_observation,
     measured_observation_space,
@@ -170,7 +171,10 @@ class TetherLibrationVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np
         if options and options.get("reset_mask") is not None:
             return self._reset_masked(seeds if seed is not None else None, options)
         if options and options.get("initial_state") is not None:
-            self._state[:] = initial_state_from_spec(options["initial_state"], self.params, n)
+            initial = initial_state_from_spec(options["initial_state"], self.params, n)
+            if self.sensor is not None:
+                check_history(initial, self.sensor, self.params)
+            self._state[:] = initial
         else:
             for i in range(n):
                 self._state[i] = draw_initial_state(self._rngs[i], self.scenario, self.params)

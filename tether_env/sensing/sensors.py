@@ -34,7 +34,7 @@ import numpy.typing as npt
 from gymnasium import spaces
 
 from tether_env.params import TetherParams
-from tether_env.physics.rigid import integrate
+from tether_env.physics.rigid import STATE_FIELDS, integrate
 from tether_env.task.kernel import OBS_ANGLE_SCALE, OBS_LENGTH_RATE_SCALE, OBS_LENGTH_SCALE
 
 FloatArray = npt.NDArray[np.float64]
@@ -52,6 +52,10 @@ SENSOR_SPAWN_KEY = 0x53454E53
 NOISE_STREAM, BIAS_STREAM = 0, 1
 #: Standard normals drawn per sub-env and refill (one generator call per sub-env per block).
 DEFAULT_BLOCK = 256
+#: Upper bounds of :attr:`SensorParams.history`, in seconds and in readings (one per control interval):
+#: every reset integrates and reads each of them, about 1 ms a reading, and holds them all in memory.
+MAX_HISTORY = 10_000.0
+MAX_HISTORY_SAMPLES = 1_000
 #: (theta, theta_dot, phi, phi_dot, L, Ldot) -> (-theta, theta_dot, phi, -phi_dot, L, -Ldot) with t -> -t
 #: maps solutions of Eqs. (1)-(2) with a constant Lddot onto solutions (derived in history_states).
 TIME_REVERSAL = np.array([-1.0, 1.0, 1.0, -1.0, 1.0, -1.0])
@@ -85,7 +89,9 @@ class SensorParams:
     """How long the sensor has been reading, one sample per control interval, before the
     episode starts (s): the estimator starts from these readings of the libration coasting
     into the initial state (:func:`history_states`) and the t = 0 reading.  With 0 it starts
-    from the t = 0 reading alone, with the rates unknown."""
+    from the t = 0 reading alone, with the rates unknown.  At most :data:`MAX_HISTORY` (10,000 s,
+    about 1.5 orbits) and :data:`MAX_HISTORY_SAMPLES` (1,000) readings: each costs an integration
+    of one control interval at every reset."""
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -96,6 +102,11 @@ class SensorParams:
                 raise ValueError(f"SensorParams.{f.name} must be finite, got {value!r}")
             if f.name != "angle_bias" and value < 0:
                 raise ValueError(f"SensorParams.{f.name} must be >= 0, got {value!r}")
+        if self.history > MAX_HISTORY:
+            raise ValueError(
+                f"SensorParams.history must be at most {MAX_HISTORY:g} s (each reading before t = 0 is "
+                f"integrated at every reset), got {self.history!r}"
+            )
 
     @property
     def exact(self) -> bool:
@@ -118,8 +129,9 @@ def check_observation_mode(observation_mode: object, sensor: object, params: Tet
     ``sensor`` (default ``SensorParams()``) in measured mode, None in state mode.
     ValueError, in one line, for an unknown mode, a sensor that is not a
     :class:`SensorParams`, a sensor given with the state observation (which it would not change),
-    or measured mode on the elastic tether (the readings before t = 0 and the estimators
-    integrate the rigid tether's Eqs. (1)-(3))."""
+    measured mode on the elastic tether (the readings before t = 0 and the estimators
+    integrate the rigid tether's Eqs. (1)-(3)), or a history of more than
+    :data:`MAX_HISTORY_SAMPLES` control intervals."""
     if observation_mode not in OBSERVATION_MODES:
         raise ValueError(f"observation_mode must be one of {OBSERVATION_MODES}, got {observation_mode!r}")
     if observation_mode == "state":
@@ -135,6 +147,11 @@ def check_observation_mode(observation_mode: object, sensor: object, params: Tet
         return SensorParams()
     if not isinstance(sensor, SensorParams):
         raise ValueError(f"sensor must be a tether_env.SensorParams, got {type(sensor).__name__}")
+    if sensor.history_samples(params) > MAX_HISTORY_SAMPLES:
+        raise ValueError(
+            f"SensorParams.history={sensor.history:g} s is {sensor.history_samples(params)} readings of "
+            f"{params.control_interval:g} s; at most {MAX_HISTORY_SAMPLES} are read before t = 0"
+        )
     return sensor
 
 
@@ -198,6 +215,32 @@ def history_states(initial: FloatArray, params: TetherParams, samples: int) -> F
         integrate(x, 0.0, 0.0, params.orbit_rate, params.control_interval, params.physics_substep, stop_on_slack=False)
         out[:, samples - 1 - k] = x * TIME_REVERSAL
     return out
+
+
+def check_history(initial: FloatArray, sensor: SensorParams, params: TetherParams) -> None:
+    """ValueError unless the tether can have coasted (held, Lddot = 0) into every initial state (rows of
+    ``initial``) over the sensor's history: its length L - Ldot t inside the stops throughout, and the
+    libration finite (a roll through 90 deg, where Eqs. (1)-(2) are singular, overflows)."""
+    span = sensor.history_samples(params) * params.control_interval
+    state = np.ascontiguousarray(np.atleast_2d(initial), dtype=np.float64)
+    earliest = state[:, 4] - state[:, 5] * span
+    outside = (earliest <= params.min_length) | (earliest >= params.max_length)
+    why = f"in measured mode the tether coasts into the initial state over SensorParams.history ({span:g} s)"
+    if np.any(outside):
+        i = int(np.flatnonzero(outside)[0])
+        raise ValueError(
+            f"initial_state length {state[i, 4]:g} m with length_dot {state[i, 5]:g} m/s was {earliest[i]:g} m "
+            f"{span:g} s earlier, outside the stops ({params.min_length:g}, {params.max_length:g}) m: {why}; "
+            "lower |length_dot| or shorten the history"
+        )
+    past = history_states(state, params, sensor.history_samples(params))
+    diverged = ~np.all(np.isfinite(past), axis=(1, 2))
+    if np.any(diverged):
+        i = int(np.flatnonzero(diverged)[0])
+        raise ValueError(
+            f"initial_state {dict(zip(STATE_FIELDS, state[i].tolist()))} has no finite past: {why}, and this "
+            "libration overflows on the way; lower its rates or shorten the history"
+        )
 
 
 class Sensor:
