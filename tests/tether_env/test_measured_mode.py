@@ -172,3 +172,23 @@ def test_the_elastic_tether_refuses_the_measured_mode_in_one_line() -> None:
             make(params=elastic, observation_mode="measured", sensor=NOISY)
         assert "\n" not in str(err.value)
         assert make(params=elastic).observation_mode == "state"  # the state observation stays available
+
+
+def test_an_initial_state_whose_past_passes_a_stop_or_overflows_is_refused() -> None:
+    """The readings before t = 0 are of the tether coasting into the initial state: a past
+    that runs through a length stop (L - Ldot * history) or overflows has no readings."""
+    at_rest = {"theta": 0.0, "theta_dot": 0.0, "phi": 0.0, "phi_dot": 0.0, "length": 1000.0, "length_dot": 0.0}
+    single = TetherLibrationEnv(observation_mode="measured")  # 300 s of history
+    vector = TetherLibrationVectorEnv(2, observation_mode="measured")
+    single.reset(options={"initial_state": at_rest | {"length_dot": 1.6}})  # 520 m 300 s earlier
+    vector.reset(options={"initial_state": at_rest | {"length_dot": [1.6, -1.6]}})  # 520 m and 1,480 m
+    for rate in (1.7, -1.7, 100.0):
+        with pytest.raises(ValueError, match=r"outside the stops \(500, 1500\) m: in measured mode"):
+            single.reset(options={"initial_state": at_rest | {"length_dot": rate}})
+        with pytest.raises(ValueError, match=r"outside the stops"):
+            vector.reset(options={"initial_state": at_rest | {"length_dot": [0.0, rate]}})
+    tumbling = at_rest | {"phi": 1.0, "phi_dot": 0.0389}  # its coasting past overflows
+    with pytest.raises(ValueError, match=r"has no finite past"):
+        single.reset(options={"initial_state": tumbling})
+    obs, _ = TetherLibrationEnv().reset(options={"initial_state": tumbling})  # the state mode needs no past
+    assert np.all(np.isfinite(obs))

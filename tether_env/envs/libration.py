@@ -145,7 +145,24 @@ class TetherLibrationEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32
 
     ``reset(options={"initial_state": {"theta": ..., "theta_dot": ..., "phi": ...,
     "phi_dot": ..., "length": ..., "length_dot": ...}})`` starts from an exact
-    state (SI units; all six fields are required).
+    state (SI units; all six fields are required).  A state outside these bounds is
+    refused with a ValueError naming the field and its bound (values for the defaults;
+    :func:`tether_env.task.kernel.initial_rate_bounds` computes the rates for any params):
+
+    | field                      | accepted range                  | why                                        |
+    |----------------------------|---------------------------------|--------------------------------------------|
+    | theta, phi                 | abs < angle_limit (pi/3 rad)    | beyond it the episode has already ended    |
+    | length (and reel_length)   | inside the stops (500, 1,500) m | likewise                                   |
+    | theta_dot                  | abs <= 0.0337 rad/s             | observation 1 reaches the space's bound, 100 |
+    | phi_dot                    | abs <= 0.0390 rad/s             | observation 3 reaches 100                  |
+    | length_dot (and reel_rate) | abs <= 100 m/s                  | observation 5 reaches 100; also at most half the lower stop per RK4 substep (L stays > 0 within one) |
+
+    Every field must be a finite real number.  In ``observation_mode="measured"`` the state
+    must also have a past: the tether coasting into it over ``SensorParams.history`` stays
+    inside the stops (abs(length_dot) * history) and finite.  An accepted state observes inside
+    the observation space; its later observations may leave it (reeling in fast spins the
+    libration up through the Coriolis term -2 Ldot (omega + theta_dot) / L of Eq. (1)), but
+    never become NaN or inf.
 
     ## Episode End
 
@@ -154,6 +171,7 @@ class TetherLibrationEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32
     | terminated             | "tension"                      | tension < 0 at the start or end of any substep              |
     | terminated             | "length"                       | L outside the stops [500, 1,500] m                          |
     | terminated             | "angle"                        | abs(theta) or abs(phi) > 60 deg (pi/3 rad)                  |
+    | terminated             | "diverged"                     | the state, observation or step cost is no longer finite (only with extreme params, e.g. a 1e300 m/s^2 brake); the non-finite observation entries read 0 |
     | truncated              | ""                             | the horizon, 12 orbits (7,741 steps of 10 s), is reached    |
 
     ## Info
@@ -198,6 +216,9 @@ class TetherLibrationEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32
 
     * v0: Initial version.  ``observation_mode="measured"`` and ``sensor`` are an
       option of v0 (issue 9); the default ``"state"`` is the original observation.
+    * v0: ``reset`` refuses initial states beyond the bounds of "Starting State" (rates past the
+      observation space, which used to overflow or raise inside the step), and a step whose values
+      go non-finite ends the episode as "diverged"; every finite trajectory is unchanged.
     """
 
     metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 30}

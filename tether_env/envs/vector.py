@@ -63,7 +63,9 @@ class TetherLibrationVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np
 
     ``info`` holds one array per single-env key, each with the usual
     ``"_key"`` mask (all True).  ``reset(options={"initial_state": {...}})``
-    takes scalars or sequences of ``num_envs`` values per field;
+    takes scalars or sequences of ``num_envs`` values per field, each value within the single
+    env's bounds (its "Starting State"; ValueError otherwise); a sub-env whose step goes
+    non-finite terminates as "diverged", as in the single env;
     ``reset(options={"reset_mask": mask})`` (a bool array) starts new episodes
     in the masked sub-envs only, as Gymnasium's own vector envs do (with
     ``seed``, the masked sub-envs are reseeded with their entries).

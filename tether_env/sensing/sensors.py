@@ -53,7 +53,7 @@ NOISE_STREAM, BIAS_STREAM = 0, 1
 #: Standard normals drawn per sub-env and refill (one generator call per sub-env per block).
 DEFAULT_BLOCK = 256
 #: Upper bounds of :attr:`SensorParams.history`, in seconds and in readings (one per control interval):
-#: every reset integrates and reads each of them, about 1 ms a reading, and holds them all in memory.
+#: every reset integrates and reads each of them (about 1 ms a reading) and holds them all in memory.
 MAX_HISTORY = 10_000.0
 MAX_HISTORY_SAMPLES = 1_000
 #: (theta, theta_dot, phi, phi_dot, L, Ldot) -> (-theta, theta_dot, phi, -phi_dot, L, -Ldot) with t -> -t
