@@ -11,7 +11,7 @@ m/s^2, a 2,000-s RK4 substep), where the step must end the episode as "diverged"
 from __future__ import annotations
 
 import math
-from functools import lru_cache
+from functools import cache
 from typing import Any
 
 import numpy as np
@@ -25,6 +25,8 @@ from tether_env.physics.elastic import ELASTIC_STATE_FIELDS
 from tether_env.physics.rigid import STATE_FIELDS
 from tether_env.task.kernel import TERMINATION_NAMES, initial_rate_bounds
 
+#: The measured observation of a diverged state overflows float32 before the env zeroes it.
+pytestmark = pytest.mark.filterwarnings("ignore:overflow encountered in cast:RuntimeWarning")
 FUZZ = settings(max_examples=100, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
 NUM_ENVS = 3
 #: Defaults, and two parameter sets whose integration overflows: the guard's cases.
@@ -39,17 +41,17 @@ REASONS = set(TERMINATION_NAMES.values()) - {""}
 SPECIAL = [0.0, math.inf, -math.inf, math.nan, 1e6, -1e6, 1e40, -1e40, 1e160, -1e160, 1e308, -1e308]
 
 
-@lru_cache(maxsize=None)
+@cache
 def tether_params(name: str, model: str) -> TetherParams:
     return TetherParams(tether_model=model, **PARAMS[name])
 
 
-@lru_cache(maxsize=None)
+@cache
 def single_env(name: str, model: str, mode: str = "state") -> TetherLibrationEnv:
     return TetherLibrationEnv(params=tether_params(name, model), observation_mode=mode)
 
 
-@lru_cache(maxsize=None)
+@cache
 def vector_env(name: str, model: str, mode: str = "state") -> TetherLibrationVectorEnv:
     return TetherLibrationVectorEnv(NUM_ENVS, params=tether_params(name, model), observation_mode=mode)
 
@@ -185,7 +187,6 @@ def test_vector_env_never_returns_non_finite_unterminated(
                 event(f"ended: {reason}")
 
 
-@pytest.mark.filterwarnings("ignore:overflow encountered in cast:RuntimeWarning")
 @pytest.mark.parametrize(("model", "mode"), MODELS_AND_MODES)
 def test_overflowing_step_ends_as_diverged_with_finite_values(model: str, mode: str) -> None:
     """A brake of 1e300 m/s^2 held for one step overflows the state: the step ends the episode
@@ -213,7 +214,9 @@ def test_overflowing_step_ends_as_diverged_with_finite_values(model: str, mode: 
     [("length_dot", -1000.0), ("theta_dot", 1e160), ("phi_dot", 1e160), ("theta_dot", 1e40), ("theta_dot", 1e6)],
 )
 @pytest.mark.parametrize("model", ["rigid", "elastic"])
-def test_states_the_env_cannot_simulate_are_refused_naming_field_and_bound(model: str, field: str, value: float) -> None:
+def test_states_the_env_cannot_simulate_are_refused_naming_field_and_bound(
+    model: str, field: str, value: float
+) -> None:
     params = tether_params("default", model)
     state = {name: 0.0 for name in STATE_FIELDS} | {"length": params.nominal_length, field: value}
     bound = initial_rate_bounds(params)[field]

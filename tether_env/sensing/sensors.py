@@ -236,10 +236,10 @@ def check_history(initial: FloatArray, sensor: SensorParams, params: TetherParam
     past = history_states(state, params, sensor.history_samples(params))
     diverged = ~np.all(np.isfinite(past), axis=(1, 2))
     if np.any(diverged):
-        i = int(np.flatnonzero(diverged)[0])
+        fields_i = dict(zip(STATE_FIELDS, state[int(np.flatnonzero(diverged)[0])].tolist(), strict=True))
         raise ValueError(
-            f"initial_state {dict(zip(STATE_FIELDS, state[i].tolist()))} has no finite past: {why}, and this "
-            "libration overflows on the way; lower its rates or shorten the history"
+            f"initial_state {fields_i} has no finite past: {why}, and this libration overflows on the way; "
+            "lower its rates or shorten the history"
         )
 
 
