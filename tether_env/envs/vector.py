@@ -17,6 +17,7 @@ from tether_env.physics.rigid import TetherState
 from tether_env.sensing.sensors import (
     Sensor,
     SensorParams,
+    check_history,
     check_observation_mode,
     measured_observation,
     measured_observation_space,
@@ -24,6 +25,7 @@ from tether_env.sensing.sensors import (
 )
 from tether_env.task.kernel import (
     EVENT_CAPTURED,
+    EVENT_DIVERGED,
     TERMINATION_NAMES,
     check_reset_options,
     observe_batch,
@@ -61,7 +63,9 @@ class TetherLibrationVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np
 
     ``info`` holds one array per single-env key, each with the usual
     ``"_key"`` mask (all True).  ``reset(options={"initial_state": {...}})``
-    takes scalars or sequences of ``num_envs`` values per field;
+    takes scalars or sequences of ``num_envs`` values per field, each value within the single
+    env's bounds (its "Starting State"; ValueError otherwise); a sub-env whose step goes
+    non-finite terminates as "diverged", as in the single env;
     ``reset(options={"reset_mask": mask})`` (a bool array) starts new episodes
     in the masked sub-envs only, as Gymnasium's own vector envs do (with
     ``seed``, the masked sub-envs are reseeded with their entries).
@@ -171,7 +175,10 @@ class TetherLibrationVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np
         if options and options.get("reset_mask") is not None:
             return self._reset_masked(seeds if seed is not None else None, options)
         if options and options.get("initial_state") is not None:
-            self._state[:] = initial_state_from_spec(options["initial_state"], self.params, n)
+            initial = initial_state_from_spec(options["initial_state"], self.params, n)
+            if self.sensor is not None:
+                check_history(initial, self.sensor, self.params)
+            self._state[:] = initial
         else:
             for i in range(n):
                 self._state[i] = draw_initial_state(self._rngs[i], self.scenario, self.params)
@@ -304,6 +311,9 @@ class TetherLibrationVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np
         if self._sensor is not None and mask.any():
             z = self._sensor.sample(self._state, mask)
             self._measured[mask] = measured_observation(z[mask], self.params)
+            diverged = mask & (self._buf.integration.event == EVENT_DIVERGED)  # readings of non-finite states
+            if diverged.any():
+                self._measured[diverged] = np.nan_to_num(self._measured[diverged], nan=0.0, posinf=0.0, neginf=0.0)
 
     def _measure_start(self, mask: npt.NDArray[np.bool_]) -> None:
         """New episodes in ``mask``: their biases, their readings before t = 0, their first reading."""

@@ -20,6 +20,7 @@ from tether_env.task.kernel import (
     StepBuffers,
     TetherModel,
     action_law,
+    end_diverged,
     kernel_params,
     observe_batch,
     parse_initial_state,
@@ -47,6 +48,7 @@ def step_batch(
     for i in range(n):
         if active[i]:
             buf.cost[i] = step_cost(i, action[i], p, buf)
+    end_diverged(state, active, buf)
 
 
 def rigid_tension_at_rest(state: FloatArray, params: TetherParams) -> Any:
