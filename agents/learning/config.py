@@ -20,6 +20,7 @@ from typing import Any
 
 import yaml
 
+from agents.learning.model_schema import check_log_std_init, check_net_arch
 from agents.sensing import Sensing
 from agents.values import as_float, as_int
 from tether_env import (
@@ -256,8 +257,9 @@ class TrainConfig:
         _check(self.ent_coef >= 0, f"ent_coef must be >= 0, got {self.ent_coef}")
         _check(self.vf_coef >= 0, f"vf_coef must be >= 0, got {self.vf_coef}")
         _check(self.max_grad_norm > 0, f"max_grad_norm must be > 0, got {self.max_grad_norm}")
-        _check(len(self.net_arch) >= 1, "net_arch must list at least one hidden layer size")
-        _check(all(n >= 1 for n in self.net_arch), f"net_arch sizes must be >= 1, got {list(self.net_arch)}")
+        # The network's limits are model.json's (one definition): a config cannot train what cannot be loaded.
+        check_net_arch("net_arch", list(self.net_arch))
+        check_log_std_init("log_std_init", self.log_std_init)
         _check(self.clip_reward > 0, f"clip_reward must be > 0, got {self.clip_reward}")
 
     # -- derived objects -----------------------------------------------------------------------

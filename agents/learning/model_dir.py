@@ -34,6 +34,12 @@ from gymnasium import spaces
 
 from agents.errors import UserError
 from agents.files import write_json_atomic
+from agents.learning.model_schema import (
+    MODEL_FILE,
+    NORMALIZATION_FILE,
+    check_model_meta,
+    check_policy,
+)
 from agents.runinfo import package_version
 from agents.sensing import Sensing
 from tether_env import RewardConfig, TetherParams
@@ -47,10 +53,9 @@ if TYPE_CHECKING:
 
 MODEL_FORMAT = "tether-rl-model"
 MODEL_FORMAT_VERSION = 2
-MODEL_FILE = "model.zip"
-NORMALIZATION_FILE = "normalization.json"
 META_FILE = "model.json"
-BASE_POLICIES = ("none", "yoyo_finish")
+#: Largest model.json read (the shipped ones are about 7 KB): a bigger file is refused before it is parsed.
+MAX_META_BYTES = 1 << 20
 
 #: TetherParams fields that change only the episode length or the capture test, not what the policy
 #: sees or what its actions do: a model may be evaluated with other values of these.
@@ -176,12 +181,16 @@ def _one_line(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
 
 
-def _read_json(path: Path, what: str) -> Any:
+def _read_json(path: Path, what: str, max_bytes: int | None = None) -> Any:
     if not path.is_file():
         raise UserError(f"{path} is missing: {what} is needed")
     try:
+        if max_bytes is not None and path.stat().st_size > max_bytes:
+            raise UserError(f"{path} is {path.stat().st_size:,} bytes; {what} is at most {max_bytes:,}")
         return json.loads(path.read_text())
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+    except RecursionError:
+        raise UserError(f"{path} is not valid JSON: it nests too deeply") from None
+    except (OSError, UnicodeDecodeError, ValueError) as exc:  # ValueError: bad JSON, or a 5,000-digit number
         raise UserError(f"{path} is not valid JSON: {_one_line(exc)}") from None
 
 
@@ -208,7 +217,7 @@ def read_model_meta(model_dir: Path) -> dict[str, Any]:
             f"{meta_path} is missing: the model's metadata (what env it was trained for) is needed to run it; "
             "models made by `tether-rl train` have it"
         )
-    meta = _read_json(meta_path, "the model's metadata")
+    meta = _read_json(meta_path, "the model's metadata", MAX_META_BYTES)
     if not isinstance(meta, dict) or meta.get("format") != MODEL_FORMAT:
         raise UserError(f"{meta_path} is not a tether-rl model description (no format: {MODEL_FORMAT!r})")
     version = meta.get("format_version")
@@ -219,13 +228,10 @@ def read_model_meta(model_dir: Path) -> dict[str, Any]:
         )
     if version == 1:
         meta = _from_version_1(meta, meta_path)
-    for key in ("interface", "base_policy", "policy", "observation_space", "action_space", "env_params"):
-        if key not in meta:
-            raise UserError(f"{meta_path} lacks the key {key!r}")
-    if meta["base_policy"] not in BASE_POLICIES:
-        raise UserError(
-            f"{meta_path}: unknown base_policy {meta['base_policy']!r}; expected one of {list(BASE_POLICIES)}"
-        )
+    try:
+        check_model_meta(meta)  # every field, before anything is built from one
+    except ValueError as exc:
+        raise UserError(f"{meta_path}: {exc}") from None
     return meta
 
 
@@ -246,15 +252,20 @@ def _from_version_1(meta: dict[str, Any], meta_path: Path) -> dict[str, Any]:
     training = meta.get("training")
     config = training.get("config") if isinstance(training, dict) else None
     config = config if isinstance(config, dict) else {}
+    files = meta.get("files")
+    # The first round's keys that format 2 says otherwise (or not at all); the schema checks the rest.
+    first_round = {*removed, "normalize_reward", "residual_scale"}
     return {
-        **meta,
+        **{key: value for key, value in meta.items() if key not in first_round},
         "interface": AgentInterface(TetherParams()).describe(),
         "policy": {
-            "net_arch": list(config.get("net_arch", [64, 64])),
-            "log_std_init": float(config.get("log_std_init", 0.0)),
+            # Taken as they are: the schema check names a bad size or log std.
+            "net_arch": config.get("net_arch", [64, 64]),
+            "log_std_init": config.get("log_std_init", 0.0),
             "activation": "tanh",
         },
-        "normalization": {"reward": bool(meta.get("normalize_reward", False)), "file": None},
+        "normalization": {"reward": meta.get("normalize_reward", False), "file": None},
+        **({"files": {k: v for k, v in files.items() if k != "vecnormalize"}} if isinstance(files, dict) else {}),
     }
 
 
@@ -333,11 +344,19 @@ def read_weights(zip_path: Path, member: str = "policy.pth") -> dict[str, Any]:
     try:
         with zipfile.ZipFile(zip_path) as archive:
             raw = archive.read(member)
-        state = torch.load(io.BytesIO(raw), map_location="cpu", weights_only=True)
     except KeyError:
         raise UserError(f"cannot load {zip_path}: it has no {member} (not an SB3 model?)") from None
-    except Exception as exc:
-        raise UserError(f"cannot load {zip_path}: {member} is not a plain weights file ({_one_line(exc)})") from None
+    except (OSError, zipfile.BadZipFile, RuntimeError) as exc:
+        raise UserError(f"cannot load {zip_path}: it is not a readable zip archive ({_one_line(exc)})") from None
+    try:
+        state = torch.load(io.BytesIO(raw), map_location="cpu", weights_only=True)
+    except Exception:
+        # Torch's own message advises retrying with weights_only=False, i.e. running the file's code:
+        # never passed on for a file the user may not have made.
+        raise UserError(
+            f"cannot load {zip_path}: {member} is not a plain weights file (tensors only); it is refused for "
+            "safety, since loading anything else could run code from the file"
+        ) from None
     if not isinstance(state, dict):
         raise UserError(f"cannot load {zip_path}: {member} holds {type(state).__name__}, not a state dict")
     return state
@@ -347,12 +366,14 @@ def build_policy(meta: dict[str, Any], interface: AgentInterface) -> ActorCritic
     """The PPO policy network described by ``model.json`` (untrained weights)."""
     from stable_baselines3.common.policies import ActorCriticPolicy
 
-    policy = meta["policy"]
+    policy = meta.get("policy")
     try:
-        arch = [int(n) for n in policy["net_arch"]]
-        log_std_init = float(policy["log_std_init"])
-    except (TypeError, KeyError, ValueError):
-        raise UserError(f"{META_FILE}: 'policy' must give net_arch (a list of sizes) and log_std_init") from None
+        check_policy("policy", policy)  # the sizes are bounded before a layer is made
+    except ValueError as exc:
+        raise UserError(f"{META_FILE}: {exc}") from None
+    assert isinstance(policy, dict)
+    arch = list(policy["net_arch"])
+    log_std_init = float(policy["log_std_init"])
     return ActorCriticPolicy(
         interface.feature_space,
         interface.action_space,

@@ -29,6 +29,7 @@ import numpy.typing as npt
 from agents.errors import UserError
 from agents.learning.hybrid import YoYoFinisher
 from agents.learning.model_dir import (
+    META_FILE,
     MODEL_FILE,
     check_compatible,
     check_sensing,
@@ -36,6 +37,7 @@ from agents.learning.model_dir import (
     read_model_meta,
     resolve_model_dir,
 )
+from agents.learning.model_schema import ACCEL_STEP_LIMIT_OLD_NAME, check_interface
 from agents.sensing import STATE, Sensing
 from baselines import PumpPolicy, YoYoPolicy, ZeroPolicy
 from tether_env import TetherParams, params_of
@@ -169,21 +171,26 @@ class BaselinePolicy:
 
 
 def interface_of(meta: dict[str, Any], params: TetherParams) -> AgentInterface:
-    """The :class:`AgentInterface` a model was trained with, for an env with ``params``."""
-    spec = meta["interface"]
-    if not isinstance(spec, dict) or spec.get("kind") != "target_length":
-        raise UserError(f"{MODEL_FILE}: unknown agent interface {spec!r}")
+    """The :class:`AgentInterface` a model was trained with, for an env with ``params``.
+
+    The interface record of ``meta`` (``model.json``) is checked against the schema first
+    (:mod:`agents.learning.model_schema`): a bad one gets one line naming the field.  The step limit is
+    read under its name ``accel_step_limit`` or its old one, ``accel_step_limit_m_s2``.
+    """
+    spec = meta.get("interface")
     try:
-        return AgentInterface(
-            params,
-            target_range=float(spec["target_range_m"]),
-            tracking_rate=float(spec["tracking_rate_rad_s"]),
-            cap_share=float(spec["cap_share"]),
-            target_shape=str(spec.get("target_shape", "linear")),
-            accel_step_limit=float(spec.get("accel_step_limit_m_s2", 0.0)),
-        )
-    except (KeyError, TypeError, ValueError) as exc:
-        raise UserError(f"model.json: bad agent interface {spec!r} ({exc})") from None
+        check_interface("interface", spec)
+    except ValueError as exc:
+        raise UserError(f"{META_FILE}: {exc}") from None
+    assert isinstance(spec, dict)
+    return AgentInterface(
+        params,
+        target_range=float(spec["target_range_m"]),
+        tracking_rate=float(spec["tracking_rate_rad_s"]),
+        cap_share=float(spec["cap_share"]),
+        target_shape=str(spec.get("target_shape", "linear")),
+        accel_step_limit=float(spec.get("accel_step_limit", spec.get(ACCEL_STEP_LIMIT_OLD_NAME, 0.0))),
+    )
 
 
 def policy_label(spec: str | Path) -> str:
