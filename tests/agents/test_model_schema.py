@@ -174,7 +174,10 @@ def test_json_nested_200000_deep_is_one_line(tmp_path: Path) -> None:
 @pytest.mark.usefixtures("no_layers")
 def test_json_nested_deeper_than_the_bound_is_refused(tmp_path: Path) -> None:
     # Under the parser's recursion limit, but deeper than any model.json needs.
-    model = _model_copy(tmp_path, _set("training.config.env", {"a": [[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[1]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]}))
+    nested: Any = 1
+    for _ in range(40):
+        nested = [nested]
+    model = _model_copy(tmp_path, _set("training.config.env", {"a": nested}))
     with pytest.raises(UserError, match=r"model\.json: nests \d+ levels deep; a model.json has at most 32"):
         load_policy(model)
 
