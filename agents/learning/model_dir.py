@@ -347,7 +347,10 @@ def read_weights(zip_path: Path, member: str = "policy.pth") -> dict[str, Any]:
     except KeyError:
         raise UserError(f"cannot load {zip_path}: it has no {member} (not an SB3 model?)") from None
     except (OSError, zipfile.BadZipFile, RuntimeError) as exc:
-        raise UserError(f"cannot load {zip_path}: it is not a readable zip archive ({_one_line(exc)})") from None
+        raise UserError(
+            f"cannot load {zip_path}: {member} is not a plain weights file: the file is not a readable zip archive "
+            f"({_one_line(exc)})"
+        ) from None
     try:
         state = torch.load(io.BytesIO(raw), map_location="cpu", weights_only=True)
     except Exception:

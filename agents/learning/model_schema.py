@@ -212,9 +212,11 @@ def _text(path: str, value: Any) -> None:
 # -- sections ------------------------------------------------------------------------------------
 
 
-def _box(shape: Sequence[int] | None = None, low: float | None = None, high: float | None = None) -> Check:
-    """A Box space (:func:`agents.learning.model_dir.space_to_dict`): exactly ``shape`` when given, bounds
-    that are finite, one per element, low <= high (exactly ``low``/``high`` everywhere when given)."""
+def _box(
+    shape: Sequence[int] | None = None, low: float | None = None, high: float | None = None, sized: bool = True
+) -> Check:
+    """A Box space (:func:`agents.learning.model_dir.space_to_dict`): exactly ``shape`` when given, finite
+    bounds (exactly ``low``/``high`` everywhere when given), with ``sized`` one per element and low <= high."""
 
     def check_shape(path: str, value: Any) -> None:
         if not isinstance(value, list) or not 1 <= len(value) <= 2:
@@ -246,6 +248,8 @@ def _box(shape: Sequence[int] | None = None, low: float | None = None, high: flo
 
     def box(path: str, value: Any) -> None:
         obj(path, value, keys)
+        if not sized:
+            return
         size = math.prod(value["shape"])
         for side in ("low", "high"):
             if len(value[side]) != size:
@@ -388,7 +392,8 @@ MODEL_KEYS: dict[str, Key] = {
     "estimator": Key(_optional(_one_of(ESTIMATORS)), required=False),
     "sensor": Key(_optional(_fields_of(SensorParams)), required=False),
     "policy": Key(check_policy),
-    "observation_space": Key(_box()),
+    # The env's observation space: check_compatible compares its shape, then its bounds, with the env's.
+    "observation_space": Key(_box(sized=False)),
     "policy_observation_space": Key(_box(shape=(FEATURE_COUNT,)), required=False),
     "action_space": Key(_box(shape=(1,), low=-1.0, high=1.0)),
     "env_params": Key(_fields_of(TetherParams)),
