@@ -123,6 +123,12 @@ def show(value: Any, limit: int = 60) -> str:
     return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
+def join(path: str, name: Any) -> str:
+    """The path of key ``name`` in the object at ``path`` (``interface.cap_share``; an odd name quoted)."""
+    text = name if isinstance(name, str) and name.isidentifier() else show(name, 40)
+    return f"{path}.{text}" if path else text
+
+
 def _interval(low: float, high: float, low_open: bool) -> str:
     return f"{'(' if low_open else '['}{low:g}, {high:g}]"
 
@@ -170,10 +176,10 @@ def obj(path: str, value: Any, keys: Mapping[str, Key]) -> dict[str, Any]:
         raise ValueError(f"{where} must be an object (a mapping of keys), got {show(value)}")
     unknown = sorted(str(k) for k in value if k not in keys)
     if unknown:
-        key = f"{path}.{unknown[0]}" if path else unknown[0]
-        raise ValueError(f"{key} is not a known key of {where} (unknown: {show(unknown)}; known: {', '.join(keys)})")
+        first = join(path, unknown[0])
+        raise ValueError(f"{first} is not a known key of {where} (unknown: {show(unknown)}; known: {', '.join(keys)})")
     for name, key in keys.items():
-        full = f"{path}.{name}" if path else name
+        full = join(path, name)
         if name in value:
             key.check(full, value[name])
         elif key.required:
@@ -344,9 +350,9 @@ def _reward_record(path: str, value: Any) -> None:
         raise ValueError(f"{path} must be an object of at most 64 reward settings, got {show(value)}")
     for name, item in value.items():
         if isinstance(item, str):
-            string(f"{path}.{name}", item, 100)
+            string(join(path, name), item, 100)
         elif not isinstance(item, bool):
-            number(f"{path}.{name}", item)
+            number(join(path, name), item)
 
 
 def _training(path: str, value: Any) -> None:

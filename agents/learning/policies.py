@@ -183,13 +183,14 @@ def interface_of(meta: dict[str, Any], params: TetherParams) -> AgentInterface:
     except ValueError as exc:
         raise UserError(f"{META_FILE}: {exc}") from None
     assert isinstance(spec, dict)
+    limit = spec["accel_step_limit"] if "accel_step_limit" in spec else spec.get(ACCEL_STEP_LIMIT_OLD_NAME, 0.0)
     return AgentInterface(
         params,
         target_range=float(spec["target_range_m"]),
         tracking_rate=float(spec["tracking_rate_rad_s"]),
         cap_share=float(spec["cap_share"]),
         target_shape=str(spec.get("target_shape", "linear")),
-        accel_step_limit=float(spec.get("accel_step_limit", spec.get(ACCEL_STEP_LIMIT_OLD_NAME, 0.0))),
+        accel_step_limit=float(limit),
     )
 
 

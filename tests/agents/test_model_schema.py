@@ -21,7 +21,14 @@ import pytest
 
 from agents.errors import UserError
 from agents.learning.config import TrainConfig
-from agents.learning.model_schema import LOG_STD_INIT_RANGE, NET_ARCH_MAX_LAYERS, NET_ARCH_MAX_WIDTH
+from agents.learning.model_schema import (
+    LOG_STD_INIT_RANGE,
+    MAX_JSON_DEPTH,
+    NET_ARCH_MAX_LAYERS,
+    NET_ARCH_MAX_WIDTH,
+    check_model_meta,
+    json_depth,
+)
 from agents.learning.policies import MODELS_DIR, LearnedPolicy, interface_of, load_policy
 from tether_env import TetherLibrationVectorEnv, TetherParams
 
@@ -312,3 +319,18 @@ def test_train_refuses_a_huge_network_before_writing(cli: Any, one_line_error: A
     result = cli("train", "--config", config, "--out", out, "--no-progress")
     one_line_error(result, "net_arch[0] must be an integer in [1, 4096], got 1000000000")
     assert not out.exists()
+
+
+def test_resume_from_a_bad_model_json_writes_nothing(cli: Any, one_line_error: Any, tmp_path: Path) -> None:
+    model = _model_copy(tmp_path, _set("policy.net_arch", [10**9]))
+    out = tmp_path / "continued"
+    result = cli("train", "--resume", model, "--timesteps", "3000000", "--out", out, "--no-progress")
+    one_line_error(result, "model.json: policy.net_arch[0] must be an integer in [1, 4096]")
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("name", ["ppo_default", "ppo_e2e", "ppo_elastic", "ppo_measured"])
+def test_every_shipped_model_json_passes_the_schema(name: str) -> None:
+    meta = json.loads((MODELS_DIR / name / "model.json").read_text())
+    check_model_meta(meta)
+    assert json_depth(meta) <= MAX_JSON_DEPTH
