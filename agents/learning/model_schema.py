@@ -35,6 +35,7 @@ their ranges are those classes' own checks (and the env comparison of
 from __future__ import annotations
 
 import math
+import sys
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import MISSING, dataclass, fields
 from typing import Any, NoReturn
@@ -135,7 +136,9 @@ def _interval(low: float, high: float, low_open: bool) -> str:
 
 def number(path: str, value: Any, low: float = -math.inf, high: float = math.inf, low_open: bool = False) -> float:
     """A finite JSON number (an integer is one too) in [low, high] (or (low, high])."""
-    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+    ok = isinstance(value, (int, float)) and not isinstance(value, bool)
+    # An integer beyond the float range is refused, not an OverflowError of math.isfinite.
+    ok = ok and (math.isfinite(value) if isinstance(value, float) else abs(value) <= sys.float_info.max)
     if ok and ((low_open and value <= low) or value < low or value > high):
         ok = False
     if not ok:
@@ -372,8 +375,8 @@ def _training(path: str, value: Any) -> None:
 NORMALIZATION_KEYS = {"reward": Key(boolean), "file": Key(_optional(_one_of((NORMALIZATION_FILE,))))}
 
 
-#: The weights are always read from the directory's own model.zip: the name is fixed, never a path.
 def _model_file(path: str, value: Any) -> None:
+    """The weights are always read from the directory's own model.zip: the name is fixed, never a path."""
     if value != MODEL_FILE:
         raise ValueError(
             f"{path} must be {MODEL_FILE!r}, its own weights file (no other name, no path), got {show(value)}"

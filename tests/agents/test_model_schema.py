@@ -100,6 +100,7 @@ CASES = [
     ("policy.net_arch", 64, "policy.net_arch must be a list of hidden layer sizes, got 64"),
     ("policy.log_std_init", "nan", "policy.log_std_init must be a finite number in [-10, 2], got 'nan'"),
     ("policy.log_std_init", 1e308, "policy.log_std_init must be a finite number in [-10, 2], got 1e+308"),
+    ("policy.log_std_init", 10**400, "policy.log_std_init must be a finite number in [-10, 2], got 1000"),
     ("policy.log_std_init", float("nan"), "policy.log_std_init must be a finite number in [-10, 2], got nan"),
     ("policy.activation", "relu", "policy.activation must be 'tanh', got 'relu'"),
     # agent interface: known kind and features, ranges
@@ -135,6 +136,7 @@ CASES = [
     ("normalization.file", "../stats.json", "normalization.file must be 'normalization.json'"),
     ("env_params.altitude", "high", "env_params.altitude must be a finite number, got 'high'"),
     ("env_params.tether_model", 1, "env_params.tether_model must be a string"),
+    ("env_params.altitude", 10**400, "env_params.altitude must be a finite number, got 1000"),
     ("env_params.bogus", 1.0, "env_params.bogus is not a known key of env_params"),
     ("sensor", {"bogus": 1.0}, "sensor.bogus is not a known key of sensor"),
     ("estimator", "magic", "estimator must be one of 'kalman', 'difference', got 'magic'"),
