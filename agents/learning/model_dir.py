@@ -346,7 +346,7 @@ def read_weights(zip_path: Path, member: str = "policy.pth") -> dict[str, Any]:
             raw = archive.read(member)
     except KeyError:
         raise UserError(f"cannot load {zip_path}: it has no {member} (not an SB3 model?)") from None
-    except (OSError, zipfile.BadZipFile, RuntimeError) as exc:
+    except Exception as exc:  # BadZipFile, OSError, zlib.error, EOFError: the archive itself is damaged
         raise UserError(
             f"cannot load {zip_path}: {member} is not a plain weights file: the file is not a readable zip archive "
             f"({_one_line(exc)})"
