@@ -11,6 +11,11 @@ import numpy as np
 from tether_env.params import TetherParams
 from tether_env.physics.rigid import pitch_amplitude, roll_amplitude, simulate
 
+MAX_ORBITS = 1000.0
+"""Longest free libration (orbits): the trajectory is kept at every 1-s physics substep, about 6,450
+samples (0.4 MB) per orbit with the plot's copy, so 1,000 orbits take 0.4 GB and (measured on a loaded
+2-core machine) about 0.6 s per orbit."""
+
 
 def run_simulation(
     *,
@@ -29,6 +34,8 @@ def run_simulation(
         raise ValueError(f"length must lie inside the stops ({params.min_length}, {params.max_length}) m")
     if not (orbits > 0 and math.isfinite(orbits)):
         raise ValueError("orbits must be a positive number")
+    if orbits > MAX_ORBITS:
+        raise ValueError(f"orbits must be at most {MAX_ORBITS:g} (the trajectory is kept at every 1-s step)")
     omega = params.orbit_rate
     duration = orbits * params.orbit_period
     traj = simulate([pitch, 0.0, roll, 0.0, length, 0.0], omega, duration, step=params.physics_substep)

@@ -11,11 +11,10 @@ from agents.app.commands.common import (
     add_env_arguments,
     add_sensing_arguments,
     env_params,
-    nonnegative_int,
-    positive_int,
     sensing_of,
     single_thread_torch,
 )
+from agents.app.commands.bounds import EPISODES, SEED
 from agents.files import check_output_dir
 
 
@@ -86,9 +85,11 @@ def register(sub: Any) -> None:
         help="comma-separated policies: names (yoyo, pump, zero, ppo, ppo_e2e, ...) or model paths "
         f"(default {','.join(DEFAULT_POLICIES)})",
     )  # fmt: skip
-    bm.add_argument("--episodes", type=positive_int, default=DEFAULT_EPISODES, help="episodes per policy")
     bm.add_argument(
-        "--seed", type=nonnegative_int, default=DEFAULT_SEED, help="seed of episode 0 (episode i: seed + i)"
+        "--episodes", type=EPISODES, default=DEFAULT_EPISODES, help=f"episodes per policy ({EPISODES.help})"
+    )
+    bm.add_argument(
+        "--seed", type=SEED, default=DEFAULT_SEED, help=f"seed of episode 0 (episode i: seed + i; {SEED.help})"
     )
     add_env_arguments(bm, "for every policy")
     add_sensing_arguments(bm)

@@ -7,6 +7,7 @@ from collections.abc import Callable
 from dataclasses import fields
 from typing import Any, NoReturn
 
+from agents.app.commands.bounds import SENSOR_HISTORY
 from agents.errors import UserError
 from agents.sensing import Sensing
 from agents.values import as_float, as_nonnegative_int, as_positive_float, as_positive_int
@@ -45,7 +46,7 @@ def _arg_type(convert: Callable[[str, Any], Any]) -> Callable[[str], Any]:
 
 
 positive_int = _arg_type(as_positive_int)
-"""An integer >= 1 ('1000', '1e3' and '1_000' are accepted)."""
+"""An integer >= 1 ('1000', '1e3' and '1_000' are accepted; read exactly, not through a float)."""
 nonnegative_int = _arg_type(as_nonnegative_int)
 """An integer >= 0."""
 positive_float = _arg_type(as_positive_float)
@@ -72,7 +73,8 @@ SENSOR_OPTIONS = (
     ("--angle-quantization", "angle_quantization", nonnegative_float, "angle readout resolution (rad; 0: none)"),
     ("--length-noise", "length_noise_std", nonnegative_float, "white noise std on the encoder length (m)"),
     ("--reel-rate-noise", "reel_rate_noise_std", nonnegative_float, "white noise std on the reel rate (m/s)"),
-    ("--sensor-history", "history", nonnegative_float, "readings before t = 0 (s; default 300)"),
+    ("--sensor-history", "history", SENSOR_HISTORY,
+     f"readings before t = 0 (s; default 300; {SENSOR_HISTORY.help})"),
 )
 
 

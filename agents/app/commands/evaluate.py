@@ -12,11 +12,10 @@ from agents.app.commands.common import (
     add_env_arguments,
     add_sensing_arguments,
     env_params,
-    nonnegative_int,
-    positive_int,
     sensing_of,
     single_thread_torch,
 )
+from agents.app.commands.bounds import EPISODES, SEED
 from agents.errors import UserError
 from agents.files import check_output_file, dumps, write_text
 
@@ -138,9 +137,9 @@ def register(sub: Any) -> None:
         "--policy", default="ppo", metavar="{yoyo,zero,ppo,PATH}",
         help="yoyo, zero, ppo (the shipped model) or a model directory / model.zip",
     )  # fmt: skip
-    ev.add_argument("--episodes", type=positive_int, default=DEFAULT_EVAL_EPISODES, help="episodes")
+    ev.add_argument("--episodes", type=EPISODES, default=DEFAULT_EVAL_EPISODES, help=f"episodes ({EPISODES.help})")
     ev.add_argument(
-        "--seed", type=nonnegative_int, default=DEFAULT_SEED, help="seed of episode 0 (episode i: seed + i)"
+        "--seed", type=SEED, default=DEFAULT_SEED, help=f"seed of episode 0 (episode i: seed + i; {SEED.help})"
     )
     add_env_arguments(ev, "")
     add_sensing_arguments(ev)

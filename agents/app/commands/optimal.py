@@ -9,7 +9,8 @@ from pathlib import Path
 from typing import Any
 
 from agents.app.commands.benchmark import policy_list
-from agents.app.commands.common import add_env_arguments, env_params, nonnegative_int, positive_float, positive_int
+from agents.app.commands.bounds import OPTIMAL_EPISODES, SEED
+from agents.app.commands.common import add_env_arguments, env_params, positive_float, positive_int
 from agents.errors import UserError
 from agents.files import check_output_dir
 
@@ -95,9 +96,13 @@ def register(sub: Any) -> None:
         "and actions/episode_NNNN.npy; solutions are cached in OUT/cache/, so a rerun solves nothing twice. "
         "Needs the `optimal` extra (CasADi).",
     )
-    op.add_argument("--episodes", type=positive_int, default=DEFAULT_EPISODES, help="initial states to solve")
     op.add_argument(
-        "--seed", type=nonnegative_int, default=DEFAULT_SEED, help="benchmark seed of episode 0 (episode i: seed + i)"
+        "--episodes", type=OPTIMAL_EPISODES, default=DEFAULT_EPISODES,
+        help=f"initial states to solve ({OPTIMAL_EPISODES.help})",
+    )  # fmt: skip
+    op.add_argument(
+        "--seed", type=SEED, default=DEFAULT_SEED,
+        help=f"benchmark seed of episode 0 (episode i: seed + i; {SEED.help})",
     )
     op.add_argument(
         "--policies", type=policy_list, default=["yoyo", "ppo", "ppo_e2e"], metavar="LIST",

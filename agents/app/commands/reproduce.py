@@ -8,7 +8,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from agents.app.commands.common import positive_float, positive_int
+from agents.app.commands.bounds import FloatRange, IntRange
 from agents.errors import UserError
 from agents.files import check_output_dir
 
@@ -34,6 +34,10 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
 def register(sub: Any) -> None:
     """Add ``reproduce`` to the ``tether-rl`` subparsers."""
+    from agents.app.reproduce import MAX_HORIZON_ORBITS, MAX_PHASES
+
+    phases = IntRange(1, MAX_PHASES, "each run keeps its trajectory, about 2.4 MB, also at a 1-s interval")
+    orbits = FloatRange(0.0, MAX_HORIZON_ORBITS, "the memory grows with the horizon", positive=True)
     rep = sub.add_parser(
         "reproduce",
         help="reproduce the note's figures and claims with the yo-yo law",
@@ -41,7 +45,11 @@ def register(sub: Any) -> None:
         "phase_sweep.png, results.md and results.json (about 30 s).",
     )
     rep.add_argument("--out", type=Path, default=Path("reproduce"), help="directory for the PNGs and tables")
-    rep.add_argument("--phases", type=positive_int, default=16, help="runs in the roll phase sweep (1/16 orbit apart)")
-    rep.add_argument("--orbits", type=positive_float, default=None, help="horizon (orbits; default the env's 12)")
+    rep.add_argument(
+        "--phases", type=phases, default=16, help=f"runs in the roll phase sweep, 1/16 orbit apart ({phases.help})"
+    )
+    rep.add_argument(
+        "--orbits", type=orbits, default=None, help=f"horizon (orbits; default the env's 12; {orbits.help})"
+    )
     rep.add_argument("--no-fine", action="store_true", help="skip the runs at a 1-s control interval")
     rep.set_defaults(func=cmd_reproduce)

@@ -13,12 +13,11 @@ from agents.app.commands.common import (
     add_sensor_arguments,
     check_rigid_tether,
     env_params,
-    nonnegative_int,
-    positive_int,
     sensor_fields,
     sensor_params,
     single_thread_torch,
 )
+from agents.app.commands.bounds import EPISODES, SEED
 from agents.files import check_output_dir
 from agents.values import as_float
 from tether_env import ESTIMATORS
@@ -94,9 +93,9 @@ def register(sub: Any) -> None:
         "--estimators", type=estimator_list, default=list(ESTIMATORS), metavar="LIST",
         help=f"comma-separated estimators ({', '.join(ESTIMATORS)})",
     )  # fmt: skip
-    rb.add_argument("--episodes", type=positive_int, default=1000, help="episodes per run")
+    rb.add_argument("--episodes", type=EPISODES, default=1000, help=f"episodes per run ({EPISODES.help})")
     rb.add_argument(
-        "--seed", type=nonnegative_int, default=DEFAULT_SEED, help="seed of episode 0 (episode i: seed + i)"
+        "--seed", type=SEED, default=DEFAULT_SEED, help=f"seed of episode 0 (episode i: seed + i; {SEED.help})"
     )
     add_env_arguments(rb, "for every run")
     add_sensor_arguments(rb, "the other sensor fields: ", with_noise=False)

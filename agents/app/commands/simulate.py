@@ -7,6 +7,7 @@ import json
 from pathlib import Path
 from typing import Any
 
+from agents.app.commands.bounds import FloatRange
 from agents.app.commands.common import finite_float, positive_float
 from agents.errors import UserError
 from agents.files import check_output_file
@@ -28,6 +29,9 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
 def register(sub: Any) -> None:
     """Add ``simulate`` to the ``tether-rl`` subparsers."""
+    from agents.app.simulate import MAX_ORBITS
+
+    orbits = FloatRange(0.0, MAX_ORBITS, "the trajectory is kept at every 1-s step, 0.4 MB per orbit", positive=True)
     sim = sub.add_parser(
         "simulate",
         help="free libration with no reeling: print a summary (and plot it with --plot)",
@@ -36,6 +40,6 @@ def register(sub: Any) -> None:
     sim.add_argument("--roll", type=finite_float, default=0.2, help="initial roll angle (rad)")
     sim.add_argument("--pitch", type=finite_float, default=0.1, help="initial pitch angle (rad)")
     sim.add_argument("--length", type=positive_float, default=1000.0, help="tether length (m)")
-    sim.add_argument("--orbits", type=positive_float, default=2.0, help="duration (orbits)")
+    sim.add_argument("--orbits", type=orbits, default=2.0, help=f"duration (orbits; {orbits.help})")
     sim.add_argument("--plot", type=Path, default=None, help="PNG to write (none unless given)")
     sim.set_defaults(func=cmd_simulate)

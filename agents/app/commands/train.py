@@ -8,9 +8,25 @@ import time
 from pathlib import Path
 from typing import Any
 
-from agents.app.commands.common import nonnegative_int, positive_int, single_thread_torch
+from agents.app.commands.bounds import (
+    CONCURRENT,
+    EPISODES,
+    MAX_N_ENVS,
+    MAX_SEED,
+    MAX_SWEEP_SEEDS,
+    MAX_TIMESTEPS,
+    N_ENVS,
+    SEED,
+    TIMESTEPS,
+)
+from agents.app.commands.common import single_thread_torch
 from agents.errors import UserError
 from agents.files import check_output_dir
+
+DEFAULT_BENCHMARK_EPISODES = 1000
+SWEEP_ONLY = (("--address", "address"), ("--max-concurrent", "max_concurrent"),
+              ("--benchmark-episodes", "benchmark_episodes"))  # fmt: skip
+"""The options that only a ``--seeds`` sweep uses, as (flag, attribute)."""
 
 
 def _config(args: argparse.Namespace) -> tuple[Any, Path]:
@@ -46,7 +62,32 @@ def _config(args: argparse.Namespace) -> tuple[Any, Path]:
         config = config.replace(**changes) if changes else config
     except ValueError as exc:
         raise UserError(str(exc)) from None
+    _check_sizes(config)
     return config, Path(out)
+
+
+def _check_sizes(config: Any) -> None:
+    """The bounds of --seed, --timesteps and --n-envs, also for values from --config or a checkpoint."""
+    for key, high, why in (
+        ("seed", MAX_SEED, "the range of numpy seeds, which training is seeded with"),
+        ("total_timesteps", MAX_TIMESTEPS, TIMESTEPS.why),
+        ("n_envs", MAX_N_ENVS, N_ENVS.why),
+    ):
+        if getattr(config, key) > high:
+            raise UserError(f"{key} must be at most {high:,} ({why}), got {getattr(config, key):,}")
+
+
+def _check_resume_files(config: Any, resume_dir: Path | None) -> None:
+    """Read the checkpoint's reward statistics now, so that a missing or broken file fails before any output."""
+    if resume_dir is None or not config.normalize_reward:
+        return
+    from types import SimpleNamespace
+
+    from stable_baselines3.common.running_mean_std import RunningMeanStd
+
+    from agents.learning.model_dir import restore_normalization
+
+    restore_normalization(SimpleNamespace(ret_rms=RunningMeanStd(shape=())), resume_dir)  # type: ignore[arg-type]
 
 
 def cmd_train(args: argparse.Namespace) -> int:
@@ -55,9 +96,13 @@ def cmd_train(args: argparse.Namespace) -> int:
 
     if args.seeds is not None:
         return _cmd_seeds(args)
+    given = [flag for flag, name in SWEEP_ONLY if getattr(args, name) is not None]
+    if given:
+        raise UserError(f"{', '.join(given)} {'needs' if len(given) == 1 else 'need'} --seeds (a sweep on Ray Tune)")
     config, out = _config(args)
     check_output_dir(out)
     resume_dir = check_run(config, out, args.resume, force=args.force)
+    _check_resume_files(config, resume_dir)
     start = 0 if resume_dir is None else int(_done(resume_dir))
     reached = timesteps_trained(config, start)
     rounding = (
@@ -97,7 +142,7 @@ def _cmd_seeds(args: argparse.Namespace) -> int:
     if args.resume is not None or args.seed is not None:
         raise UserError("--seeds cannot be combined with --seed or --resume (rerun the same command to resume)")
     try:
-        seeds = parse_seeds(args.seeds)
+        seeds = parse_seeds(_check_seed_ranges(args.seeds))
     except ValueError as exc:
         raise UserError(f"--seeds: {exc}") from None
     if args.out is None:
@@ -119,14 +164,32 @@ def _cmd_seeds(args: argparse.Namespace) -> int:
     )
     say(f"trained seeds {', '.join(str(s) for s in records)}; benchmarking each seed's validation-best model")
     single_thread_torch()  # one process evaluates; torch's own threads only contend with it
-    data = report_seeds(
-        out, seeds, episodes=args.benchmark_episodes, params=config.params(), sensing=config.sensing(), say=say
-    )
+    episodes = DEFAULT_BENCHMARK_EPISODES if args.benchmark_episodes is None else args.benchmark_episodes
+    data = report_seeds(out, seeds, episodes=episodes, params=config.params(), sensing=config.sensing(), say=say)
     from agents.learning.seeds_report import seeds_markdown
 
     print(seeds_markdown(data))
     print(f"wrote {out / 'seeds.json'}, {out / 'seeds.md'}, {out / 'learning_curves.png'}")
     return 0
+
+
+def _check_seed_ranges(text: str) -> str:
+    """``text`` if its seeds are at most :data:`MAX_SWEEP_SEEDS` and each within numpy's range (ValueError if not),
+    counted before the list is built, so that ``0-1000000000`` is refused without building it."""
+    import re
+
+    count = 0
+    for part in text.split(","):
+        match = re.fullmatch(r"\s*(\d+)(?:-(\d+))?\s*", part)
+        if match is None:
+            continue  # parse_seeds names the malformed part
+        first, last = int(match.group(1)), int(match.group(2) or match.group(1))
+        if max(first, last) > MAX_SEED:
+            raise ValueError(f"seed {max(first, last)} is above {MAX_SEED:,} (the range of numpy seeds)")
+        count += max(0, last - first + 1)
+    if count > MAX_SWEEP_SEEDS:
+        raise ValueError(f"{count:,} seeds; at most {MAX_SWEEP_SEEDS} in one sweep (each is a whole training run)")
+    return text
 
 
 def _done(resume_dir: Path) -> int:
@@ -137,6 +200,9 @@ def _done(resume_dir: Path) -> int:
 
 def register(sub: Any) -> None:
     """Add ``train`` to the ``tether-rl`` subparsers."""
+    from agents.learning.config import DEFAULT_CONFIG_PATH, TrainConfig  # its defaults are the shipped file's
+
+    shipped = "the shipped config's"
     tr = sub.add_parser(
         "train",
         help="train PPO (the defaults reproduce the shipped model)",
@@ -145,13 +211,23 @@ def register(sub: Any) -> None:
         "whole rollouts of n_steps x n_envs timesteps (16,384 with the shipped config): a run stops at the "
         "first multiple of that at or above --timesteps.",
     )
-    tr.add_argument("--config", type=Path, default=None, help="YAML config laid over the shipped defaults")
     tr.add_argument(
-        "--timesteps", type=positive_int, default=None,
-        help="total timesteps (overrides the config; rounded up to whole rollouts of n_steps x n_envs)",
+        "--config", type=Path, default=None,
+        help=f"YAML config laid over the shipped defaults (default: the shipped {DEFAULT_CONFIG_PATH.name})",
     )  # fmt: skip
-    tr.add_argument("--seed", type=nonnegative_int, default=None, help="seed (overrides the config)")
-    tr.add_argument("--n-envs", type=positive_int, default=None, help="parallel sub-envs (overrides the config)")
+    tr.add_argument(
+        "--timesteps", type=TIMESTEPS, default=None,
+        help="total timesteps, rounded up to whole rollouts of n_steps x n_envs (default: the config's; "
+        f"{shipped} {TrainConfig.total_timesteps:,}; {TIMESTEPS.help})",
+    )  # fmt: skip
+    tr.add_argument(
+        "--seed", type=SEED, default=None,
+        help=f"seed (default: the config's; {shipped} {TrainConfig.seed}; {SEED.help})",
+    )  # fmt: skip
+    tr.add_argument(
+        "--n-envs", type=N_ENVS, default=None,
+        help=f"parallel sub-envs (default: the config's; {shipped} {TrainConfig.n_envs}; {N_ENVS.help})",
+    )  # fmt: skip
     tr.add_argument("--out", type=Path, default=None, help="run directory (default runs/ppo-<date>-<time>)")
     tr.add_argument("--force", action="store_true", help="write into a non-empty --out that holds no run")
     tr.add_argument(
@@ -160,20 +236,18 @@ def register(sub: Any) -> None:
     )  # fmt: skip
     tr.add_argument("--no-progress", action="store_true", help="no progress bar")
     tr.add_argument(
-        "--seeds",
-        default=None,
-        metavar="LIST",
+        "--seeds", default=None, metavar="LIST",
         help="train once per seed (e.g. 0-4 or 0,3,7) on Ray Tune, then report each on the benchmark and the "
-        "aggregate over seeds (rliable); needs --out; the same command resumes an interrupted sweep",
-    )
+        f"aggregate over seeds (rliable); needs --out; the same command resumes an interrupted sweep (at most "
+        f"{MAX_SWEEP_SEEDS} seeds: each is a whole training run)",
+    )  # fmt: skip
     tr.add_argument("--address", default=None, help="with --seeds: a Ray cluster address (default: this machine)")
     tr.add_argument(
-        "--max-concurrent",
-        type=positive_int,
-        default=None,
-        help="with --seeds: seeds trained at a time (default: one per CPU)",
-    )
+        "--max-concurrent", type=CONCURRENT, default=None,
+        help=f"with --seeds: seeds trained at a time (default: one per CPU; {CONCURRENT.help})",
+    )  # fmt: skip
     tr.add_argument(
-        "--benchmark-episodes", type=positive_int, default=1000, help="with --seeds: benchmark episodes per seed"
-    )
+        "--benchmark-episodes", type=EPISODES, default=None,
+        help=f"with --seeds: benchmark episodes per seed (default {DEFAULT_BENCHMARK_EPISODES}; {EPISODES.help})",
+    )  # fmt: skip
     tr.set_defaults(func=cmd_train)

@@ -52,6 +52,13 @@ from tether_env import TetherParams
 
 OUTPUT_FILES = ("fig4.png", "fig5.png", "phase_sweep.png", "results.md", "results.json")
 
+MAX_PHASES = 256
+"""Runs of each phase sweep: every run keeps its whole trajectory, and the sweep is run again at a 1-s
+control interval; 16 runs take 343 MB in all and 64 runs 457 MB (measured), about 2.4 MB per run of
+12 orbits, so 256 runs take about 1 GB.  (16 runs already cover two roll cycles.)"""
+MAX_HORIZON_ORBITS = 120.0
+"""Horizon of every run (orbits): the memory grows with it, 10 times the env's 12 orbits at most."""
+
 
 def reproduce(
     out: Path,
@@ -64,9 +71,14 @@ def reproduce(
 ) -> dict[str, Any]:
     """Run every case, write :data:`OUTPUT_FILES` into ``out``; return the JSON content.
 
-    ``progress`` is called with a line before each stage of runs.
+    ``progress`` is called with a line before each stage of runs.  ValueError, before anything is
+    written, for ``n_phases`` outside 1 ... :data:`MAX_PHASES` or a horizon above :data:`MAX_HORIZON_ORBITS`.
     """
     t_start = time.perf_counter()
+    if isinstance(n_phases, bool) or not isinstance(n_phases, int) or not 1 <= n_phases <= MAX_PHASES:
+        raise ValueError(f"n_phases must be an integer from 1 to {MAX_PHASES}, got {n_phases!r}")
+    if horizon_orbits is not None and not 0 < horizon_orbits <= MAX_HORIZON_ORBITS:
+        raise ValueError(f"horizon_orbits must be > 0 and at most {MAX_HORIZON_ORBITS:g}, got {horizon_orbits!r}")
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     base = params if params is not None else TetherParams()
@@ -167,4 +179,4 @@ def _plain(obj: Any) -> Any:
     return obj
 
 
-__all__ = ["OUTPUT_FILES", "BatchRun", "reproduce", "run_batch", "sweep_states"]
+__all__ = ["MAX_HORIZON_ORBITS", "MAX_PHASES", "OUTPUT_FILES", "BatchRun", "reproduce", "run_batch", "sweep_states"]

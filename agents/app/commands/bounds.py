@@ -1,0 +1,107 @@
+"""Upper bounds of the command line's sizing options, and the argument types that enforce them.
+
+Every integer that sizes memory or run time has an upper bound, stated in its ``--help`` and refused
+in one line above it, so that a typo (``--phases 1e9``) costs a line instead of the machine.  The
+bounds leave room far beyond every documented use; they are set from what the option allocates or
+how long it runs (numbers measured on a 2-core machine, see each constant), so that the largest
+accepted value still fits a 24 GiB machine.
+
+Integers are read exactly (:func:`agents.values.as_int`): ``"1e6"`` is accepted because it is the
+integer 1,000,000, ``"2.5"`` is refused, and ``"9007199254740993"`` is kept to the last digit.
+"""
+
+from __future__ import annotations
+
+import argparse
+from dataclasses import dataclass
+
+from agents.values import as_float, as_nonnegative_int, as_positive_int
+
+
+@dataclass(frozen=True)
+class IntRange:
+    """An argparse type: an integer in ``[low, high]`` (``low`` is 0 or 1), refused above ``high`` with ``why``."""
+
+    low: int
+    high: int
+    why: str
+
+    def __call__(self, text: str) -> int:
+        convert = as_positive_int if self.low >= 1 else as_nonnegative_int
+        try:
+            number = convert("value", text)
+        except ValueError as exc:
+            raise argparse.ArgumentTypeError(str(exc).replace("value ", "", 1)) from None
+        if number > self.high:
+            raise argparse.ArgumentTypeError(f"must be at most {self.high:,} ({self.why}), got {text!r}")
+        return number
+
+    @property
+    def help(self) -> str:
+        """The bound for an option's help text."""
+        return f"at most {self.high:,}: {self.why}"
+
+
+@dataclass(frozen=True)
+class FloatRange:
+    """An argparse type: a finite number in ``[low, high]`` (``positive``: above 0), refused above ``high``."""
+
+    low: float
+    high: float
+    why: str
+    positive: bool = False
+
+    def __call__(self, text: str) -> float:
+        try:
+            number = as_float("value", text)
+        except ValueError as exc:
+            raise argparse.ArgumentTypeError(str(exc).replace("value ", "", 1)) from None
+        if self.positive and not number > 0:
+            raise argparse.ArgumentTypeError(f"must be a positive number, got {text!r}")
+        if number < self.low:
+            raise argparse.ArgumentTypeError(f"must be >= {self.low:g}, got {text!r}")
+        if number > self.high:
+            raise argparse.ArgumentTypeError(f"must be at most {self.high:,g} ({self.why}), got {text!r}")
+        return number
+
+    @property
+    def help(self) -> str:
+        """The bound for an option's help text."""
+        return f"at most {self.high:,g}: {self.why}"
+
+
+MAX_SEED = 2**32 - 1
+"""numpy's seed range, which Stable-Baselines3 seeds training with (``np.random.seed``)."""
+SEED = IntRange(0, MAX_SEED, "the range of numpy seeds")
+
+MAX_EPISODES = 100_000
+"""Episodes of one evaluation: each keeps a record (about 1 kB in results.json) and runs up to 776 control
+steps; 1,000 episodes of the yo-yo law take about 10 s, so 100,000 take tens of minutes per policy."""
+EPISODES = IntRange(1, MAX_EPISODES, "each episode runs up to 776 control steps and keeps a record")
+
+MAX_OPTIMAL_EPISODES = 10_000
+"""Initial states ``tether-rl optimal`` solves: each is one nonlinear program of up to --max-solve-time."""
+OPTIMAL_EPISODES = IntRange(1, MAX_OPTIMAL_EPISODES, "each is one solve of up to --max-solve-time")
+
+MAX_TIMESTEPS = 1_000_000_000
+"""Training timesteps: 500 times the shipped 2,000,000-step run, which took 845 s (about 2,400 steps/s),
+so about 5 days; the memory does not grow with the timesteps."""
+TIMESTEPS = IntRange(1, MAX_TIMESTEPS, "500 times the shipped 2M-step run, about 5 days of training")
+
+MAX_N_ENVS = 1024
+"""Parallel training sub-envs: PPO collects n_steps x n_envs steps between updates (512 x 1,024 = 524,288
+with the shipped n_steps, minutes per rollout), and the training seeds seed ... seed + n_envs - 1 must stay
+below the validation seeds."""
+N_ENVS = IntRange(1, MAX_N_ENVS, "PPO collects n_steps x n_envs steps between two updates")
+
+MAX_SWEEP_SEEDS = 100
+"""Seeds of one ``train --seeds`` sweep: each is a whole training run."""
+
+MAX_CONCURRENT = 256
+"""Seeds a sweep trains at a time: Ray starts one training process per seed."""
+CONCURRENT = IntRange(1, MAX_CONCURRENT, "Ray starts one training process per seed")
+
+MAX_SENSOR_HISTORY_S = 21_600.0
+"""``--sensor-history`` (s): each sub-env keeps one reading per control interval before t = 0, so 6 h is
+2,160 readings (with the 10-s interval), about 100 MB for a batch of 1,000 episodes."""
+SENSOR_HISTORY = FloatRange(0.0, MAX_SENSOR_HISTORY_S, "one reading per control interval is kept per sub-env")
