@@ -27,15 +27,32 @@ def _nearest_existing(path: Path) -> Path:
     return current
 
 
-def check_output_dir(path: Path, what: str = "--out") -> Path:
+def check_output_dir(
+    path: Path, what: str = "--out", *, own: tuple[str, ...] = (), command: str = "", force: bool = False
+) -> Path:
     """``path`` as a directory that can be created and written; UserError otherwise.
 
     Creates nothing: the nearest existing ancestor must be a writable directory (a regular file
     on the way is refused), and an existing ``path`` must be a writable directory.
+
+    ``own``: the names (files or folders) of which any one marks an earlier output of ``command``, e.g. a
+    benchmark's ``summary.md``.  With it, an existing non-empty ``path`` holding none of them is refused
+    unless ``force``, as ``train`` refuses one, so that ``--out /`` or ``--out ~`` does not scatter the
+    outputs among unrelated files; a folder holding an earlier output is written over.
     """
     path = Path(path).expanduser()
     if path.exists() and not path.is_dir():
         raise UserError(f"{what} {path} exists and is not a directory")
+    if own and not force and path.is_dir() and not any((path / name).exists() for name in own):
+        try:
+            occupied = next(iter(path.iterdir()), None) is not None
+        except OSError as exc:
+            raise UserError(f"{what} {path}: cannot list it ({exc.strerror or exc})") from None
+        if occupied:
+            raise UserError(
+                f"{what} {path} is not empty and holds no {command} output; choose an empty or new directory, "
+                "or pass --force"
+            )
     _check_folder(path, what, path)
     return path
 

@@ -27,7 +27,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     args.argv = ["tether-rl", *(sys.argv[1:] if argv is None else argv)]
     try:
-        return int(args.func(args))
+        code = int(args.func(args))
+        # Output to a pipe is buffered: flush it here, so that a reader that went away before the end shows
+        # as the closed pipe below (exit 141), not as Python's "Exception ignored" at exit (status 120).
+        sys.stdout.flush()
+        return code
     except UserError as exc:
         print(f"tether-rl: error: {exc}", file=sys.stderr)
         return 2
@@ -35,7 +39,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         print("tether-rl: interrupted", file=sys.stderr)
         return 130
     except BrokenPipeError:
-        # The reader of our output went away (e.g. `tether-rl benchmark | head`): stop quietly, and keep
+        # The reader of our output went away (e.g. `tether-rl evaluate | head -1` before the end): stop quietly
+        # with 128 + SIGPIPE, as a shell tool killed by the signal would, and keep
         # Python from reporting the same error again when it flushes stdout at exit.
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())

@@ -159,10 +159,15 @@ class TetherLibrationVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np
             seeds: list[int | None] = [None] * n
         elif isinstance(seed, (int, np.integer)):
             seeds = [int(seed) + i for i in range(n)]
-        else:
+        elif isinstance(seed, (list, tuple, np.ndarray)):
             seeds = list(seed)
             if len(seeds) != n:
                 raise ValueError(f"seed list must have {n} entries, got {len(seeds)}")
+        else:
+            raise ValueError(f"seed must be an integer >= 0, a list of {n} of them, or None; got {seed!r}")
+        if any(s is not None and not (isinstance(s, (int, np.integer)) and s >= 0) for s in seeds):
+            raise ValueError(f"seeds must be integers >= 0 (or None), got {seed!r}")
+        seeds = [None if s is None else int(s) for s in seeds]
         if seed is not None and not (options and options.get("reset_mask") is not None):
             self._rngs = [self._seed_sub_env(i, s) for i, s in enumerate(seeds)]
             self._np_random, self._np_random_seed = seeding.np_random(seeds[0])

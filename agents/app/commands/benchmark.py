@@ -7,15 +7,21 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from agents.app.commands.bounds import EPISODES, SEED
 from agents.app.commands.common import (
     add_env_arguments,
     add_sensing_arguments,
     env_params,
+    policy_names,
+    print_notes,
     sensing_of,
     single_thread_torch,
+    spoken_list,
 )
-from agents.app.commands.bounds import EPISODES, SEED
 from agents.files import check_output_dir
+
+OWN_FILES = ("summary.md",)
+"""The file that marks a folder as an earlier benchmark's output (written over without --force)."""
 
 
 def policy_list(text: str) -> list[str]:
@@ -30,7 +36,7 @@ def cmd_benchmark(args: argparse.Namespace) -> int:
     from agents.app.benchmark.run import DEFAULT_POLICIES, BenchmarkInterrupted, run_benchmark
     from agents.app.benchmark.summary import summary_table, verdict
 
-    check_output_dir(args.out)
+    check_output_dir(args.out, own=OWN_FILES, command="benchmark", force=args.force)
     params = env_params(args)
     sensing = sensing_of(args, params)
     single_thread_torch()
@@ -56,8 +62,7 @@ def cmd_benchmark(args: argparse.Namespace) -> int:
         )
         return 130
     for label, spec in result.specs.items():
-        for note in result.notes.get(label, []):
-            print(f"tether-rl: note: {spec} was trained with {note}", file=sys.stderr)
+        print_notes(spec, result.notes.get(label, []))
     print(summary_table(result.results, result.vs_optimal))
     if result.vs_optimal is not None:
         from agents.app.optimal.reference import optimal_note
@@ -77,13 +82,13 @@ def register(sub: Any) -> None:
     bm = sub.add_parser(
         "benchmark",
         help="compare policies on the same randomized initial conditions",
-        description="Evaluate policies (default: the yo-yo law, the shipped PPO model and zero control) on "
-        "the same initial conditions; write results.json, summary.md and PNG plots.",
+        description=f"Evaluate policies (default: {spoken_list(DEFAULT_POLICIES)}) on the same initial "
+        "conditions; write results.json, summary.md and PNG plots.",
     )
     bm.add_argument(
         "--policies", type=policy_list, default=None, metavar="LIST",
-        help="comma-separated policies: names (yoyo, pump, zero, ppo, ppo_e2e, ...) or model paths "
-        f"(default {','.join(DEFAULT_POLICIES)})",
+        help=f"comma-separated policies: names ({policy_names()}) or model paths "
+        f"(default: {','.join(DEFAULT_POLICIES)})",
     )  # fmt: skip
     bm.add_argument(
         "--episodes", type=EPISODES, default=DEFAULT_EPISODES, help=f"episodes per policy ({EPISODES.help})"
@@ -99,5 +104,6 @@ def register(sub: Any) -> None:
         "capture time over the optimum ('x optimal') on the episodes both have",
     )  # fmt: skip
     bm.add_argument("--out", type=Path, default=Path("benchmark"), help="output directory")
+    bm.add_argument("--force", action="store_true", help="write into a non-empty --out that holds no benchmark output")
     bm.add_argument("--no-progress", action="store_true", help="no progress bars")
     bm.set_defaults(func=cmd_benchmark)

@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import argparse
-from collections.abc import Callable
+import sys
+from collections.abc import Callable, Sequence
 from dataclasses import fields
 from typing import Any, NoReturn
 
@@ -15,12 +16,16 @@ from tether_env import ESTIMATORS, OBSERVATION_MODES, SCENARIOS, SensorParams, T
 
 
 class _DefaultsHelpFormatter(argparse.HelpFormatter):
-    """Help that names each option's default, where it has a meaningful one (not None or a flag's False)."""
+    """Help that names each option's default, where it has a meaningful one (not None or a flag's False);
+    a list default is written as the command line takes it, comma-separated."""
 
     def _get_help_string(self, action: argparse.Action) -> str | None:
         text = action.help or ""
         if "%(default)" in text or action.default in (None, False, argparse.SUPPRESS) or not action.option_strings:
             return text
+        if isinstance(action.default, (list, tuple)):
+            listed = ",".join(str(item) for item in action.default).replace("%", "%%")
+            return f"{text} (default: {listed})"
         return text + " (default: %(default)s)"
 
 
@@ -78,6 +83,18 @@ SENSOR_OPTIONS = (
 )
 
 
+def policy_names() -> str:
+    """Every named policy, comma-separated, for help texts (from the registry of :mod:`agents.learning.policies`)."""
+    from agents.learning.policies import POLICY_NAMES
+
+    return ", ".join(POLICY_NAMES)
+
+
+def spoken_list(items: Sequence[str]) -> str:
+    """``a, b and c``."""
+    return items[0] if len(items) == 1 else f"{', '.join(items[:-1])} and {items[-1]}"
+
+
 def env_override(text: str) -> tuple[str, float | str]:
     """``NAME=VALUE``: a TetherParams field and its value (a number, or the text of a string field such as
     ``tether_model``, which TetherParams checks)."""
@@ -98,9 +115,10 @@ def env_override(text: str) -> tuple[str, float | str]:
 def add_env_arguments(parser: argparse.ArgumentParser, what: str) -> None:
     """``--scenario`` and repeatable ``--env NAME=VALUE``."""
     parser.add_argument("--scenario", choices=sorted(SCENARIOS), default="paper", help="initial conditions")
+    where = f" {what}" if what else ""
     parser.add_argument(
         "--env", type=env_override, action="append", metavar="NAME=VALUE",
-        help=f"override a TetherParams field {what}, e.g. --env control_interval=1 or --env tether_model=elastic "
+        help=f"override a TetherParams field{where}, e.g. --env control_interval=1 or --env tether_model=elastic "
         "(repeatable)",
     )  # fmt: skip
 
@@ -175,6 +193,23 @@ def env_params(args: argparse.Namespace) -> TetherParams:
     except ValueError as exc:
         raise UserError(f"--env: {exc}") from None
     return params
+
+
+def print_notes(label: str, notes: list[str]) -> None:
+    """Print on stderr the notes on how a model's training env differs from this run's that a user can act on.
+
+    Left out: differences in the fields that only score a run (``EVALUATION_ONLY_PARAMS`` of
+    :mod:`agents.learning.model_dir`: the horizon, the capture bounds, the capture hold).  They change
+    neither what the policy sees nor what it does, and they are expected: ppo_e2e, for one, was trained
+    with a 1-orbit capture hold, and every evaluation with the env's defaults holds none.  Printed:
+    differences in the tether model (a policy run on a tether it was not trained on) and in the sensor or
+    estimator.  Every note, printed or not, stays in the results file of the run.
+    """
+    from agents.learning.model_dir import EVALUATION_ONLY_PARAMS
+
+    for note in notes:
+        if note.partition("=")[0] not in EVALUATION_ONLY_PARAMS:
+            print(f"tether-rl: note: {label} was trained with {note}", file=sys.stderr)
 
 
 def single_thread_torch() -> None:

@@ -8,14 +8,16 @@ import time
 from pathlib import Path
 from typing import Any
 
+from agents.app.commands.bounds import EPISODES, SEED
 from agents.app.commands.common import (
     add_env_arguments,
     add_sensing_arguments,
     env_params,
+    policy_names,
+    print_notes,
     sensing_of,
     single_thread_torch,
 )
-from agents.app.commands.bounds import EPISODES, SEED
 from agents.errors import UserError
 from agents.files import check_output_file, dumps, write_text
 
@@ -76,8 +78,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     single_thread_torch()
     policy = load_policy(args.policy, params, sensing)
     label = policy_label(args.policy)
-    for note in getattr(policy, "notes", []):
-        print(f"tether-rl: note: {label} was trained with {note}", file=sys.stderr)
+    print_notes(label, getattr(policy, "notes", []))
     bar, update = progress_bar(not args.no_progress, total=args.episodes * params.max_episode_steps, desc=label)
     partial = False
     start = time.perf_counter()
@@ -133,9 +134,11 @@ def register(sub: Any) -> None:
         help="evaluate one policy on seeded random initial conditions",
         description="Run a policy on --episodes randomized initial librations and print its metrics.",
     )
+    from agents.learning.policies import POLICY_NAMES
+
     ev.add_argument(
-        "--policy", default="ppo", metavar="{yoyo,zero,ppo,PATH}",
-        help="yoyo, zero, ppo (the shipped model) or a model directory / model.zip",
+        "--policy", default="ppo", metavar="{" + ",".join((*POLICY_NAMES, "PATH")) + "}",
+        help=f"a named policy ({policy_names()}; ppo is the shipped model) or a model directory / model.zip",
     )  # fmt: skip
     ev.add_argument("--episodes", type=EPISODES, default=DEFAULT_EVAL_EPISODES, help=f"episodes ({EPISODES.help})")
     ev.add_argument(

@@ -10,7 +10,7 @@ from typing import Any
 
 from agents.app.commands.benchmark import policy_list
 from agents.app.commands.bounds import OPTIMAL_EPISODES, SEED
-from agents.app.commands.common import add_env_arguments, env_params, positive_float, positive_int
+from agents.app.commands.common import add_env_arguments, env_params, policy_names, positive_float, positive_int
 from agents.errors import UserError
 from agents.files import check_output_dir
 
@@ -52,7 +52,7 @@ def cmd_optimal(args: argparse.Namespace) -> int:
     from agents.app.commands.common import single_thread_torch
     from agents.app.optimal.run import OptimalInterrupted, load_policies, run_optimal
 
-    out = check_output_dir(args.out)
+    out = check_output_dir(args.out, own=("optimal.md", "cache"), command="optimal", force=args.force)
     _require_casadi()
     params = env_params(args)
     options = _options(args, params.horizon_orbits)
@@ -106,8 +106,7 @@ def register(sub: Any) -> None:
     )
     op.add_argument(
         "--policies", type=policy_list, default=["yoyo", "ppo", "ppo_e2e"], metavar="LIST",
-        help="comma-separated policies compared with the optimum: names (yoyo, pump, zero, ppo, ppo_e2e, ...) or "
-        "model paths (default yoyo,ppo,ppo_e2e)",
+        help=f"comma-separated policies compared with the optimum: names ({policy_names()}) or model paths",
     )  # fmt: skip
     add_env_arguments(op, "for the solver and every policy")
     op.add_argument(
@@ -124,5 +123,6 @@ def register(sub: Any) -> None:
         help="time limit of the search for one state (s); a state without a capture by then is a failure",
     )  # fmt: skip
     op.add_argument("--out", type=Path, default=Path("optimal"), help="output directory")
+    op.add_argument("--force", action="store_true", help="write into a non-empty --out that holds no optimal output")
     op.add_argument("--no-progress", action="store_true", help="no progress lines on stderr")
     op.set_defaults(func=cmd_optimal)

@@ -16,7 +16,7 @@ from agents.files import check_output_dir
 def cmd_reproduce(args: argparse.Namespace) -> int:
     from agents.app.reproduce import OUTPUT_FILES, reproduce
 
-    check_output_dir(args.out)
+    check_output_dir(args.out, own=("results.md",), command="reproduce", force=args.force)
     start = time.perf_counter()
 
     def say(stage: str) -> None:
@@ -42,7 +42,8 @@ def register(sub: Any) -> None:
         "reproduce",
         help="reproduce the note's figures and claims with the yo-yo law",
         description="Run the note's cases with the yo-yo law in the env and write fig4.png, fig5.png, "
-        "phase_sweep.png, results.md and results.json (about 30 s).",
+        "phase_sweep.png, results.md and results.json (measured: 36 s of CPU time, about as long on an idle "
+        "core; longer on a busy machine, and a first run in a fresh install first compiles the kernels).",
     )
     rep.add_argument("--out", type=Path, default=Path("reproduce"), help="directory for the PNGs and tables")
     rep.add_argument(
@@ -51,5 +52,6 @@ def register(sub: Any) -> None:
     rep.add_argument(
         "--orbits", type=orbits, default=None, help=f"horizon (orbits; default the env's 12; {orbits.help})"
     )
+    rep.add_argument("--force", action="store_true", help="write into a non-empty --out that holds no reproduce output")
     rep.add_argument("--no-fine", action="store_true", help="skip the runs at a 1-s control interval")
     rep.set_defaults(func=cmd_reproduce)

@@ -8,16 +8,18 @@ from pathlib import Path
 from typing import Any
 
 from agents.app.commands.benchmark import policy_list
+from agents.app.commands.bounds import EPISODES, SEED
 from agents.app.commands.common import (
     add_env_arguments,
     add_sensor_arguments,
     check_rigid_tether,
     env_params,
+    policy_names,
+    print_notes,
     sensor_fields,
     sensor_params,
     single_thread_torch,
 )
-from agents.app.commands.bounds import EPISODES, SEED
 from agents.files import check_output_dir
 from agents.values import as_float
 from tether_env import ESTIMATORS
@@ -46,7 +48,7 @@ def estimator_list(text: str) -> list[str]:
 def cmd_robustness(args: argparse.Namespace) -> int:
     from agents.app.robustness.run import RobustnessInterrupted, run_robustness
 
-    check_output_dir(args.out)
+    check_output_dir(args.out, own=("robustness.md",), command="robustness", force=args.force)
     given = sensor_fields(args)
     sensor = sensor_params(given)
     single_thread_torch()
@@ -62,8 +64,7 @@ def cmd_robustness(args: argparse.Namespace) -> int:
         print(f"tether-rl: interrupted; {exc.runs} finished runs written to {exc.out_dir}", file=sys.stderr)
         return 130
     for label, notes in sweep.notes.items():
-        for note in notes:
-            print(f"tether-rl: note: {label} was trained with {note}", file=sys.stderr)
+        print_notes(label, notes)
     print((args.out / "robustness.md").read_text())
     print(f"{len(sweep.runs)} runs of {args.episodes} episodes; wrote {args.out / 'results.json'}, "
           f"{args.out / 'robustness.md'}, {args.out / 'robustness.png'}")  # fmt: skip
@@ -83,7 +84,7 @@ def register(sub: Any) -> None:
     )
     rb.add_argument(
         "--policies", type=policy_list, default=list(DEFAULT_POLICIES), metavar="LIST",
-        help="comma-separated policies: names (yoyo, pump, zero, ppo, ppo_e2e, ...) or model paths",
+        help=f"comma-separated policies: names ({policy_names()}) or model paths",
     )  # fmt: skip
     rb.add_argument(
         "--noise", type=noise_list, default=list(DEFAULT_NOISES), metavar="LIST",
@@ -100,5 +101,6 @@ def register(sub: Any) -> None:
     add_env_arguments(rb, "for every run")
     add_sensor_arguments(rb, "the other sensor fields: ", with_noise=False)
     rb.add_argument("--out", type=Path, default=Path("robustness"), help="output directory")
+    rb.add_argument("--force", action="store_true", help="write into a non-empty --out that holds no robustness output")
     rb.add_argument("--no-progress", action="store_true", help="no progress bars")
     rb.set_defaults(func=cmd_robustness)
