@@ -75,8 +75,9 @@ MAX_SEED = 2**32 - 1
 SEED = IntRange(0, MAX_SEED, "the range of numpy seeds")
 
 MAX_EPISODES = 100_000
-"""Episodes of one evaluation: each keeps a record (about 1 kB in results.json) and runs up to 776 control
-steps; 1,000 episodes of the yo-yo law take about 10 s, so 100,000 take tens of minutes per policy."""
+"""Episodes of one evaluation: each runs up to 776 control steps (in batches of 1,000 sub-envs, 370 MB) and
+keeps a record (0.74 kB in results.json); 1,000 episodes of the yo-yo law took 30 s of CPU time (measured),
+so 100,000 take about 50 minutes per policy and 74 MB of results."""
 EPISODES = IntRange(1, MAX_EPISODES, "each episode runs up to 776 control steps and keeps a record")
 
 MAX_OPTIMAL_EPISODES = 10_000
