@@ -9,7 +9,8 @@ from pathlib import Path
 from typing import Any
 
 from agents.app.commands.benchmark import policy_list
-from agents.app.commands.common import add_env_arguments, env_params, nonnegative_int, positive_float, positive_int
+from agents.app.commands.bounds import OPTIMAL_EPISODES, SEED
+from agents.app.commands.common import add_env_arguments, env_params, policy_names, positive_float, positive_int
 from agents.errors import UserError
 from agents.files import check_output_dir
 
@@ -51,7 +52,7 @@ def cmd_optimal(args: argparse.Namespace) -> int:
     from agents.app.commands.common import single_thread_torch
     from agents.app.optimal.run import OptimalInterrupted, load_policies, run_optimal
 
-    out = check_output_dir(args.out)
+    out = check_output_dir(args.out, own=("optimal.md", "cache"), command="optimal", force=args.force)
     _require_casadi()
     params = env_params(args)
     options = _options(args, params.horizon_orbits)
@@ -95,14 +96,17 @@ def register(sub: Any) -> None:
         "and actions/episode_NNNN.npy; solutions are cached in OUT/cache/, so a rerun solves nothing twice. "
         "Needs the `optimal` extra (CasADi).",
     )
-    op.add_argument("--episodes", type=positive_int, default=DEFAULT_EPISODES, help="initial states to solve")
     op.add_argument(
-        "--seed", type=nonnegative_int, default=DEFAULT_SEED, help="benchmark seed of episode 0 (episode i: seed + i)"
+        "--episodes", type=OPTIMAL_EPISODES, default=DEFAULT_EPISODES,
+        help=f"initial states to solve ({OPTIMAL_EPISODES.help})",
+    )  # fmt: skip
+    op.add_argument(
+        "--seed", type=SEED, default=DEFAULT_SEED,
+        help=f"benchmark seed of episode 0 (episode i: seed + i; {SEED.help})",
     )
     op.add_argument(
         "--policies", type=policy_list, default=["yoyo", "ppo", "ppo_e2e"], metavar="LIST",
-        help="comma-separated policies compared with the optimum: names (yoyo, pump, zero, ppo, ppo_e2e, ...) or "
-        "model paths (default yoyo,ppo,ppo_e2e)",
+        help=f"comma-separated policies compared with the optimum: names ({policy_names()}) or model paths",
     )  # fmt: skip
     add_env_arguments(op, "for the solver and every policy")
     op.add_argument(
@@ -119,5 +123,6 @@ def register(sub: Any) -> None:
         help="time limit of the search for one state (s); a state without a capture by then is a failure",
     )  # fmt: skip
     op.add_argument("--out", type=Path, default=Path("optimal"), help="output directory")
+    op.add_argument("--force", action="store_true", help="write into a non-empty --out that holds no optimal output")
     op.add_argument("--no-progress", action="store_true", help="no progress lines on stderr")
     op.set_defaults(func=cmd_optimal)
