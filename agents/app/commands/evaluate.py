@@ -13,6 +13,7 @@ from agents.app.commands.common import (
     add_sensing_arguments,
     env_params,
     nonnegative_int,
+    positive_float,
     positive_int,
     sensing_of,
     single_thread_torch,
@@ -61,6 +62,15 @@ def _check_outputs(args: argparse.Namespace) -> None:
         if args.video.suffix.lower() != ".mp4":
             raise UserError(f"--video {args.video}: give a file name ending in .mp4")
         require_moviepy()
+    if args.video_angle_scale != 1.0:
+        from agents.app.video import check_angle_scale
+
+        if args.video is None:
+            raise UserError("--video-angle-scale applies to --video; give --video FILE.mp4 too")
+        try:
+            check_angle_scale(args.video_angle_scale)
+        except ValueError as exc:
+            raise UserError(f"--video-angle-scale: {exc}") from None
 
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
@@ -120,7 +130,8 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     if args.video is not None:
         from agents.app.video import record_episode
 
-        video = record_episode(policy, args.video, params=params, scenario=args.scenario, seed=args.seed)
+        video = record_episode(policy, args.video, params=params, scenario=args.scenario, seed=args.seed,
+                               angle_scale=args.video_angle_scale)  # fmt: skip
         print(f"wrote {video['path']} (episode 0: {video['steps']} steps, {video['frames']} frames)")
     return 0
 
@@ -149,6 +160,10 @@ def register(sub: Any) -> None:
     ev.add_argument(
         "--video", type=Path, default=None, metavar="FILE.mp4",
         help="record episode 0 as an MP4 video (needs the 'video' extra: moviepy)",
+    )  # fmt: skip
+    ev.add_argument(
+        "--video-angle-scale", type=positive_float, default=1.0, metavar="K",
+        help="draw the tether's angles in the video K times larger (1 to 100), labelled 'angles x K' on the frame",
     )  # fmt: skip
     ev.add_argument("--no-progress", action="store_true", help="no progress bar")
     ev.set_defaults(func=cmd_evaluate)

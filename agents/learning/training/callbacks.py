@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -13,11 +14,13 @@ from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.vec_env import VecNormalize
 
-from agents.evaluation import evaluate_policy
+from agents.evaluation import EvaluationResult, evaluate_policy
+from agents.progress import progress_bar
 from agents.learning.model_dir import MODEL_FILE, model_metadata, save_model_dir
 from agents.learning.policies import LearnedPolicy
 from agents.learning.training.envs import make_interface
 from agents.learning.training.record import RunRecord
+from tether_env import TetherParams
 
 EVAL_JSONL = "evaluations.jsonl"
 EVAL_CSV = "evaluations.csv"
@@ -65,9 +68,10 @@ def _eval_key(summary: dict[str, Any]) -> tuple[float, float, float]:
 class EvalCheckpointCallback(BaseCallback):
     """Validation every ``eval_every`` and checkpoints every ``checkpoint_every`` timesteps."""
 
-    def __init__(self, run: RunRecord, vecnorm: VecNormalize | None) -> None:
+    def __init__(self, run: RunRecord, vecnorm: VecNormalize | None, progress: bool = False) -> None:
         super().__init__(verbose=0)
         self.run = run
+        self.progress = progress
         self.vecnorm = vecnorm
         self.config = run.config
         self.next_eval = math.inf
@@ -111,17 +115,13 @@ class EvalCheckpointCallback(BaseCallback):
         policy = LearnedPolicy(self.model.policy, make_interface(config), base_policy=config.base_policy)  # type: ignore[arg-type]
         # Validation judges as the benchmark does: to the horizon, with no early end at a held capture.
         params = replace(config.params(), capture_hold_orbits=0.0)
-        result = evaluate_policy(
-            policy,
-            n_episodes=config.eval_episodes,
-            seed=config.eval_seed,
-            scenario=config.scenario,
-            params=params,
-            reward=config.reward_config(),
-            policy_name="validation",
-            batch_size=max(config.eval_episodes, 1),
-            sensing=config.sensing(),
-        )
+        bar, update = progress_bar(self.progress, config.eval_episodes * params.max_episode_steps, "validation",
+                                   leave=False)  # fmt: skip
+        try:
+            result = self._validation_episodes(policy, params, update)
+        finally:
+            if bar is not None:
+                bar.close()
         summary = result.summary()
         capture = summary["capture_time_orbits"]
         row = {
@@ -161,6 +161,52 @@ class EvalCheckpointCallback(BaseCallback):
         self.last_eval_step = int(self.num_timesteps)
         self.run.record(self.num_timesteps)
         return row
+
+    def _validation_episodes(self, policy: LearnedPolicy, params: TetherParams,
+                             update: Callable[[int], None] | None) -> EvaluationResult:  # fmt: skip
+        config = self.config
+        return evaluate_policy(
+            policy,
+            n_episodes=config.eval_episodes,
+            seed=config.eval_seed,
+            scenario=config.scenario,
+            params=params,
+            reward=config.reward_config(),
+            policy_name="validation",
+            batch_size=max(config.eval_episodes, 1),
+            sensing=config.sensing(),
+            progress=update,
+        )
+
+
+class TrainingProgressCallback(BaseCallback):
+    """A bar of the run's timesteps, from the count it starts at to the whole-rollout target it reaches.
+
+    ``target``: the timesteps the run ends at (the asked-for total rounded up to whole rollouts).
+    """
+
+    def __init__(self, target: int) -> None:
+        super().__init__(verbose=0)
+        self.target = target
+        self.bar: Any = None
+        self.update: Any = None
+
+    def _on_training_start(self) -> None:
+        start = int(self.model.num_timesteps)
+        self.bar, self.update = progress_bar(True, self.target, "training", initial=start, unit_scale=False)
+
+    def _on_step(self) -> bool:
+        if self.bar is not None:
+            self.bar.update(int(self.model.num_timesteps) - self.bar.n)
+        return True
+
+    def _on_training_end(self) -> None:
+        self.close()
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+            self.bar = None
 
 
 def _row_key(row: dict[str, Any]) -> tuple[float, float, float]:

@@ -10,6 +10,7 @@ learns from the env's reward alone; the teacher is not consulted again.  The tea
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -39,8 +40,17 @@ class KickstartRecord:
         return dict(self.__dict__)
 
 
+def kickstart_work(steps: int, epochs: int) -> int:
+    """The units of work :func:`kickstart` reports to its ``progress``: each rollout step, each fit epoch."""
+    return 2 * steps + 3 * epochs
+
+
+def _no_progress(_done: int) -> None:
+    pass
+
+
 def _rollout(env: VecEnv, steps: int, act: Any, teacher: PumpPolicy, rng: np.random.Generator,
-             noise: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
+             noise: float, progress: Callable[[int], None]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
     """Step ``env`` with ``act(features)`` plus Gaussian noise; returns features, teacher labels, rewards, dones."""
     obs = np.asarray(env.reset())
     feats, labels, rewards, dones = [], [], [], []
@@ -53,6 +63,7 @@ def _rollout(env: VecEnv, steps: int, act: Any, teacher: PumpPolicy, rng: np.ran
         obs = np.asarray(next_obs)
         rewards.append(reward)
         dones.append(done)
+        progress(1)
     return np.array(feats), np.array(labels), np.array(rewards), np.array(dones)
 
 
@@ -67,7 +78,7 @@ def _returns(rewards: npt.NDArray[Any], dones: npt.NDArray[Any], gamma: float) -
 
 
 def _fit(module_params: list[torch.nn.Parameter], predict: Any, x: np.ndarray, y: np.ndarray,
-         epochs: int, seed: int) -> float:  # fmt: skip
+         epochs: int, seed: int, progress: Callable[[int], None]) -> float:  # fmt: skip
     """Adam on the mean squared error of ``predict(x)`` against ``y``; returns the last epoch's error."""
     optimizer = torch.optim.Adam(module_params, lr=1e-3)
     xt, yt = torch.as_tensor(x, dtype=torch.float32), torch.as_tensor(y, dtype=torch.float32)
@@ -79,16 +90,19 @@ def _fit(module_params: list[torch.nn.Parameter], predict: Any, x: np.ndarray, y
             optimizer.zero_grad()
             loss.backward()
             optimizer.step()
+        progress(1)
     return float(loss.detach())
 
 
 def kickstart(model: PPO, env: VecEnv, interface: AgentInterface, teacher_name: str, steps: int, epochs: int,
-              seed: int) -> KickstartRecord:  # fmt: skip
+              seed: int, progress: Callable[[int], None] | None = None) -> KickstartRecord:  # fmt: skip
     """Fit ``model``'s policy mean and value to the teacher on ``env`` (see the module docs); the teacher acts
-    in the units of the student's ``interface``."""
+    in the units of the student's ``interface``.  ``progress`` is called with 1 after each rollout step and
+    each fit epoch, :func:`kickstart_work` times in all."""
     if teacher_name not in TEACHERS[1:]:
         raise ValueError(f"unknown kickstart teacher {teacher_name!r}; choose one of {list(TEACHERS)}")
     teacher = PumpPolicy(interface.params, interface=interface)
+    tick = progress if progress is not None else _no_progress
     policy = model.policy
     rng = np.random.default_rng(seed)
     noise = float(np.exp(model.policy.log_std.detach().numpy()).mean())
@@ -109,17 +123,17 @@ def kickstart(model: PPO, env: VecEnv, interface: AgentInterface, teacher_name: 
 
     actor = [*policy.mlp_extractor.policy_net.parameters(), *policy.action_net.parameters()]
     critic = [*policy.mlp_extractor.value_net.parameters(), *policy.value_net.parameters()]
-    batches = [_rollout(env, steps, lambda _obs, label: label, teacher, rng, noise)]
+    batches = [_rollout(env, steps, lambda _obs, label: label, teacher, rng, noise, tick)]
     x, y = batches[0][0].reshape(-1, batches[0][0].shape[-1]), batches[0][1].reshape(-1, 1)
-    _fit(actor, mean_action, x, y, epochs, seed)
-    batches.append(_rollout(env, steps, student, teacher, rng, noise))  # DAgger: the student's states
+    _fit(actor, mean_action, x, y, epochs, seed, tick)
+    batches.append(_rollout(env, steps, student, teacher, rng, noise, tick))  # DAgger: the student's states
     feats = np.concatenate([b[0] for b in batches])
     labels = np.concatenate([b[1] for b in batches])
     x, y = feats.reshape(-1, feats.shape[-1]), labels.reshape(-1, 1)
-    policy_mse = _fit(actor, mean_action, x, y, epochs, seed + 1)
+    policy_mse = _fit(actor, mean_action, x, y, epochs, seed + 1, tick)
     # Value targets: returns with at least about 1 / (1 - gamma) steps of rollout after them.
     usable = max(1, steps - int(2.0 / (1.0 - model.gamma)))
     vx = np.concatenate([b[0][:usable] for b in batches]).reshape(-1, feats.shape[-1])
     vy = np.concatenate([_returns(b[2], b[3], model.gamma)[:usable] for b in batches]).reshape(-1, 1)
-    value_mse = _fit(critic, value, vx, vy, epochs, seed + 2)
+    value_mse = _fit(critic, value, vx, vy, epochs, seed + 2, tick)
     return KickstartRecord(teacher_name, len(x), policy_mse, value_mse)

@@ -28,8 +28,8 @@ from pathlib import Path
 import numpy as np
 import torch
 from stable_baselines3 import PPO
-from stable_baselines3.common.callbacks import BaseCallback, CallbackList, ProgressBarCallback
-from stable_baselines3.common.vec_env import VecNormalize
+from stable_baselines3.common.callbacks import BaseCallback, CallbackList
+from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
 from agents.errors import UserError
 from agents.learning.config import TrainConfig
@@ -40,11 +40,17 @@ from agents.learning.model_dir import (
     resolve_model_dir,
     restore_normalization,
 )
-from agents.learning.training.callbacks import EVAL_JSONL, EvalCheckpointCallback, save_model
+from agents.learning.training.callbacks import (
+    EVAL_JSONL,
+    EvalCheckpointCallback,
+    TrainingProgressCallback,
+    save_model,
+)
 from agents.learning.training.envs import make_interface, make_model, make_training_env
-from agents.learning.training.kickstart import kickstart
+from agents.learning.training.kickstart import kickstart, kickstart_work
 from agents.learning.training.record import RUN_FILE, RunRecord
 from agents.plots import plot_training_curve
+from agents.progress import progress_bar
 from agents.runinfo import command_line
 
 TRAINING_CURVE = "training_curve.png"
@@ -183,11 +189,9 @@ def train(
         else:
             model = make_model(config, env, tb_dir)
             if config.kickstart != "none":
-                record = kickstart(model, env, make_interface(config), config.kickstart, config.kickstart_steps,
-                                   config.kickstart_epochs, config.seed)  # fmt: skip
-                run.kickstart = {**record.to_dict(), "wall_time_s": round(run.elapsed(), 3)}
-        cb = EvalCheckpointCallback(run, vecnorm)
-        bar = ProgressBarCallback() if progress else None
+                run.kickstart = _kickstart(model, env, config, progress, run)
+        cb = EvalCheckpointCallback(run, vecnorm, progress)
+        bar = TrainingProgressCallback(timesteps_trained(config, int(model.num_timesteps))) if progress else None
         run.record(model.num_timesteps, "running")
         interrupted = _learn(model, CallbackList([cb, *([bar] if bar else []), *callbacks]), config, resume_dir, bar)
         model_dir, checkpoint = _close_run(run, cb, model, vecnorm, interrupted)
@@ -208,8 +212,21 @@ def train(
     )
 
 
+def _kickstart(model: PPO, env: VecEnv, config: TrainConfig, progress: bool, run: RunRecord) -> dict[str, object]:
+    """The kickstart (with its progress bar), as the run records it."""
+    bar, update = progress_bar(progress, kickstart_work(config.kickstart_steps, config.kickstart_epochs), "kickstart",
+                               unit="it", unit_scale=False)  # fmt: skip
+    try:
+        record = kickstart(model, env, make_interface(config), config.kickstart, config.kickstart_steps,
+                           config.kickstart_epochs, config.seed, progress=update)  # fmt: skip
+    finally:
+        if bar is not None:
+            bar.close()
+    return {**record.to_dict(), "wall_time_s": round(run.elapsed(), 3)}
+
+
 def _learn(model: PPO, callbacks: CallbackList, config: TrainConfig, resume_dir: Path | None,
-           bar: ProgressBarCallback | None) -> bool:  # fmt: skip
+           bar: TrainingProgressCallback | None) -> bool:  # fmt: skip
     """Run PPO to the config's timesteps; True if Ctrl-C stopped it."""
     try:
         model.learn(
@@ -220,8 +237,8 @@ def _learn(model: PPO, callbacks: CallbackList, config: TrainConfig, resume_dir:
             progress_bar=False,
         )
     except KeyboardInterrupt:
-        if bar is not None and hasattr(bar, "pbar"):
-            bar.pbar.close()
+        if bar is not None:
+            bar.close()
         return True
     return False
 
