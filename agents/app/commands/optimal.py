@@ -66,7 +66,7 @@ def cmd_optimal(args: argparse.Namespace) -> int:
     try:
         results = run_optimal(
             out, n_episodes=args.episodes, seed=args.seed, params=params, options=options, policies=policies,
-            scenario=args.scenario, progress=progress, command=args.argv,
+            scenario=args.scenario, progress=progress, command=args.argv, bars=not args.no_progress,
         )  # fmt: skip
     except OptimalInterrupted as exc:
         print(f"tether-rl: interrupted; {exc.done} of {args.episodes} episodes (and every finished solve, in "

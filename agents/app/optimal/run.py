@@ -37,6 +37,7 @@ from agents.app.benchmark.run import unique_labels
 from agents.app.optimal.reference import summary_table, write_outputs
 from agents.evaluation import PartialEvaluation, evaluate_policy
 from agents.learning.policies import load_policy
+from agents.progress import progress_bar
 from agents.runinfo import command_line, git_commit, package_version
 from baselines.optimal import OptimalParams, replay, rollout, solve_min_time
 from tether_env import TetherLibrationEnv, TetherParams
@@ -138,14 +139,21 @@ def solve_cached(
 
 
 def policy_captures(
-    policies: Mapping[str, Any], n_episodes: int, seed: int, scenario: str, params: TetherParams
+    policies: Mapping[str, Any], n_episodes: int, seed: int, scenario: str, params: TetherParams, bars: bool = False
 ) -> dict[str, list[float | None]]:
-    """Each policy's capture time (orbits, None for a failure) on the benchmark episodes."""
+    """Each policy's capture time (orbits, None for a failure) on the benchmark episodes (``bars``: a progress
+    bar per policy on a terminal)."""
     out: dict[str, list[float | None]] = {}
     for name, policy in policies.items():
-        result = evaluate_policy(
-            policy, n_episodes=n_episodes, seed=seed, scenario=scenario, params=params, policy_name=name
-        )
+        bar, update = progress_bar(bars, n_episodes * params.max_episode_steps, name)
+        try:
+            result = evaluate_policy(
+                policy, n_episodes=n_episodes, seed=seed, scenario=scenario, params=params, policy_name=name,
+                progress=update,
+            )  # fmt: skip
+        finally:
+            if bar is not None:
+                bar.close()
         out[name] = [e.capture_time_orbits if e.success else None for e in result.episodes]
     return out
 
@@ -161,10 +169,13 @@ def run_optimal(
     scenario: str = "paper",
     progress: Callable[[str], None] | None = None,
     command: Sequence[str] | str | None = None,
+    bars: bool = False,
 ) -> dict[str, Any]:
     """Solve, replay and compare the first ``n_episodes`` benchmark states; write the outputs; return results.
 
     ``policies``: specs (``"yoyo"``, ``"ppo"``, a model path) or already loaded policies by label.
+    ``progress`` is called with a line as each stage starts (the policies' episodes, each state's solve) and
+    as each state is done; ``bars``: progress bars of the policies' episodes on a terminal.
     Ctrl-C writes the finished episodes and raises :class:`OptimalInterrupted`.
     """
     if n_episodes < 1:
@@ -184,11 +195,15 @@ def run_optimal(
         "git_commit": git_commit()["commit"],
     }
     episodes: list[dict[str, Any]] = []
+    say = progress if progress is not None else _silent
     try:
         cache = SolutionCache(out / "cache")
         states = benchmark_states(n_episodes, seed, params, scenario)
-        captures = policy_captures(loaded, n_episodes, seed, scenario, params)
+        say(f"running {', '.join(loaded) or 'no policies'} on the {n_episodes} benchmark episode(s) to compare with")
+        captures = policy_captures(loaded, n_episodes, seed, scenario, params, bars)
         for i, state in enumerate(states):
+            say(f"episode {i + 1}/{n_episodes}: solving the minimum-time capture (from the cache if solved before; "
+                f"at most {options.max_total_time_s:g} s per search)")  # fmt: skip
             episodes.append(_episode(i, state, cache, params, options, captures, loaded, out))
             if progress is not None:
                 progress(_progress_line(episodes[-1], n_episodes))
@@ -198,6 +213,10 @@ def run_optimal(
         write_outputs(out, header, episodes, partial=True)
         raise OptimalInterrupted(out, len(episodes)) from None
     return write_outputs(out, header, episodes, partial=False)
+
+
+def _silent(_line: str) -> None:
+    pass
 
 
 def _attempt(
