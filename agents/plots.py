@@ -59,6 +59,7 @@ def plot_trajectories(results: Mapping[str, EvaluationResult], path: Path, title
     for ax, (_, ylabel, _) in zip(axes, rows, strict=True):
         ax.set_ylabel(ylabel)
         ax.grid(alpha=0.3)
+    _fit_tension_axis(axes[3], results)
     axes[3].axhline(0.0, color="k", lw=0.6)
     axes[-1].set_xlabel("time (orbits)")
     # Above the plots, where no curve runs.
@@ -76,6 +77,38 @@ def plot_trajectories(results: Mapping[str, EvaluationResult], path: Path, title
     if title:
         axes[0].set_title(title, fontsize=10, pad=24)  # room for the legend below it
     return save_figure(fig, path)
+
+
+def tension_axis_range(tensions: list[np.ndarray]) -> tuple[float, float]:
+    """The tension axis: 0 (or the lowest value) to about twice the 90th percentile, so that the brief spikes of
+    a hard reel brake do not squash the near-zero minimum that decides slack."""
+    values = np.concatenate([t[np.isfinite(t)] for t in tensions] or [np.zeros(1)])
+    if not values.size:
+        return -1.0, 1.0
+    low, high = min(float(values.min()), 0.0), float(values.max())
+    top = min(high, 2.0 * float(np.percentile(values, 90)))
+    top = top if top > low else high
+    span = max(top - low, 1e-12)
+    return low - 0.05 * span, top + 0.08 * span
+
+
+def _fit_tension_axis(ax: Any, results: Mapping[str, EvaluationResult]) -> None:
+    """Clip the tension axis (:func:`tension_axis_range`), say so, and mark each policy's lowest tension."""
+    traced = [(i, label, r) for i, (label, r) in enumerate(results.items()) if r.trace]
+    if not traced:
+        return
+    low, high = tension_axis_range([np.asarray(r.trace["tension"]) for _, _, r in traced])
+    ax.set_ylim(low, high)
+    peak = max(float(np.nanmax(r.trace["tension"])) for _, _, r in traced)
+    if peak > high:
+        ax.set_ylabel(f"tension (N/kg)\nclipped; peak {peak:.2g}")
+    for i, label, r in traced:
+        tension = np.asarray(r.trace["tension"])
+        k = int(np.nanargmin(tension))
+        t = r.trace["time"][k] / r.orbit_period
+        ax.plot([t], [tension[k]], marker="v", ms=8, color=f"C{i}", mec="k", mew=0.6, zorder=5)
+        ax.annotate(f"{label} min {tension[k]:.2g}", (t, tension[k]), xytext=(6, -4 - 11 * i),
+                    textcoords="offset points", fontsize=7, color=f"C{i}", va="top")  # fmt: skip
 
 
 def plot_capture_times(results: Mapping[str, EvaluationResult], path: Path) -> Path:
@@ -114,10 +147,39 @@ def plot_capture_times(results: Mapping[str, EvaluationResult], path: Path) -> P
     return save_figure(fig, path)
 
 
+#: Marker and line style per policy, cycled: coincident lines stay distinguishable.
+MARKERS = ("o", "s", "^", "D", "v", "P", "X", "*")
+LINESTYLES = ("-", "--", "-.", ":")
+
+
+def _binned_success(episodes: list[Any], attr: str, edges: np.ndarray) -> np.ndarray:
+    """Success rate of the episodes in each amplitude bin (NaN for an empty bin)."""
+    bins = len(edges) - 1
+    amp = np.array([getattr(e, attr) for e in episodes])
+    ok = np.array([e.success for e in episodes], dtype=float)
+    idx = np.clip(np.digitize(amp, edges) - 1, 0, bins - 1)
+    return np.array([ok[idx == b].mean() if np.any(idx == b) else np.nan for b in range(bins)])
+
+
+def success_axis_range(rates: list[np.ndarray]) -> tuple[float, float]:
+    """The success-rate axis: from a little below the lowest rate (0 at the lowest) to a little above 1."""
+    finite = np.concatenate([r[np.isfinite(r)] for r in rates] or [np.zeros(0)])
+    low = float(finite.min()) if finite.size else 0.0
+    margin = max(0.1 * (1.0 - low), 0.005)
+    return max(low - margin, -0.02), 1.0 + margin
+
+
 def plot_success_vs_amplitude(results: Mapping[str, EvaluationResult], path: Path, bins: int = 8) -> Path:
-    """Success rate against the initial roll amplitude (left) and pitch amplitude (right)."""
+    """Success rate against the initial roll amplitude (left) and pitch amplitude (right).
+
+    Each policy has its own marker and line style, and its points are shifted a little sideways, so lines
+    that coincide (two policies at 100 %) both show.  The y axis is fitted to the rates; when it does not
+    start at 0 the axis label says so.
+    """
     plt = pyplot()
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4), sharey=True)
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.4), sharey=True)
+    all_rates: list[np.ndarray] = []
+    n = len(results)
     for ax, attr, name in (
         (axes[0], "initial_roll_amplitude", "initial roll amplitude (rad)"),
         (axes[1], "initial_pitch_amplitude", "initial pitch amplitude (rad)"),
@@ -126,20 +188,20 @@ def plot_success_vs_amplitude(results: Mapping[str, EvaluationResult], path: Pat
         hi = max((float(v.max()) for v in values if v.size), default=1.0)
         edges = np.linspace(0.0, hi * (1 + 1e-9) if hi > 0 else 1.0, bins + 1)
         centers = 0.5 * (edges[:-1] + edges[1:])
-        for i, ((label, r), amp) in enumerate(zip(results.items(), values, strict=True)):
-            ok = np.array([e.success for e in r.episodes], dtype=float)
-            idx = np.clip(np.digitize(amp, edges) - 1, 0, bins - 1)
-            rate = np.full(bins, np.nan)
-            for b in range(bins):
-                sel = idx == b
-                if sel.any():
-                    rate[b] = ok[sel].mean()
-            ax.plot(centers, rate, marker="o", label=label, color=f"C{i}")
+        shift = 0.06 * (edges[1] - edges[0])  # each policy's sideways offset, a fraction of a bin
+        for i, (label, r) in enumerate(results.items()):
+            rate = _binned_success(r.episodes, attr, edges)
+            all_rates.append(rate)
+            style = {"marker": MARKERS[i % len(MARKERS)], "ls": LINESTYLES[i % len(LINESTYLES)], "color": f"C{i}"}
+            ax.plot(centers + (i - (n - 1) / 2) * shift, rate, ms=6, mfc="none", mew=1.4, label=label, **style)
         ax.set_xlabel(name)
         ax.grid(alpha=0.3)
-    axes[0].set_ylabel("success rate")
-    axes[0].set_ylim(-0.02, 1.02)
-    axes[0].legend(loc="lower left")
+    low, high = success_axis_range(all_rates)
+    axes[0].set_ylim(low, high)
+    axes[0].set_ylabel("success rate" if low < 0 else f"success rate (axis from {low:.2f}, not 0)")
+    axes[0].legend(loc="lower left", bbox_to_anchor=(0.0, 1.0), ncol=max(1, n), frameon=False)
+    fig.text(0.99, 0.005, "points of each policy shifted sideways so coinciding lines show", ha="right",
+             va="bottom", fontsize=7, color="0.4")  # fmt: skip
     return save_figure(fig, path)
 
 

@@ -160,8 +160,8 @@ class FramePainter:
 
             return convert
 
-        return image, {name: to_pixels(ax) for name, ax in
-                       (("plane", ax_plane), ("roll", ax_roll), ("angles", ax_angles), ("length", ax_length))}  # fmt: skip
+        panels = {"plane": ax_plane, "roll": ax_roll, "angles": ax_angles, "length": ax_length}
+        return image, {name: to_pixels(ax) for name, ax in panels.items()}
 
     def frame(self, step: int) -> npt.NDArray[np.uint8]:
         """The frame at ``step`` (steps must come in increasing order): an (H, W, 3) uint8 array."""
@@ -197,7 +197,7 @@ class FramePainter:
 
 
 def _disc_offsets(radius: float) -> npt.NDArray[np.int64]:
-    r = int(math.ceil(radius))
+    r = math.ceil(radius)
     dy, dx = np.mgrid[-r : r + 1, -r : r + 1]
     inside = dx**2 + dy**2 <= radius**2
     return np.column_stack([dy[inside], dx[inside]])

@@ -82,14 +82,13 @@ def main(argv: list[str] | None = None) -> int:
     policy = load_policy(args.policy, params)
     folder = Path(tempfile.mkdtemp(prefix="bench_video_"))
     record_episode(policy, folder / "warm.mp4", params=params, scenario="paper", seed=SEED)  # imports, compiles
-    results = interleaved(
-        {
-            "matplotlib": timed(lambda: record_with_matplotlib(policy, folder / "old.mp4", params)),
-            "numpy": timed(lambda: record_episode(policy, folder / "new.mp4", params=params, scenario="paper",
-                                                  seed=SEED)),  # fmt: skip
-        },
-        args.trials,
-    )
+
+    def record_with_numpy() -> object:
+        return record_episode(policy, folder / "new.mp4", params=params, scenario="paper", seed=SEED)
+
+    methods = {"matplotlib": timed(lambda: record_with_matplotlib(policy, folder / "old.mp4", params)),
+               "numpy": timed(record_with_numpy)}  # fmt: skip
+    results = interleaved(methods, args.trials)
     trajectory = run_episode(policy, params=params, scenario="paper", seed=SEED)
     painter = FramePainter(trajectory, params.orbit_period)
     start = time.perf_counter()

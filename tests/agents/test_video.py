@@ -90,7 +90,10 @@ def test_recorded_trajectory_is_the_env_episode() -> None:
 
 @pytest.mark.parametrize(
     ("extra", "fragment"),
-    [(["--video-angle-scale", "5"], "applies to --video"), (["--video-angle-scale", "500", "--video", "v.mp4"], "1 to 100")],
+    [
+        (["--video-angle-scale", "5"], "applies to --video"),
+        (["--video-angle-scale", "500", "--video", "v.mp4"], "1 to 100"),
+    ],
 )
 def test_cli_refuses_a_bad_angle_scale(cli: Any, one_line_error: Any, tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
                                        extra: list[str], fragment: str) -> None:  # fmt: skip

@@ -15,7 +15,7 @@ def plot_case(path: Path, runs: list[tuple[BatchRun, int, str, str]], title: str
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(4, 1, figsize=(9, 9), sharex=True)
+    fig, axes = plt.subplots(4, 1, figsize=(9, 9), sharex=True, layout="constrained")
     for run, index, label, style in runs:
         t = run.t / run.params.orbit_period
         s = run.series
@@ -27,7 +27,8 @@ def plot_case(path: Path, runs: list[tuple[BatchRun, int, str, str]], title: str
     axes[0].set_ylabel("roll phi (deg)")
     axes[1].set_ylabel("pitch theta (deg)")
     axes[2].set_ylabel("length L (m)")
-    axes[3].set_ylabel("T / (m omega^2 L_nom), clipped")
+    # Two short lines: one long label is taller than its panel and runs into the tick labels above.
+    axes[3].set_ylabel("T / (m $\\omega^2$ $L_{nom}$)\nclipped at 5")
     axes[3].axhline(0.0, color="k", lw=0.5)
     axes[3].set_ylim(-0.5, 5.0)  # the brake's short tension peaks (up to ~100) are clipped
     axes[3].set_xlabel("time (orbits)")
@@ -36,6 +37,7 @@ def plot_case(path: Path, runs: list[tuple[BatchRun, int, str, str]], title: str
     if len(runs) > 1:
         axes[0].legend(loc="upper right", fontsize=8)
     axes[0].set_title(title)
+    fig.align_ylabels(axes)
     fig.savefig(path, dpi=90, bbox_inches="tight")
     plt.close(fig)
 

@@ -15,11 +15,11 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.vec_env import VecNormalize
 
 from agents.evaluation import EvaluationResult, evaluate_policy
-from agents.progress import progress_bar
 from agents.learning.model_dir import MODEL_FILE, model_metadata, save_model_dir
 from agents.learning.policies import LearnedPolicy
 from agents.learning.training.envs import make_interface
 from agents.learning.training.record import RunRecord
+from agents.progress import progress_bar
 from tether_env import TetherParams
 
 EVAL_JSONL = "evaluations.jsonl"

@@ -49,8 +49,8 @@ def _no_progress(_done: int) -> None:
     pass
 
 
-def _rollout(env: VecEnv, steps: int, act: Any, teacher: PumpPolicy, rng: np.random.Generator,
-             noise: float, progress: Callable[[int], None]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
+def _rollout(env: VecEnv, steps: int, act: Any, teacher: PumpPolicy, rng: np.random.Generator, noise: float,
+             progress: Callable[[int], None]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
     """Step ``env`` with ``act(features)`` plus Gaussian noise; returns features, teacher labels, rewards, dones."""
     obs = np.asarray(env.reset())
     feats, labels, rewards, dones = [], [], [], []
