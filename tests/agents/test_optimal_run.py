@@ -57,7 +57,10 @@ def test_results_layout_and_cache(tmp_path: Any, monkeypatch: pytest.MonkeyPatch
         tmp_path, n_episodes=2, seed=5, params=PARAMS, policies=("zero",), progress=lines.append
     )
     assert len(calls) == 2
-    assert [line.split(":")[0] for line in lines] == ["episode 1/2", "episode 2/2"]
+    # A line as each stage starts (the policies' episodes, each solve), and one as each state is done.
+    assert lines[0].startswith("running zero on the 2 benchmark episode(s)")
+    assert [line.split(":")[0] for line in lines[1:]] == ["episode 1/2"] * 2 + ["episode 2/2"] * 2
+    assert "solving" in lines[1] and "optimal" in lines[2]
     data = json.loads((tmp_path / "results.json").read_text())
     assert data["partial"] is False and data["seed"] == 5 and data["policies"] == ["zero"]
     states = optimal_run.benchmark_states(2, 5, PARAMS)
