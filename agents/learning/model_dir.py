@@ -33,7 +33,7 @@ import numpy as np
 from gymnasium import spaces
 
 from agents.errors import UserError
-from agents.files import write_json_atomic
+from agents.files import atomic_directory, json_default
 from agents.runinfo import package_version
 from agents.sensing import Sensing
 from tether_env import RewardConfig, TetherParams
@@ -124,16 +124,23 @@ def model_metadata(
 def save_model_dir(
     path: Path, model: BaseAlgorithm, vecnormalize: VecNormalize | None, metadata: dict[str, Any]
 ) -> Path:
-    """Write ``model.zip``, ``normalization.json`` (if any) and ``model.json`` (last) into ``path``."""
+    """Write ``model.zip``, ``normalization.json`` (if any) and ``model.json`` as the directory ``path``.
+
+    The directory appears whole (:func:`agents.files.atomic_directory`): it is written into a
+    temporary folder next to ``path`` and renamed onto it, so that a process killed during the save
+    leaves the previous ``path`` (or none), never a checkpoint that loads half.
+    """
     path = Path(path)
-    path.mkdir(parents=True, exist_ok=True)
-    model.save(path / MODEL_FILE)
-    if vecnormalize is not None:
-        write_json_atomic(path / NORMALIZATION_FILE, normalization_stats(vecnormalize))
-    elif (path / NORMALIZATION_FILE).exists():
-        (path / NORMALIZATION_FILE).unlink()
-    write_json_atomic(path / META_FILE, metadata)
+    with atomic_directory(path) as tmp:
+        model.save(tmp / MODEL_FILE)
+        if vecnormalize is not None:
+            _write_json(tmp / NORMALIZATION_FILE, normalization_stats(vecnormalize))
+        _write_json(tmp / META_FILE, metadata)
     return path
+
+
+def _write_json(path: Path, data: Any) -> None:
+    path.write_text(json.dumps(data, indent=2, default=json_default) + "\n")
 
 
 def normalization_stats(vecnormalize: VecNormalize) -> dict[str, Any]:

@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from agents.evaluation import EvaluationResult, evaluate_policy
-from agents.files import dumps
+from agents.files import atomic_write_text, dumps
 from agents.learning.policies import load_policy
 from agents.learning.sweep import seed_dir
 from agents.plots import pyplot, save_figure
@@ -178,8 +178,8 @@ def report_seeds(
         "aggregate": aggregate(results, yoyo, params.horizon_orbits),
         "config": config,
     }
-    (out_dir / "seeds.json").write_text(dumps(data, indent=2))
-    (out_dir / "seeds.md").write_text(seeds_markdown(data))
+    atomic_write_text(out_dir / "seeds.json", dumps(data, indent=2))
+    atomic_write_text(out_dir / "seeds.md", seeds_markdown(data))
     plot_learning_curves(runs, out_dir / "learning_curves.png", yoyo_val)
     return data
 

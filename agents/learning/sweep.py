@@ -21,6 +21,7 @@ from typing import Any
 from agents.errors import UserError
 from agents.learning.config import TrainConfig
 from agents.learning.training import train
+from agents.learning.training.train import latest_checkpoint
 
 SEED_DIR = "seed_{seed}"
 
@@ -59,7 +60,7 @@ class SeedPlan:
 
 
 def plan_seed(out_dir: Path, seed: int) -> SeedPlan:
-    """Read a seed's run directory: completed -> done; a checkpoint -> resume from the latest; else start."""
+    """Read a seed's run directory: completed -> done; a checkpoint -> resume from the latest that loads; else start."""
     run_dir = seed_dir(out_dir, seed)
     record = run_dir / "run.json"
     if record.is_file():
@@ -69,10 +70,9 @@ def plan_seed(out_dir: Path, seed: int) -> SeedPlan:
             status = None
         if status == "completed":
             return SeedPlan(seed, run_dir, "done")
-    checkpoints = sorted((run_dir / "checkpoints").glob("step_*")) if (run_dir / "checkpoints").is_dir() else []
-    checkpoints = [c for c in checkpoints if (c / "model.json").is_file()]
-    if checkpoints:
-        return SeedPlan(seed, run_dir, "resume", checkpoints[-1])
+    checkpoint, _ = latest_checkpoint(run_dir)  # checkpoints that do not load are passed over
+    if checkpoint is not None:
+        return SeedPlan(seed, run_dir, "resume", checkpoint)
     return SeedPlan(seed, run_dir, "start")
 
 

@@ -22,7 +22,7 @@ from typing import Any
 
 from agents.app.benchmark.summary import comparison, summary_markdown
 from agents.evaluation import EvaluationResult, PartialEvaluation, evaluate_policy
-from agents.files import check_output_dir, dumps
+from agents.files import atomic_write_text, check_output_dir, dumps
 from agents.learning.policies import SHIPPED_NAME, load_policy, policy_label
 from agents.progress import progress_bar
 from agents.runinfo import command_line, git_commit, library_versions, now_iso, package_version
@@ -221,10 +221,11 @@ def write_outputs(
         data["comparison_vs_optimal"] = result.vs_optimal
     written = []
     path = out / "results.json"
-    path.write_text(dumps(data))
+    atomic_write_text(path, dumps(data))
     written.append(path)
     path = out / "summary.md"
-    path.write_text(
+    atomic_write_text(
+        path,
         summary_markdown(
             results,
             scenario,
@@ -235,7 +236,7 @@ def write_outputs(
             params,
             result.sensing.label(),
             result.vs_optimal,
-        )
+        ),
     )
     written.append(path)
     if plots and results:

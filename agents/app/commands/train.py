@@ -17,6 +17,7 @@ def _config(args: argparse.Namespace) -> tuple[Any, Path]:
     """The run's TrainConfig and run directory, from ``--config`` or ``--resume`` and the overrides."""
     from agents.learning.config import DEFAULT_CONFIG_PATH, default_config, load_config
     from agents.learning.training import default_run_dir_for, resume_config
+    from agents.learning.training.train import resume_target
 
     if args.resume is not None:
         clashes = [flag for flag, value in (("--config", args.config), ("--seed", args.seed),
@@ -26,6 +27,9 @@ def _config(args: argparse.Namespace) -> tuple[Any, Path]:
                 f"{', '.join(clashes)} cannot be combined with --resume: the checkpoint's config is used "
                 "(only --timesteps and --out may change)"
             )
+        args.resume, notes = resume_target(args.resume)  # a run directory: its latest complete checkpoint
+        for note in notes:
+            print(f"tether-rl: note: {note}", file=sys.stderr)
         config, ckpt_dir, _ = resume_config(args.resume)
         out = args.out or default_run_dir_for(ckpt_dir)
         if out is None:
@@ -156,7 +160,8 @@ def register(sub: Any) -> None:
     tr.add_argument("--force", action="store_true", help="write into a non-empty --out that holds no run")
     tr.add_argument(
         "--resume", type=Path, default=None, metavar="CHECKPOINT",
-        help="continue from a checkpoint directory (RUN/checkpoints/step_N) or model directory",
+        help="continue from a checkpoint directory (RUN/checkpoints/step_N), a model directory, or a run "
+        "directory RUN (its latest complete checkpoint)",
     )  # fmt: skip
     tr.add_argument("--no-progress", action="store_true", help="no progress bar")
     tr.add_argument(

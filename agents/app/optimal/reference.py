@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from agents.errors import UserError
-from agents.files import dumps
+from agents.files import atomic_write_text, dumps
 from agents.plots import pyplot, save_figure
 
 RESULTS_FILE = "results.json"
@@ -75,10 +75,8 @@ def write_outputs(out: Path, header: dict[str, Any], episodes: list[dict[str, An
     files = [RESULTS_FILE, TABLE_FILE] + ([PLOT_FILE] if episodes else [])
     results = {**header, "partial": partial, "summary": summarize(episodes, header["policies"]), "files": files}
     results["episodes"] = episodes
-    tmp = out / (RESULTS_FILE + ".tmp")
-    tmp.write_text(dumps(results))
-    tmp.replace(out / RESULTS_FILE)
-    (out / TABLE_FILE).write_text(summary_markdown(results))
+    atomic_write_text(out / RESULTS_FILE, dumps(results))
+    atomic_write_text(out / TABLE_FILE, summary_markdown(results))
     if episodes:
         plot_ratios(results, out / PLOT_FILE)
     return results

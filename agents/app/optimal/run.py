@@ -36,6 +36,7 @@ import numpy as np
 from agents.app.benchmark.run import unique_labels
 from agents.app.optimal.reference import summary_table, write_outputs
 from agents.evaluation import PartialEvaluation, evaluate_policy
+from agents.files import atomic_open, atomic_write_text
 from agents.learning.policies import load_policy
 from agents.runinfo import command_line, git_commit, package_version
 from baselines.optimal import OptimalParams, replay, rollout, solve_min_time
@@ -97,17 +98,22 @@ class SolutionCache:
         self.directory.mkdir(parents=True, exist_ok=True)
 
     def get(self, key: str) -> tuple[dict[str, Any], np.ndarray] | None:
+        """The stored solution, or None; an entry that does not read back whole counts as none (solved again)."""
         record, actions = self.directory / f"{key}.json", self.directory / f"{key}.npy"
         if not (record.is_file() and actions.is_file()):
             return None
-        return json.loads(record.read_text()), np.load(actions)
+        try:
+            data = json.loads(record.read_text())
+            values = np.load(actions, allow_pickle=False)
+        except (OSError, ValueError, EOFError):  # JSONDecodeError is a ValueError
+            return None
+        return (data, values) if isinstance(data, dict) else None
 
     def put(self, key: str, record: dict[str, Any], actions: np.ndarray) -> None:
-        np.save(self.directory / f"{key}.npy", np.asarray(actions, dtype=np.float64))
-        # The record last, through a rename: a record on disk always has its actions and is whole.
-        tmp = self.directory / f"{key}.json.tmp"
-        tmp.write_text(json.dumps(record, indent=1))
-        tmp.replace(self.directory / f"{key}.json")
+        # Each file through a rename, the record last: a record on disk always has its actions, both whole.
+        with atomic_open(self.directory / f"{key}.npy") as fh:
+            np.save(fh, np.asarray(actions, dtype=np.float64))
+        atomic_write_text(self.directory / f"{key}.json", json.dumps(record, indent=1))
 
 
 def solve_cached(
@@ -277,7 +283,8 @@ def _episode(
     attempts, best = _resolve(index, state, cache, params, options, captures, policies)
     actions_file = out / "actions" / f"episode_{index:04d}.npy"
     actions_file.parent.mkdir(parents=True, exist_ok=True)
-    np.save(actions_file, best["actions"])
+    with atomic_open(actions_file) as fh:
+        np.save(fh, best["actions"])
     optimum = best["record"]["optimal_capture_time_orbits"]
     mine = {name: captures[name][index] for name in policies}
     return {

@@ -47,6 +47,7 @@ from agents.app.reproduce.figures import plot_case, plot_sweep
 from agents.app.reproduce.measure import Measurements, Progress, interval_numbers, measure
 from agents.app.reproduce.report import NOTE_ZETA, markdown, table_rows
 from agents.app.reproduce.runs import FIG4_CASE, FIG5_CASE, TEN_PERCENT_CASE, BatchRun, run_batch, sweep_states
+from agents.files import atomic_write_text
 from baselines.yoyo import YoYoParams, YoYoPolicy
 from tether_env import TetherParams
 
@@ -79,8 +80,8 @@ def reproduce(
     _write_figures(out, m)
     result = _result(m)
     result["wall_s"] = time.perf_counter() - t_start
-    (out / "results.json").write_text(json.dumps(_plain(result), indent=2) + "\n")
-    (out / "results.md").write_text(markdown(result))
+    atomic_write_text(out / "results.json", json.dumps(_plain(result), indent=2) + "\n")
+    atomic_write_text(out / "results.md", markdown(result))
     return result
 
 

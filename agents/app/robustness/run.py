@@ -26,7 +26,7 @@ from agents.app.benchmark.run import unique_labels
 from agents.app.robustness.summary import EXACT, plot_robustness, robustness_markdown
 from agents.errors import UserError
 from agents.evaluation import PartialEvaluation, evaluate_policy
-from agents.files import check_output_dir, dumps
+from agents.files import atomic_write_text, check_output_dir, dumps
 from agents.learning.policies import load_policy
 from agents.progress import progress_bar
 from agents.runinfo import command_line, git_commit, library_versions, now_iso, package_version
@@ -210,8 +210,8 @@ def write_outputs(sweep: Sweep, out: Path, plot: bool = True) -> list[Path]:
     breaks = break_points(sweep.runs)
     data = {"robustness": header, "runs": sweep.runs, "break_points": breaks, "notes": sweep.notes}
     written = [out / "results.json", out / "robustness.md"]
-    written[0].write_text(dumps(data))
-    written[1].write_text(robustness_markdown(sweep.runs, sweep.noises, header, breaks))
+    atomic_write_text(written[0], dumps(data))
+    atomic_write_text(written[1], robustness_markdown(sweep.runs, sweep.noises, header, breaks))
     if plot and sweep.runs:
         written.append(plot_robustness(sweep.runs, out / "robustness.png"))
     return written

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import io
 import json
 import math
 from dataclasses import replace
@@ -14,6 +15,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.vec_env import VecNormalize
 
 from agents.evaluation import evaluate_policy
+from agents.files import atomic_write_text
 from agents.learning.model_dir import MODEL_FILE, model_metadata, save_model_dir
 from agents.learning.policies import LearnedPolicy
 from agents.learning.training.envs import make_interface
@@ -36,6 +38,39 @@ EVAL_CSV_FIELDS = (
     "final_length_error",
     "tether_travel_m",
 )
+
+
+def read_evaluations(run_dir: Path) -> list[dict[str, Any]]:
+    """The validation rows of ``evaluations.jsonl`` (a line that does not parse, as a torn one would, is left out)."""
+    path = Path(run_dir) / EVAL_JSONL
+    if not path.is_file():
+        return []
+    rows = []
+    for line in path.read_text().splitlines():
+        try:
+            row = json.loads(line)
+        except json.JSONDecodeError:
+            continue
+        if isinstance(row, dict) and isinstance(row.get("timesteps"), int):
+            rows.append(row)
+    return rows
+
+
+def write_evaluations(run_dir: Path, rows: list[dict[str, Any]]) -> None:
+    """Write ``evaluations.jsonl`` and ``evaluations.csv`` whole, each atomically (a few hundred rows at most)."""
+    atomic_write_text(run_dir / EVAL_JSONL, "".join(json.dumps(r) + "\n" for r in rows))
+    text = io.StringIO(newline="")
+    writer = csv.DictWriter(text, fieldnames=EVAL_CSV_FIELDS, extrasaction="ignore", lineterminator="\r\n")
+    writer.writeheader()
+    for row in rows:
+        writer.writerow({k: ("" if row.get(k) is None else row[k]) for k in EVAL_CSV_FIELDS})
+    atomic_write_text(run_dir / EVAL_CSV, text.getvalue())
+
+
+def trim_evaluations(run_dir: Path, timesteps: int) -> None:
+    """Keep the validation rows up to ``timesteps`` (a resumed run redoes the later ones)."""
+    if (Path(run_dir) / EVAL_JSONL).is_file():
+        write_evaluations(run_dir, [r for r in read_evaluations(run_dir) if r["timesteps"] <= timesteps])
 
 
 def save_model(run: RunRecord, path: Path, model: BaseAlgorithm, vecnorm: VecNormalize | None, kind: str) -> Path:
@@ -92,7 +127,9 @@ class EvalCheckpointCallback(BaseCallback):
             self.evaluate()
             while self.next_eval <= n:
                 self.next_eval += self.config.eval_every
-        if n >= self.next_checkpoint:
+        # The checkpoint that ends the run is written after the final model (train._close_run): a
+        # checkpoint with all the timesteps then means a completed run, and a killed one resumes.
+        if n >= self.next_checkpoint and n < self.config.total_timesteps:
             self.checkpoint()
             while self.next_checkpoint <= n:
                 self.next_checkpoint += self.config.checkpoint_every
@@ -139,15 +176,7 @@ class EvalCheckpointCallback(BaseCallback):
             "final_length_error": summary["final_length_error"],
             "tether_travel_m": summary["tether_travel_m"],
         }
-        with (self.run.dir / EVAL_JSONL).open("a") as fh:
-            fh.write(json.dumps(row) + "\n")
-        csv_path = self.run.dir / EVAL_CSV
-        new = not csv_path.exists()
-        with csv_path.open("a", newline="") as fh:
-            writer = csv.DictWriter(fh, fieldnames=EVAL_CSV_FIELDS)
-            if new:
-                writer.writeheader()
-            writer.writerow({k: ("" if row[k] is None else row[k]) for k in EVAL_CSV_FIELDS})
+        write_evaluations(self.run.dir, [*read_evaluations(self.run.dir), row])
         nan = float("nan")
         self.logger.record("eval/success_rate", row["success_rate"])
         self.logger.record("eval/capture_time_median_orbits", nan if capture["median"] is None else capture["median"])

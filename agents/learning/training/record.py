@@ -7,7 +7,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from agents.files import write_json_atomic
+from agents.files import atomic_write_json
 from agents.learning.config import TrainConfig
 from agents.runinfo import git_commit, library_versions, now_iso, package_version
 
@@ -82,7 +82,7 @@ class RunRecord:
             "kickstart": self.kickstart,
             "segments": segments,
         }
-        write_json_atomic(self.dir / RUN_FILE, data)
+        atomic_write_json(self.dir / RUN_FILE, data)
         return data
 
     def training_record(self, timesteps: int, kind: str) -> dict[str, Any]:

@@ -15,7 +15,15 @@ and keeps a run directory::
 
 A model directory is described in :mod:`agents.learning.model_dir`.  Ctrl-C saves a checkpoint, records
 the run as interrupted and returns; ``resume=CHECKPOINT`` continues the timestep count with the
-saved weights, optimizer state and reward statistics (nothing is unpickled).
+saved weights, optimizer state and reward statistics (nothing is unpickled).  ``resume=RUN`` continues
+from the run directory's latest complete checkpoint (:func:`resume_target`).
+
+Every file of the run directory is written atomically (:mod:`agents.files`), and each model
+directory appears whole, so a run killed at any moment (``kill -9``) leaves checkpoints that all
+load; the checkpoint with all the timesteps is written after the final model and the completed
+record, so that a run that did not complete always resumes.  A resumed run first clears what a
+killed write left (hidden ``.NAME.tmp-*`` entries) and drops the validation rows past its
+checkpoint (it redoes them).
 """
 
 from __future__ import annotations
@@ -24,6 +32,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import torch
@@ -32,15 +41,17 @@ from stable_baselines3.common.callbacks import BaseCallback, CallbackList, Progr
 from stable_baselines3.common.vec_env import VecNormalize
 
 from agents.errors import UserError
+from agents.files import atomic_write_text, remove_partial_writes
 from agents.learning.config import TrainConfig
 from agents.learning.model_dir import (
+    META_FILE,
     MODEL_FILE,
     read_model_meta,
     read_weights,
     resolve_model_dir,
     restore_normalization,
 )
-from agents.learning.training.callbacks import EVAL_JSONL, EvalCheckpointCallback, save_model
+from agents.learning.training.callbacks import EVAL_JSONL, EvalCheckpointCallback, save_model, trim_evaluations
 from agents.learning.training.envs import make_interface, make_model, make_training_env
 from agents.learning.training.kickstart import kickstart
 from agents.learning.training.record import RUN_FILE, RunRecord
@@ -48,6 +59,7 @@ from agents.plots import plot_training_curve
 from agents.runinfo import command_line
 
 TRAINING_CURVE = "training_curve.png"
+CHECKPOINTS = "checkpoints"
 #: Config fields that may change when resuming (the rest fix the model and its env).
 RESUMABLE_CHANGES = frozenset({"total_timesteps", "eval_every", "checkpoint_every", "torch_threads", "eval_episodes"})
 
@@ -82,9 +94,58 @@ def timesteps_trained(config: TrainConfig, start: int = 0) -> int:
     return start + max(1, math.ceil((config.total_timesteps - start) / size)) * size
 
 
+def is_run_dir(path: Path) -> bool:
+    """A training run directory (not a model directory): it has a run record, a config or checkpoints."""
+    path = Path(path)
+    return (
+        path.is_dir()
+        and not (path / META_FILE).exists()
+        and not (path / MODEL_FILE).exists()
+        and any((path / name).exists() for name in (RUN_FILE, "config.yaml", CHECKPOINTS))
+    )
+
+
+def latest_checkpoint(run_dir: Path) -> tuple[Path | None, list[str]]:
+    """The newest checkpoint of ``run_dir`` that resumes, and a note for each newer one it skipped."""
+    notes: list[str] = []
+    folder = Path(run_dir) / CHECKPOINTS
+    candidates = sorted(folder.glob("step_*"), reverse=True) if folder.is_dir() else []
+    for candidate in (c for c in candidates if c.is_dir()):
+        try:
+            resume_config(candidate)
+        except UserError as exc:
+            notes.append(f"skipped the incomplete checkpoint {candidate} ({exc})")
+            continue
+        return candidate, notes
+    return None, notes
+
+
+def resume_target(spec: str | Path) -> tuple[Path, list[str]]:
+    """What ``resume=spec`` continues, and notes on checkpoints skipped on the way.
+
+    A checkpoint or model directory (or its ``model.zip``) is itself; a run directory gives its
+    latest complete checkpoint (UserError when it has none: the run stopped before its first).
+    """
+    path = Path(spec).expanduser()
+    if not is_run_dir(path):
+        return path, []
+    checkpoint, notes = latest_checkpoint(path)
+    if checkpoint is None:
+        raise UserError(
+            f"{path} has no complete checkpoint to resume from (the run stopped before its first one); "
+            "start the run again with another --out"
+        )
+    return checkpoint, notes
+
+
 def resume_config(checkpoint: str | Path) -> tuple[TrainConfig, Path, int]:
-    """The config, model directory and timesteps stored in a checkpoint (or model) directory."""
-    model_dir = resolve_model_dir(checkpoint)
+    """The config, model directory and timesteps stored in a checkpoint (or model) directory.
+
+    A run directory stands for its latest complete checkpoint (:func:`resume_target`).  Everything the
+    resumed run reads is checked here, before any output: the record, both weights files and, when
+    the run normalized rewards, ``normalization.json``.
+    """
+    model_dir = resolve_model_dir(resume_target(checkpoint)[0])
     meta = read_model_meta(model_dir)
     training = meta.get("training")
     if not isinstance(training, dict) or not isinstance(training.get("config"), dict):
@@ -97,6 +158,9 @@ def resume_config(checkpoint: str | Path) -> tuple[TrainConfig, Path, int]:
         raise UserError(f"{model_dir}: its stored config is invalid: {exc}") from None
     for member in ("policy.pth", "policy.optimizer.pth"):
         read_weights(model_dir / MODEL_FILE, member)  # a corrupt checkpoint fails here, before any output
+    if config.normalize_reward:
+        # The same reading as the resumed run's, into a stand-in for its VecNormalize.
+        restore_normalization(SimpleNamespace(ret_rms=SimpleNamespace()), model_dir)  # type: ignore[arg-type]
     return config, model_dir, int(training.get("timesteps", 0))
 
 
@@ -169,7 +233,11 @@ def train(
     out_dir = Path(out_dir)
     resume_dir = check_run(config, out_dir, resume, force)
     out_dir.mkdir(parents=True, exist_ok=True)
-    (out_dir / "config.yaml").write_text(config.to_yaml())
+    for folder in (out_dir, out_dir / CHECKPOINTS):
+        remove_partial_writes(folder)  # what a killed run's writes left (a model directory half-replaced: put back)
+    if resume_dir is not None:
+        trim_evaluations(out_dir, int(read_model_meta(resume_dir)["training"]["timesteps"]))
+    atomic_write_text(out_dir / "config.yaml", config.to_yaml())
     run = RunRecord(out_dir, config, command if isinstance(command, str) else command_line(command), resume_dir)
     previous_threads = torch.get_num_threads()
     torch.set_num_threads(config.torch_threads)
@@ -239,8 +307,10 @@ def _close_run(run: RunRecord, cb: EvalCheckpointCallback, model: PPO, vecnorm: 
             cb.evaluate()
             model.logger.dump(model.num_timesteps)  # learn() has returned: write the eval scalars now
         model_dir = save_model(run, run.dir / "model", model, vecnorm, "final")
-        checkpoint = cb.last_checkpoint
         run.record(model.num_timesteps, "completed")
+        if run.config.checkpoint_every > 0 and model.num_timesteps >= cb.next_checkpoint:
+            cb.checkpoint()  # the one the callback leaves for last (see EvalCheckpointCallback._on_step)
+        checkpoint = cb.last_checkpoint
     if model.logger is not None:
         model.logger.close()
     return model_dir, checkpoint
@@ -251,4 +321,7 @@ def policy_params_snapshot(model: PPO) -> dict[str, np.ndarray]:
     return {k: v.detach().cpu().numpy().copy() for k, v in model.policy.state_dict().items()}
 
 
-__all__ = ["RESUMABLE_CHANGES", "TRAINING_CURVE", "TrainResult", "check_run", "resume_config", "train"]
+__all__ = [
+    "RESUMABLE_CHANGES", "TRAINING_CURVE", "TrainResult", "check_run", "latest_checkpoint", "resume_config",
+    "resume_target", "train",
+]  # fmt: skip
