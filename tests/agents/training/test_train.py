@@ -155,7 +155,7 @@ def test_sigint_through_the_command_line(tmp_path: Path, smoke_config_file: Path
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env={**os.environ, "PYTHONUNBUFFERED": "1"},
     )  # fmt: skip
     try:
-        deadline = time.monotonic() + 60
+        deadline = time.monotonic() + 600  # only a hung run reaches it (the kickstart alone can take a minute)
         evaluations = out / "evaluations.jsonl"
         while time.monotonic() < deadline:  # wait until PPO is under way: past the step-0 validation row
             if evaluations.exists() and len(evaluations.read_text().splitlines()) >= 2:
