@@ -15,7 +15,9 @@ the earlier of the two is kept (every attempt is recorded).
 ``DIR/cache/`` keeps one JSON record and one ``.npy`` of actions per solved
 state, keyed by the state, the env parameters, the options and the warm
 start: a rerun solves nothing it has solved, and Ctrl-C keeps what is
-finished.  Outputs (:mod:`agents.app.optimal.reference`): ``results.json`` (list
+finished.  Every file is written atomically (:mod:`agents.files`): a run killed
+at any moment leaves whole entries only, and a rerun clears the temporaries.
+Outputs (:mod:`agents.app.optimal.reference`): ``results.json`` (list
 ``episodes``), ``optimal.md`` (each policy's capture time over the optimum),
 ``optimal_ratios.png`` and ``actions/episode_NNNN.npy`` (the optimal normalized
 action of every 10-s control step, action 0 after the last).
@@ -36,7 +38,7 @@ import numpy as np
 from agents.app.benchmark.run import unique_labels
 from agents.app.optimal.reference import summary_table, write_outputs
 from agents.evaluation import PartialEvaluation, evaluate_policy
-from agents.files import atomic_open, atomic_write_text
+from agents.files import atomic_open, atomic_write_text, remove_partial_writes
 from agents.learning.policies import load_policy
 from agents.runinfo import command_line, git_commit, package_version
 from baselines.optimal import OptimalParams, replay, rollout, solve_min_time
@@ -96,6 +98,7 @@ class SolutionCache:
     def __init__(self, directory: Path) -> None:
         self.directory = Path(directory)
         self.directory.mkdir(parents=True, exist_ok=True)
+        remove_partial_writes(self.directory)  # what a killed run's writes left
 
     def get(self, key: str) -> tuple[dict[str, Any], np.ndarray] | None:
         """The stored solution, or None; an entry that does not read back whole counts as none (solved again)."""
@@ -192,6 +195,8 @@ def run_optimal(
     episodes: list[dict[str, Any]] = []
     try:
         cache = SolutionCache(out / "cache")
+        for folder in (out, out / "actions"):
+            remove_partial_writes(folder)
         states = benchmark_states(n_episodes, seed, params, scenario)
         captures = policy_captures(loaded, n_episodes, seed, scenario, params)
         for i, state in enumerate(states):
