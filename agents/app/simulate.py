@@ -9,7 +9,8 @@ from typing import Any
 import numpy as np
 
 from tether_env.params import TetherParams
-from tether_env.physics.rigid import pitch_amplitude, roll_amplitude, simulate
+from tether_env.physics.rigid import pitch_amplitude, roll_amplitude
+from tether_env.physics.rigid_integrator import simulate
 
 MAX_ORBITS = 1000.0
 """Longest free libration (orbits): the trajectory is kept at every 1-s physics substep, about 6,450

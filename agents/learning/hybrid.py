@@ -30,7 +30,7 @@ from baselines import LawParams, YoYoParams, YoYoPolicy, new_memory, record_comm
 from tether_env import RewardConfig, TetherParams, observation_to_state, params_of
 from tether_env.envs.interface import AgentInterface
 from tether_env.jit import njit
-from tether_env.physics.rigid import tension_jit
+from tether_env.physics.rigid_integrator import tension_jit
 from tether_env.task.elastic import (
     ElasticKernelParams,
     ElasticStepBuffers,

@@ -32,7 +32,8 @@ from baselines.optimal.rollout import check_state, rollout
 from baselines.optimal.tracking import tracked_actions
 from baselines.yoyo import YoYoPolicy
 from tether_env import TetherParams
-from tether_env.physics.rigid import integrate, pitch_amplitude, roll_amplitude
+from tether_env.physics.rigid import pitch_amplitude, roll_amplitude
+from tether_env.physics.rigid_integrator import integrate
 
 #: First guess of the capture time: this many orbits per e-fold of the larger libration over its bound, plus
 #: the offset (fitted by eye to the first benchmark states: a guess only, the search corrects it).

@@ -30,13 +30,8 @@ from tether_env import TetherLibrationVectorEnv
 from tether_env.params import TetherParams
 from tether_env.physics.elastic import elastic_state_from_rigid, reel_law_from_action
 from tether_env.physics.elastic_integrator import elastic_integrator_params, integrate_split_batch
-from tether_env.physics.rigid import (
-    STATE_FIELDS,
-    IntegratorParams,
-    StepResult,
-    integrate_batch,
-    linear_mode_state,
-)
+from tether_env.physics.rigid import STATE_FIELDS, linear_mode_state
+from tether_env.physics.rigid_integrator import IntegratorParams, StepResult, integrate_batch
 
 TARGET_RATIO = 5.0
 INTERVALS = 5  # control intervals per timed block

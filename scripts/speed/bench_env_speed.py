@@ -31,15 +31,8 @@ import numpy as np
 import tether_env  # noqa: F401  (registers TetherLibration-v0)
 from tether_env.envs.vector import TetherLibrationVectorEnv
 from tether_env.params import TetherParams
-from tether_env.physics.rigid import (
-    IntegratorParams,
-    StepResult,
-    integrate,
-    integrate_batch,
-    libration_accelerations,
-    linear_mode_state,
-    tension_per_mass,
-)
+from tether_env.physics.rigid import libration_accelerations, linear_mode_state, tension_per_mass
+from tether_env.physics.rigid_integrator import IntegratorParams, StepResult, integrate, integrate_batch
 
 ENV_TARGET_RATIO = 1.5
 KERNEL_TARGET_NS = 150.0

@@ -30,7 +30,8 @@ from baselines.stretch_limits import stretch_safe_limits
 from tether_env.params import TetherParams
 from tether_env.physics.elastic import elastic_state_from_rigid, reel_law_from_action
 from tether_env.physics.elastic_integrator import elastic_integrator_params, integrate_elastic
-from tether_env.physics.rigid import IntegratorParams, StepResult, integrate_batch, linear_mode_state
+from tether_env.physics.rigid import linear_mode_state
+from tether_env.physics.rigid_integrator import IntegratorParams, StepResult, integrate_batch
 
 CANDIDATES: list[tuple[str, str, float, float]] = [
     # (label, method, substep s, tension nodes per axial period)

@@ -20,7 +20,8 @@ from statistics import NormalDist
 import numpy as np
 
 from tether_env.params import TetherParams
-from tether_env.physics.rigid import integrate, linear_mode_state
+from tether_env.physics.rigid import linear_mode_state
+from tether_env.physics.rigid_integrator import integrate
 from tether_env.sensing.kalman import LibrationFilter, length_accel_law
 from tether_env.sensing.sensors import Sensor, SensorParams
 

@@ -33,7 +33,8 @@ from baselines.stretch_limits import stretch_safe_limits  # noqa: E402
 from tether_env.params import TetherParams  # noqa: E402
 from tether_env.physics.elastic import elastic_state_from_rigid, reel_law_from_action  # noqa: E402
 from tether_env.physics.elastic_integrator import elastic_integrator_params, integrate_elastic  # noqa: E402
-from tether_env.physics.rigid import integrate, pitch_amplitude, roll_amplitude  # noqa: E402
+from tether_env.physics.rigid import pitch_amplitude, roll_amplitude  # noqa: E402
+from tether_env.physics.rigid_integrator import integrate  # noqa: E402
 from tether_env.task.kernel import OBS_ANGLE_SCALE, OBS_LENGTH_RATE_SCALE, OBS_LENGTH_SCALE  # noqa: E402
 from tether_env.task.metrics import CaptureTracker  # noqa: E402
 

@@ -28,7 +28,6 @@ from tether_env.params import EARTH_MU, EARTH_RADIUS, NOTE_ALTITUDE, TetherParam
 from tether_env.physics.rigid import (
     EVENT_NONE,
     TetherState,
-    integrate,
     jacobi_integral,
     libration_accelerations,
     linear_pitch_frequency,
@@ -36,9 +35,9 @@ from tether_env.physics.rigid import (
     linearized_accelerations,
     orbit_rate,
     reeling_energy,
-    simulate,
     tension_per_mass,
 )
+from tether_env.physics.rigid_integrator import integrate, simulate
 
 OMEGA = TetherParams().orbit_rate
 ORBIT = 2 * math.pi / OMEGA

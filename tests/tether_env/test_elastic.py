@@ -29,7 +29,8 @@ from tether_env.physics.elastic import (
     tension_of_state,
 )
 from tether_env.physics.elastic_integrator import elastic_integrator_params, integrate_elastic, simulate_elastic
-from tether_env.physics.rigid import integrate, linear_mode_state, reeling_energy, tension_per_mass
+from tether_env.physics.rigid import linear_mode_state, reeling_energy, tension_per_mass
+from tether_env.physics.rigid_integrator import integrate
 
 PARAMS = TetherParams()
 OMEGA = PARAMS.orbit_rate

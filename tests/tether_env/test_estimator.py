@@ -19,7 +19,8 @@ import pytest
 
 from tether_env.envs.libration import TetherLibrationEnv
 from tether_env.params import TetherParams
-from tether_env.physics.rigid import integrate, linear_mode_state
+from tether_env.physics.rigid import linear_mode_state
+from tether_env.physics.rigid_integrator import integrate
 from tether_env.sensing.difference import DifferenceEstimator
 from tether_env.sensing.kalman import (
     LibrationFilter,

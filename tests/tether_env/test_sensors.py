@@ -10,7 +10,8 @@ import pytest
 from gymnasium.utils import seeding
 
 from tether_env.params import TetherParams
-from tether_env.physics.rigid import integrate, linear_mode_state
+from tether_env.physics.rigid import linear_mode_state
+from tether_env.physics.rigid_integrator import integrate
 from tether_env.sensing.sensors import (
     MAX_HISTORY,
     MAX_HISTORY_SAMPLES,

@@ -48,7 +48,8 @@ from tether_env.physics.elastic import (
     spring_damper_force,
 )
 from tether_env.physics.elastic_rk4 import integrate_rk4_batch
-from tether_env.physics.rigid import FloatArray, StepResult, accelerations_from_trig, tension_from_trig
+from tether_env.physics.rigid import FloatArray, accelerations_from_trig, tension_from_trig
+from tether_env.physics.rigid_integrator import StepResult
 
 METHODS = ("split", "rk4")
 

@@ -16,7 +16,8 @@ import numpy.typing as npt
 
 from tether_env.jit import njit
 from tether_env.physics.elastic import axial_tension, end_mass_accel_from_trig, slew_lag, spring_damper_force
-from tether_env.physics.rigid import FloatArray, StepResult, accelerations_from_trig
+from tether_env.physics.rigid import FloatArray, accelerations_from_trig
+from tether_env.physics.rigid_integrator import StepResult
 
 if TYPE_CHECKING:  # the struct lives with the split, which imports this module
     from tether_env.physics.elastic_integrator import ElasticIntegratorParams

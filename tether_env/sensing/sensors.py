@@ -34,7 +34,8 @@ import numpy.typing as npt
 from gymnasium import spaces
 
 from tether_env.params import TetherParams
-from tether_env.physics.rigid import STATE_FIELDS, integrate
+from tether_env.physics.rigid import STATE_FIELDS
+from tether_env.physics.rigid_integrator import integrate
 from tether_env.task.kernel import OBS_ANGLE_SCALE, OBS_LENGTH_RATE_SCALE, OBS_LENGTH_SCALE
 from tether_env.task.models import tether_model_of
 

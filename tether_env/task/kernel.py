@@ -19,15 +19,8 @@ import numpy.typing as npt
 
 from tether_env.jit import jitable, njit
 from tether_env.params import RewardConfig, Scenario, TetherParams, as_real_array, get_scenario
-from tether_env.physics.rigid import (
-    EVENT_NAMES,
-    LENGTH,
-    STATE_FIELDS,
-    FloatArray,
-    IntegratorParams,
-    StepResult,
-    linear_mode_state,
-)
+from tether_env.physics.rigid import EVENT_NAMES, LENGTH, STATE_FIELDS, FloatArray, linear_mode_state
+from tether_env.physics.rigid_integrator import IntegratorParams, StepResult
 
 #: Observation scales: obs = (theta / A, theta_dot / (sqrt(3) omega A), phi / A,
 #: phi_dot / (2 omega A), (L - L_nom) / OBS_LENGTH_SCALE, Ldot / OBS_LENGTH_RATE_SCALE).

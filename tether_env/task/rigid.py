@@ -14,7 +14,8 @@ import numpy.typing as npt
 
 from tether_env.jit import njit
 from tether_env.params import TetherParams
-from tether_env.physics.rigid import LENGTH, STATE_FIELDS, FloatArray, TetherState, integrate_batch, tension_per_mass
+from tether_env.physics.rigid import LENGTH, STATE_FIELDS, FloatArray, TetherState, tension_per_mass
+from tether_env.physics.rigid_integrator import integrate_batch
 from tether_env.task.kernel import (
     KernelParams,
     StepBuffers,
