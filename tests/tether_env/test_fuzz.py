@@ -23,7 +23,8 @@ from tether_env import TetherLibrationEnv, TetherParams
 from tether_env.envs.vector import TetherLibrationVectorEnv
 from tether_env.physics.elastic import ELASTIC_STATE_FIELDS
 from tether_env.physics.rigid import STATE_FIELDS
-from tether_env.task.kernel import TERMINATION_NAMES, initial_rate_bounds
+from tether_env.task.kernel import TERMINATION_NAMES
+from tether_env.task.reset import initial_rate_bounds
 
 #: The measured observation of a diverged state overflows float32 before the env zeroes it.
 pytestmark = pytest.mark.filterwarnings("ignore:overflow encountered in cast:RuntimeWarning")

@@ -15,8 +15,9 @@ from tether_env.params import TETHER_MODELS
 from tether_env.physics.elastic import ELASTIC_STATE_FIELDS, ElasticTetherState
 from tether_env.physics.rigid import STATE_FIELDS, TetherState
 from tether_env.task.elastic import ELASTIC
-from tether_env.task.kernel import KernelParams, StepBuffers, TetherModel, sample_initial_state
+from tether_env.task.kernel import KernelParams, StepBuffers, TetherModel
 from tether_env.task.models import MODELS, task_kernels, tether_model_of
+from tether_env.task.reset import sample_initial_state
 from tether_env.task.rigid import RIGID
 
 REPO = pathlib.Path(__file__).resolve().parents[2]

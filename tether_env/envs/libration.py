@@ -25,9 +25,7 @@ from tether_env.sensing.sensors import (
 from tether_env.task.kernel import (
     EVENT_CAPTURED,
     EVENT_DIVERGED,
-    check_reset_options,
     observe_batch,
-    resolve_task,
     safety_cost,
     termination_cost,
     termination_reason,
@@ -39,6 +37,7 @@ from tether_env.task.models import (
     task_kernels,
     tension_at_rest,
 )
+from tether_env.task.reset import check_reset_options, resolve_task
 from tether_env.task.spaces import action_space, check_action, observation_space
 
 

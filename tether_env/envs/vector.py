@@ -27,9 +27,7 @@ from tether_env.task.kernel import (
     EVENT_CAPTURED,
     EVENT_DIVERGED,
     TERMINATION_NAMES,
-    check_reset_options,
     observe_batch,
-    resolve_task,
     safety_cost,
     termination_cost,
 )
@@ -40,6 +38,7 @@ from tether_env.task.models import (
     task_kernels,
     tension_at_rest,
 )
+from tether_env.task.reset import check_reset_options, resolve_task
 from tether_env.task.spaces import action_space, check_action, observation_space
 
 _REASONS = np.array([TERMINATION_NAMES[k] for k in sorted(TERMINATION_NAMES)], dtype=object)

@@ -38,16 +38,13 @@ from tether_env.task.kernel import (
     StepBuffers,
     TetherModel,
     action_law,
-    check_rate,
     end_diverged,
-    initial_rate_bounds,
     kernel_params,
     observe_batch,
-    parse_initial_state,
-    state_column,
     step_buffers,
     step_cost,
 )
+from tether_env.task.reset import check_rate, initial_rate_bounds, parse_initial_state, state_column
 
 
 class ElasticKernelParams(NamedTuple):
@@ -130,7 +127,7 @@ def parse_elastic_initial_state(spec: Any, params: TetherParams, n: int | None =
     Six fields: the reel length is chosen so that the spring carries the Eq. (3) tension at
     Lddot = 0, and the reel rate is the length rate (:func:`~tether_env.physics.elastic.equilibrium_reel`;
     ValueError if the state has no taut equilibrium).  Eight: taken as they are, the reel length
-    inside the stops.  Shapes as :func:`~tether_env.task.kernel.parse_initial_state`.
+    inside the stops.  Shapes as :func:`~tether_env.task.reset.parse_initial_state`.
     """
     if isinstance(spec, dict) and ("reel_length" in spec or "reel_rate" in spec):
         missing = [name for name in ELASTIC_STATE_FIELDS if name not in spec]

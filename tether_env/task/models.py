@@ -16,7 +16,8 @@ import numpy as np
 from tether_env.params import RewardConfig, Scenario, TetherParams
 from tether_env.physics.rigid import FloatArray
 from tether_env.task.elastic import ELASTIC
-from tether_env.task.kernel import KernelParams, StepBuffers, TetherModel, sample_initial_state
+from tether_env.task.kernel import KernelParams, StepBuffers, TetherModel
+from tether_env.task.reset import sample_initial_state
 from tether_env.task.rigid import RIGID
 
 MODELS: dict[str, TetherModel] = {model.name: model for model in (RIGID, ELASTIC)}

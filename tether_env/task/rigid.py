@@ -24,10 +24,10 @@ from tether_env.task.kernel import (
     end_diverged,
     kernel_params,
     observe_batch,
-    parse_initial_state,
     step_buffers,
     step_cost,
 )
+from tether_env.task.reset import parse_initial_state
 
 
 @njit
