@@ -102,13 +102,15 @@ def _fit_tension_axis(ax: Any, results: Mapping[str, EvaluationResult]) -> None:
     peak = max(float(np.nanmax(r.trace["tension"])) for _, _, r in traced)
     if peak > high:
         ax.set_ylabel(f"tension (N/kg)\nclipped; peak {peak:.2g}")
+    lowest = []
     for i, label, r in traced:
         tension = np.asarray(r.trace["tension"])
         k = int(np.nanargmin(tension))
-        t = r.trace["time"][k] / r.orbit_period
-        ax.plot([t], [tension[k]], marker="v", ms=8, color=f"C{i}", mec="k", mew=0.6, zorder=5)
-        ax.annotate(f"{label} min {tension[k]:.2g}", (t, tension[k]), xytext=(6, -4 - 11 * i),
-                    textcoords="offset points", fontsize=7, color=f"C{i}", va="top")  # fmt: skip
+        ax.plot([r.trace["time"][k] / r.orbit_period], [tension[k]], marker="v", ms=8, color=f"C{i}", mec="k",
+                mew=0.6, zorder=5)  # fmt: skip
+        lowest.append(f"{label} {tension[k]:.2g}")
+    ax.text(0.995, 0.97, "lowest (v): " + ", ".join(lowest) + " N/kg", transform=ax.transAxes, ha="right",
+            va="top", fontsize=7, bbox={"facecolor": "white", "alpha": 0.85, "edgecolor": "0.7"})  # fmt: skip
 
 
 def plot_capture_times(results: Mapping[str, EvaluationResult], path: Path) -> Path:
@@ -162,10 +164,12 @@ def _binned_success(episodes: list[Any], attr: str, edges: np.ndarray) -> np.nda
 
 
 def success_axis_range(rates: list[np.ndarray]) -> tuple[float, float]:
-    """The success-rate axis: from a little below the lowest rate (0 at the lowest) to a little above 1."""
+    """The success-rate axis: from a little below the lowest rate of at least 0.5 (a policy that always
+    fails, such as zero control, would squash the band where the others differ) to a little above 1."""
     finite = np.concatenate([r[np.isfinite(r)] for r in rates] or [np.zeros(0)])
+    finite = finite[finite >= 0.5] if np.any(finite >= 0.5) else finite
     low = float(finite.min()) if finite.size else 0.0
-    margin = max(0.1 * (1.0 - low), 0.005)
+    margin = max(0.1 * (1.0 - low), 0.02)
     return max(low - margin, -0.02), 1.0 + margin
 
 
@@ -198,10 +202,13 @@ def plot_success_vs_amplitude(results: Mapping[str, EvaluationResult], path: Pat
         ax.grid(alpha=0.3)
     low, high = success_axis_range(all_rates)
     axes[0].set_ylim(low, high)
-    axes[0].set_ylabel("success rate" if low < 0 else f"success rate (axis from {low:.2f}, not 0)")
-    axes[0].legend(loc="lower left", bbox_to_anchor=(0.0, 1.0), ncol=max(1, n), frameon=False)
-    fig.text(0.99, 0.005, "points of each policy shifted sideways so coinciding lines show", ha="right",
-             va="bottom", fontsize=7, color="0.4")  # fmt: skip
+    for line, rate in zip(axes[0].get_lines() + axes[1].get_lines(), all_rates, strict=True):
+        if np.nanmax(rate, initial=-1.0) < low:  # the whole line is under the fitted axis: say so in the legend
+            line.set_label(f"{line.get_label()} (below the axis: at most {np.nanmax(rate):.2f})")
+    axes[0].set_ylabel("success rate" if low < 0 else f"success rate (axis from {low:.3g}, not 0)")
+    axes[0].legend(loc="lower left", bbox_to_anchor=(0.0, 1.0), ncol=max(1, min(n, 3)), frameon=False)
+    fig.text(0.99, -0.02, "each policy's points shifted sideways, so that coinciding lines show", ha="right",
+             va="top", fontsize=8, color="0.4")  # fmt: skip
     return save_figure(fig, path)
 
 

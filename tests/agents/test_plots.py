@@ -20,9 +20,11 @@ def test_success_axis_is_fitted_to_high_rates() -> None:
     assert high - low < 0.2  # the band between 0.94 and 1 fills most of the axis
 
 
-def test_success_axis_reaches_zero_when_a_rate_is_zero() -> None:
-    low, high = plots.success_axis_range([np.array([0.0, 0.5, 1.0])])
-    assert low <= 0.0 and high >= 1.0
+def test_success_axis_ignores_a_policy_that_always_fails() -> None:
+    low, high = plots.success_axis_range([np.array([0.0, 0.0]), np.array([0.95, 1.0])])
+    assert 0.5 < low < 0.95 and high > 1.0
+    low, high = plots.success_axis_range([np.array([0.0, 0.2, 0.4])])  # all low: the axis reaches 0
+    assert low <= 0.0 and high >= 0.4
 
 
 def test_tension_axis_clips_spikes_and_keeps_the_minimum() -> None:
