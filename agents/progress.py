@@ -41,4 +41,3 @@ def progress_bar(
         dynamic_ncols=True, file=sys.stderr,
     )  # fmt: skip
     return bar, bar.update
-
