@@ -106,6 +106,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
             "git_commit": git_commit()["commit"],
             "wall_time_s": round(time.perf_counter() - start, 3),
             "sensing": sensing.describe(),
+            "notes": list(getattr(policy, "notes", [])),
             **result.to_dict(),
         }
         print(f"wrote {write_text(args.json, dumps(data))}")

@@ -35,11 +35,14 @@ def test_evaluate_yoyo_with_progress_bar(cli: Any) -> None:
     assert "Traceback" not in result.err
 
 
-def test_evaluate_notes_an_allowed_difference(cli: Any, smoke_model: Path) -> None:
+def test_evaluate_records_an_allowed_difference(cli: Any, smoke_model: Path, tmp_path: Path) -> None:
+    """A horizon other than the training one only changes how the run is scored: recorded, not printed."""
+    out = tmp_path / "e.json"
     result = cli("evaluate", "--policy", smoke_model, "--episodes", "1", "--env", "horizon_orbits=0.2",
-                 "--no-progress")  # fmt: skip
+                 "--no-progress", "--json", out)  # fmt: skip
     assert result.code == 0, result.err
-    assert "note:" in result.err and "horizon_orbits=0.5 (this env: 0.2)" in result.err
+    assert "note:" not in result.err
+    assert json.loads(out.read_text())["notes"] == ["horizon_orbits=0.5 (this env: 0.2)"]
 
 
 def test_evaluate_records_a_video(cli: Any, tmp_path: Path) -> None:
