@@ -91,14 +91,14 @@ def _check_resume_files(config: Any, resume_dir: Path | None) -> None:
 
 
 def cmd_train(args: argparse.Namespace) -> int:
-    from agents.learning.training import check_run, train
-    from agents.learning.training.train import rollout_size, timesteps_trained
-
     if args.seeds is not None:
         return _cmd_seeds(args)
     given = [flag for flag, name in SWEEP_ONLY if getattr(args, name) is not None]
     if given:
         raise UserError(f"{', '.join(given)} {'needs' if len(given) == 1 else 'need'} --seeds (a sweep on Ray Tune)")
+    from agents.learning.training import check_run, train  # torch and SB3: after the checks of the options
+    from agents.learning.training.train import rollout_size, timesteps_trained
+
     config, out = _config(args)
     check_output_dir(out)
     resume_dir = check_run(config, out, args.resume, force=args.force)
