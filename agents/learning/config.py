@@ -20,9 +20,9 @@ from typing import Any
 
 import yaml
 
+from agents.learning.config_values import TABLES, build_params, check, coerce, renamed_keys
 from agents.learning.model_schema import check_log_std_init, check_net_arch
 from agents.sensing import Sensing
-from agents.values import as_float, as_int
 from tether_env import (
     ENV_ID,
     ENV_ID_CAPTURE,
@@ -174,65 +174,65 @@ class TrainConfig:
 
     def __post_init__(self) -> None:
         for f in fields(self):
-            object.__setattr__(self, f.name, _coerce(f.name, getattr(self, f.name)))
-        _check(self.total_timesteps >= 1, f"total_timesteps must be >= 1, got {self.total_timesteps}")
-        _check(self.seed >= 0, f"seed must be >= 0, got {self.seed}")
-        _check(self.n_envs >= 1, f"n_envs must be >= 1, got {self.n_envs}")
-        _check(
+            object.__setattr__(self, f.name, coerce(f.name, getattr(self, f.name)))
+        check(self.total_timesteps >= 1, f"total_timesteps must be >= 1, got {self.total_timesteps}")
+        check(self.seed >= 0, f"seed must be >= 0, got {self.seed}")
+        check(self.n_envs >= 1, f"n_envs must be >= 1, got {self.n_envs}")
+        check(
             self.scenario in SCENARIOS,
             f"unknown scenario {self.scenario!r}; choose one of {sorted(SCENARIOS)}",
         )
-        _check(
+        check(
             self.base_policy in BASE_POLICIES,
             f"unknown base_policy {self.base_policy!r}; choose one of {list(BASE_POLICIES)}",
         )
-        _check(self.env_id in ENV_IDS, f"unknown env_id {self.env_id!r}; choose one of {list(ENV_IDS)}")
-        _check(
+        check(self.env_id in ENV_IDS, f"unknown env_id {self.env_id!r}; choose one of {list(ENV_IDS)}")
+        check(
             not (self.env_id == ENV_ID_CAPTURE and self.base_policy != "none"),
             f"{ENV_ID_CAPTURE} carries its own learning signal: base_policy must be 'none', got {self.base_policy!r}",
         )
         self.sensing()
-        _check(
+        check(
             not (self.observation_mode == "measured" and self.env_id == ENV_ID_CAPTURE),
             f"observation_mode 'measured' trains on {ENV_ID} (the hybrid or base_policy none); "
             f"{ENV_ID_CAPTURE} has no measured mode yet",
         )
-        _check(self.roll_cost >= 0, f"roll_cost must be >= 0, got {self.roll_cost}")
-        _check(
+        check(self.roll_cost >= 0, f"roll_cost must be >= 0, got {self.roll_cost}")
+        check(
             math.isfinite(self.accel_step_limit) and self.accel_step_limit >= 0,
             f"accel_step_limit must be a finite number >= 0 (m/s^2), got {self.accel_step_limit}",
         )
-        _check(
+        check(
             not (self.env_id == ENV_ID_CAPTURE and self.accel_step_limit > 0),
             f"accel_step_limit is an option of {ENV_ID}'s agent interface; {ENV_ID_CAPTURE} has none (tried: git "
             "tag e2e-elastic-step-limit)",
         )
-        _check(self.termination_penalty >= 0, f"termination_penalty must be >= 0, got {self.termination_penalty}")
-        _check(self.torch_threads >= 1, f"torch_threads must be >= 1, got {self.torch_threads}")
-        _check(
+        check(self.termination_penalty >= 0, f"termination_penalty must be >= 0, got {self.termination_penalty}")
+        check(self.torch_threads >= 1, f"torch_threads must be >= 1, got {self.torch_threads}")
+        check(
             self.kickstart in KICKSTART_TEACHERS,
             f"unknown kickstart {self.kickstart!r}; choose one of {list(KICKSTART_TEACHERS)}",
         )
-        _check(self.kickstart_steps >= 1, f"kickstart_steps must be >= 1, got {self.kickstart_steps}")
-        _check(self.kickstart_epochs >= 1, f"kickstart_epochs must be >= 1, got {self.kickstart_epochs}")
+        check(self.kickstart_steps >= 1, f"kickstart_steps must be >= 1, got {self.kickstart_steps}")
+        check(self.kickstart_epochs >= 1, f"kickstart_epochs must be >= 1, got {self.kickstart_epochs}")
         self._check_ppo()
-        _check(self.eval_every >= 0, f"eval_every must be >= 0 (0 disables evaluation), got {self.eval_every}")
-        _check(self.eval_episodes >= 1, f"eval_episodes must be >= 1, got {self.eval_episodes}")
-        _check(self.eval_seed >= 0, f"eval_seed must be >= 0, got {self.eval_seed}")
-        _check(
+        check(self.eval_every >= 0, f"eval_every must be >= 0 (0 disables evaluation), got {self.eval_every}")
+        check(self.eval_episodes >= 1, f"eval_episodes must be >= 1, got {self.eval_episodes}")
+        check(self.eval_seed >= 0, f"eval_seed must be >= 0, got {self.eval_seed}")
+        check(
             self.checkpoint_every >= 0,
             f"checkpoint_every must be >= 0 (0: only final and Ctrl-C checkpoints), got {self.checkpoint_every}",
         )
         train_seeds = range(self.seed, self.seed + self.n_envs)
         eval_seeds = range(self.eval_seed, self.eval_seed + self.eval_episodes)
-        _check(
+        check(
             train_seeds.stop <= eval_seeds.start or eval_seeds.stop <= train_seeds.start,
             f"the validation seeds [{eval_seeds.start}, {eval_seeds.stop}) overlap the training seeds "
             f"[{train_seeds.start}, {train_seeds.stop}); change eval_seed or seed",
         )
         # Build the env objects once: their own validation reports bad overrides.
         params = self.params()
-        _check(
+        check(
             not (self.observation_mode == "measured" and not tether_model_of(params).measurable),
             "observation_mode 'measured' models the rigid tether only; with env.tether_model: elastic "
             "use observation_mode: state",
@@ -245,38 +245,38 @@ class TrainConfig:
 
     def _check_ppo(self) -> None:
         """ValueError, naming the key, for an impossible PPO setting."""
-        _check(self.n_steps >= 1, f"n_steps must be >= 1, got {self.n_steps}")
-        _check(self.batch_size >= 2, f"batch_size must be >= 2, got {self.batch_size}")
-        _check(
+        check(self.n_steps >= 1, f"n_steps must be >= 1, got {self.n_steps}")
+        check(self.batch_size >= 2, f"batch_size must be >= 2, got {self.batch_size}")
+        check(
             self.batch_size <= self.n_steps * self.n_envs,
             f"batch_size ({self.batch_size}) exceeds the rollout size n_steps * n_envs "
             f"({self.n_steps} * {self.n_envs} = {self.n_steps * self.n_envs}); "
             "lower batch_size or raise n_steps/n_envs",
         )
-        _check(self.n_epochs >= 1, f"n_epochs must be >= 1, got {self.n_epochs}")
-        _check(0 < self.gamma <= 1, f"gamma must be in (0, 1], got {self.gamma}")
-        _check(0 <= self.gae_lambda <= 1, f"gae_lambda must be in [0, 1], got {self.gae_lambda}")
-        _check(self.learning_rate > 0, f"learning_rate must be > 0, got {self.learning_rate}")
-        _check(self.clip_range > 0, f"clip_range must be > 0, got {self.clip_range}")
-        _check(self.ent_coef >= 0, f"ent_coef must be >= 0, got {self.ent_coef}")
-        _check(self.vf_coef >= 0, f"vf_coef must be >= 0, got {self.vf_coef}")
-        _check(self.max_grad_norm > 0, f"max_grad_norm must be > 0, got {self.max_grad_norm}")
+        check(self.n_epochs >= 1, f"n_epochs must be >= 1, got {self.n_epochs}")
+        check(0 < self.gamma <= 1, f"gamma must be in (0, 1], got {self.gamma}")
+        check(0 <= self.gae_lambda <= 1, f"gae_lambda must be in [0, 1], got {self.gae_lambda}")
+        check(self.learning_rate > 0, f"learning_rate must be > 0, got {self.learning_rate}")
+        check(self.clip_range > 0, f"clip_range must be > 0, got {self.clip_range}")
+        check(self.ent_coef >= 0, f"ent_coef must be >= 0, got {self.ent_coef}")
+        check(self.vf_coef >= 0, f"vf_coef must be >= 0, got {self.vf_coef}")
+        check(self.max_grad_norm > 0, f"max_grad_norm must be > 0, got {self.max_grad_norm}")
         # The network's limits are model.json's (one definition): a config cannot train what cannot be loaded.
         check_net_arch("net_arch", list(self.net_arch))
         check_log_std_init("log_std_init", self.log_std_init)
-        _check(self.clip_reward > 0, f"clip_reward must be > 0, got {self.clip_reward}")
+        check(self.clip_reward > 0, f"clip_reward must be > 0, got {self.clip_reward}")
 
     # -- derived objects -----------------------------------------------------------------------
 
     def params(self) -> TetherParams:
         """The environment parameters: the env id's defaults with ``env`` overrides."""
-        params = _build(TetherParams, self.env, "env")
+        params = build_params(TetherParams, self.env, "env")
         return capture_params(params) if self.env_id == ENV_ID_CAPTURE else params
 
     def reward_config(self) -> RewardConfig:
         """The reward: the env id's default with ``reward`` overrides."""
         base = CAPTURE_REWARD if self.env_id == ENV_ID_CAPTURE else RewardConfig()
-        return _build(RewardConfig, self.reward, "reward", base=base)
+        return build_params(RewardConfig, self.reward, "reward", base=base)
 
     def handover_objective(self) -> RewardConfig:
         """The ``"yoyo_finish"`` hybrid's learning objective (``agents.learning.hybrid.HandoverObjective``):
@@ -287,20 +287,20 @@ class TrainConfig:
 
     def sensing(self) -> Sensing:
         """What the agent is shown (ValueError, naming the key, for an impossible combination)."""
-        _check(
+        check(
             self.observation_mode in OBSERVATION_MODES,
             f"unknown observation_mode {self.observation_mode!r}; choose one of {list(OBSERVATION_MODES)}",
         )
         if self.observation_mode == "state":
-            _check(not self.sensor, "sensor settings need observation_mode: measured")
-            _check(self.estimator == "none", f"estimator {self.estimator!r} needs observation_mode: measured")
+            check(not self.sensor, "sensor settings need observation_mode: measured")
+            check(self.estimator == "none", f"estimator {self.estimator!r} needs observation_mode: measured")
             return Sensing()
-        _check(
+        check(
             self.estimator in ESTIMATORS,
             f"observation_mode measured needs estimator: one of {list(ESTIMATORS)}, got {self.estimator!r}",
         )
         try:
-            return Sensing(self.observation_mode, _build(SensorParams, self.sensor, "sensor"), self.estimator)
+            return Sensing(self.observation_mode, build_params(SensorParams, self.sensor, "sensor"), self.estimator)
         except ValueError as exc:
             raise ValueError(f"observation_mode: {exc}") from None
 
@@ -339,9 +339,9 @@ class TrainConfig:
             raise ValueError(f"unknown config key(s) {unknown}; allowed keys: {names}")
         values = base.to_dict() if base is not None else {}
         for key, value in data.items():
-            if key in _TABLES and isinstance(value, Mapping) and isinstance(values.get(key), Mapping):
+            if key in TABLES and isinstance(value, Mapping) and isinstance(values.get(key), Mapping):
                 values[key] = {**values[key], **value}
-            elif key in _TABLES and value is None:
+            elif key in TABLES and value is None:
                 values[key] = {}
             else:
                 values[key] = value
@@ -389,106 +389,4 @@ def default_config() -> TrainConfig:
 
 def env_params(overrides: Mapping[str, Any]) -> TetherParams:
     """:class:`~tether_env.TetherParams` with ``overrides`` (names checked, values validated)."""
-    return _build(TetherParams, overrides, "env")
-
-
-# -- validation helpers ------------------------------------------------------------------------
-
-RENAMED_KEYS = {"violation_penalty": "termination_penalty"}
-"""Config keys of earlier versions (run directories' ``training_config.yaml``, models' training records) by
-their current names: one name per setting, the one :class:`tether_env.RewardConfig` uses."""
-
-
-def renamed_keys(data: Mapping[str, Any]) -> dict[str, Any]:
-    """``data`` with the old keys of :data:`RENAMED_KEYS` under their current names (ValueError if both)."""
-    out = dict(data)
-    for old, new in RENAMED_KEYS.items():
-        if old in out:
-            _check(new not in out, f"{old} is the old name of {new}: give only {new}")
-            out[new] = out.pop(old)
-    return out
-
-
-_INT_FIELDS = {
-    "total_timesteps",
-    "seed",
-    "n_envs",
-    "torch_threads",
-    "n_steps",
-    "batch_size",
-    "n_epochs",
-    "eval_every",
-    "eval_episodes",
-    "eval_seed",
-    "checkpoint_every",
-    "kickstart_steps",
-    "kickstart_epochs",
-}
-_FLOAT_FIELDS = {
-    "gamma",
-    "gae_lambda",
-    "learning_rate",
-    "clip_range",
-    "ent_coef",
-    "vf_coef",
-    "max_grad_norm",
-    "log_std_init",
-    "clip_reward",
-    "termination_penalty",
-    "roll_cost",
-    "accel_step_limit",
-}
-_BOOL_FIELDS = {"normalize_reward"}
-_TABLES = ("env", "reward", "sensor")
-_STR_FIELDS = {"scenario", "base_policy", "env_id", "kickstart", "observation_mode", "estimator"}
-
-
-def _check(condition: bool, message: str) -> None:
-    if not condition:
-        raise ValueError(message)
-
-
-def _coerce(name: str, value: Any) -> Any:
-    if name in _INT_FIELDS:
-        return as_int(name, value)
-    if name in _FLOAT_FIELDS:
-        return as_float(name, value)
-    if name in _BOOL_FIELDS:
-        if not isinstance(value, bool):
-            raise ValueError(f"{name} must be true or false, got {value!r}")
-        return value
-    if name in _STR_FIELDS:
-        if not isinstance(value, str):
-            raise ValueError(f"{name} must be a string, got {value!r}")
-        return value
-    if name == "net_arch":
-        if isinstance(value, (str, bytes)) or not isinstance(value, (list, tuple)):
-            raise ValueError(f"net_arch must be a list of layer sizes, got {value!r}")
-        return tuple(as_int("net_arch entry", v) for v in value)
-    if name in ("env", "reward", "sensor"):
-        if value is None:
-            return {}
-        if not isinstance(value, Mapping):
-            raise ValueError(f"{name} must be a mapping of field names to values, got {value!r}")
-        return dict(value)
-    return value  # pragma: no cover - every field is listed above
-
-
-def _build(cls: Any, overrides: Mapping[str, Any], label: str, base: Any = None) -> Any:
-    allowed = [f.name for f in fields(cls)]
-    unknown = sorted(str(k) for k in overrides if k not in allowed)
-    if unknown:
-        raise ValueError(f"unknown {label} key(s) {unknown}; allowed: {allowed}")
-    kwargs: dict[str, Any] = {}
-    for key, value in overrides.items():
-        default = getattr(cls, key, None)
-        if isinstance(default, str):
-            if not isinstance(value, str):
-                raise ValueError(f"{label}.{key} must be a string, got {value!r}")
-            kwargs[key] = value
-        else:
-            kwargs[key] = as_float(f"{label}.{key}", value)
-    try:
-        return dataclasses.replace(base, **kwargs) if base is not None else cls(**kwargs)
-    except ValueError as exc:
-        raise ValueError(f"{label}: {exc}") from None
+    return build_params(TetherParams, overrides, "env")

@@ -19,7 +19,7 @@ opened.  Version 1 directories (the first round's, with ``vecnormalize.pkl``) lo
 when their options still exist; version 2 ones have their old key names translated
 (:data:`VERSION_2_NAMES`: the interface's settings had their units in their names, the normalization
 record its own name; the training record's config keys are translated where it is read,
-``agents.learning.config.RENAMED_KEYS``).
+``agents.learning.config_values.RENAMED_KEYS``).
 """
 
 from __future__ import annotations
