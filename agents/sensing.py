@@ -84,7 +84,8 @@ class Sensing:
 
     @classmethod
     def from_description(cls, data: Any) -> Sensing:
-        """The inverse of :meth:`describe` (a missing mode is ``"state"``: models made before issue 9)."""
+        """The inverse of :meth:`describe` (a missing mode is ``"state"``: models made before the measured
+        observation existed)."""
         if not isinstance(data, dict):
             raise ValueError(f"a sensing description must be a mapping, got {type(data).__name__}")
         sensor = data.get("sensor")

@@ -1,4 +1,4 @@
-"""Length strokes planned under the stretch limits of an elastic tether (issue 12's fix of the yo-yo law).
+"""Length strokes planned under the stretch limits of an elastic tether (the yo-yo law's fix for it).
 
 On an elastic tether a rise of the reel acceleration u by du, from axial rest, swings the
 tension down to ``G - (1 + rho) du`` (G = F l - u the quasi-static tension, F the bracket of

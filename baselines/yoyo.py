@@ -69,7 +69,7 @@ Between manoeuvres any residual length rate is nulled (brake, or a fraction of
 the commanded acceleration); a stroke found at rest well short of its target
 (an action that was not applied) starts over.
 
-Stretch limits (the elastic tether, issue 12).  On ``TetherParams(tether_model="elastic")`` the
+Stretch limits (the elastic tether).  On ``TetherParams(tether_model="elastic")`` the
 note's law goes slack at its first stroke (Harman's finding: its reel steps, up to the 0.1 m/s^2
 brake, swing the tension by (1 + rho) times the step).  There ``YoYoPolicy(env)`` plans its strokes
 and governs every command under the limits of the 1-D stretch model (:mod:`baselines.limited_strokes`:

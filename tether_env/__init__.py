@@ -5,6 +5,8 @@
 
 from __future__ import annotations
 
+from importlib.metadata import PackageNotFoundError, version
+
 from gymnasium.envs.registration import register, registry
 
 from tether_env.envs.libration import TetherLibrationEnv
@@ -28,7 +30,10 @@ from tether_env.sensing.sensors import OBSERVATION_MODES, SensorParams
 from tether_env.task.metrics import CaptureTracker
 from tether_env.task.spaces import observation_to_state
 
-__version__ = "0.2.0"
+try:
+    __version__ = version("tether-rl")
+except PackageNotFoundError:  # a source tree that was never installed
+    __version__ = "0+unknown"
 
 ENV_ID = "TetherLibration-v0"
 ENV_ID_CAPTURE = "TetherLibrationCapture-v0"

@@ -204,8 +204,8 @@ class TrainConfig:
         )
         check(
             not (self.env_id == ENV_ID_CAPTURE and self.accel_step_limit > 0),
-            f"accel_step_limit is an option of {ENV_ID}'s agent interface; {ENV_ID_CAPTURE} has none (tried: git "
-            "tag e2e-elastic-step-limit)",
+            f"accel_step_limit is an option of {ENV_ID}'s agent interface; {ENV_ID_CAPTURE} has none (tried at "
+            "commit 1929380: see the experiment log)",
         )
         check(self.termination_penalty >= 0, f"termination_penalty must be >= 0, got {self.termination_penalty}")
         check(self.torch_threads >= 1, f"torch_threads must be >= 1, got {self.torch_threads}")

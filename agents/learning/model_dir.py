@@ -68,7 +68,7 @@ EVALUATION_ONLY_PARAMS = frozenset(
 )  # fmt: skip
 #: TetherParams fields of the tether model (rigid or elastic, its spring, the reel's slew limit): the
 #: observation and the action mean the same on every model, so a model may be evaluated on another one
-#: (how a policy trained on one tether fares on the other is the question of issue 12); a note says so.
+#: (how a policy trained on one tether fares on the other is a question worth asking); a note says so.
 TETHER_MODEL_PARAMS = frozenset({"tether_model", "axial_stiffness", "axial_damping_ratio", "reel_jerk_limit"})
 
 
@@ -280,7 +280,7 @@ def _from_version_1(meta: dict[str, Any], meta_path: Path) -> dict[str, Any]:
         if value != kept:
             raise UserError(
                 f"{meta_path}: {key}={value!r} is a first-round option that was removed (only {kept!r} remains); "
-                "the git tag round1-experiments still has it"
+                "commit a0b2278 still has it"
             )
     training = meta.get("training")
     config = training.get("config") if isinstance(training, dict) else None

@@ -7,7 +7,7 @@ normalized action, float32, shape ``(n, 1)`` (or ``(1,)`` for one observation):
 * ``"yoyo"``: the note's yo-yo law (:class:`baselines.YoYoPolicy`);
 * ``"pump"``: the smooth pump law (:class:`baselines.PumpPolicy`);
 * ``"yoyo"``: the note's yo-yo law (:class:`baselines.YoYoPolicy`; on an elastic tether with its
-  stretch limits, the fix of issue 12);
+  stretch limits that keep the elastic tether taut);
 * ``"yoyo_unlimited"``, ``"yoyo_limited"``: the law without / with the stretch limits on either tether;
 * ``"zero"``: no reeling (:class:`baselines.ZeroPolicy`);
 * ``"ppo"``: the shipped PPO hybrid, ``agents/models/ppo_default/``; ``"ppo_e2e"``: the shipped end-to-end

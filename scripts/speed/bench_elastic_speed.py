@@ -1,5 +1,5 @@
 #!/usr/bin/env python
-"""Speed of the elastic tether against the rigid one, per simulated second (issue 12).
+"""Speed of the elastic tether against the rigid one, per simulated second.
 
 Both integrate the same N = 1,000 librating paper-scenario systems (the elastic ones in static axial
 equilibrium) over 10-s control intervals with the same mix of reel commands, at the env's settings

@@ -1,5 +1,5 @@
 #!/usr/bin/env python
-"""Speed benchmark of the tether environment (issue 2).
+"""Speed benchmark of the tether environment.
 
 Prints, measured side by side in one run (repeated trials interleaved, medians reported):
 

@@ -1,5 +1,5 @@
 #!/usr/bin/env python
-"""Speed of the libration state estimator on the vector env (issue 9).
+"""Speed of the libration state estimator on the vector env.
 
 Measured side by side in one process (trials interleaved, medians), at N = 1,000 sub-envs
 on one core, each figure in microseconds per vector step of the env as a user builds it:

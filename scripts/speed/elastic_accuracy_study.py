@@ -1,5 +1,5 @@
 #!/usr/bin/env python
-"""Accuracy and cost of the elastic integrators, per 10-s control step, against a fine-step reference (issue 12).
+"""Accuracy and cost of the elastic integrators, per 10-s control step, against a fine-step reference.
 
 Cases: librating states (roll 0-0.2 rad, pitch 0-0.1 rad, random phases) at lengths 520-1,480 m
 (the axial mode is fastest at the short end), started in static axial equilibrium; one control step

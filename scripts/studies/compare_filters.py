@@ -1,5 +1,5 @@
 #!/usr/bin/env python
-"""Extended against linear Kalman filter on the same runs (issue 9): accuracy and consistency.
+"""Extended against linear Kalman filter on the same runs: accuracy and consistency.
 
 Monte-Carlo runs from "paper"-scenario librations (roll up to 0.2 rad, pitch up to 0.1 rad,
 random phases, 950-1,050 m) under a yo-yo-like length profile, simulated with the env's

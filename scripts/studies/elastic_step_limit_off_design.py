@@ -1,5 +1,5 @@
 #!/usr/bin/env python
-"""``ppo_elastic`` off the tether it was trained on, with its step limit re-derived for that tether (issue 12).
+"""``ppo_elastic`` off the tether it was trained on, with its step limit re-derived for that tether.
 
 ``ppo_elastic`` was trained at k = 1,570 m/s^2, zeta = 0.05 with the interface step limit 2.1e-4 m/s^2
 (``baselines.stretch_limits.interface_step_limit`` at 800 m).  For each tether below this runs the loaded

@@ -1,5 +1,5 @@
 #!/usr/bin/env python
-"""The note's yo-yo law on the elastic tether, in a stand-alone loop (issue 12; no env changes).
+"""The note's yo-yo law on the elastic tether, in a stand-alone loop (no env changes).
 
 Episode i starts where a single ``TetherLibration-v0`` "paper" env reset with ``seed + i`` starts
 (the benchmark's convention, default seed 10,000); the elastic start is that state in static axial

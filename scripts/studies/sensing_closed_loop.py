@@ -1,5 +1,5 @@
 #!/usr/bin/env python
-"""Policies on measured angles in a stand-alone loop: the reference for the wired env (issue 9).
+"""Policies on measured angles in a stand-alone loop: the reference for the wired env.
 
 The env's ``observation_mode="measured"`` with :func:`tether_env.EstimatedState` (what
 ``tether-rl benchmark --observation measured`` and ``tether-rl robustness`` run) reproduces this

@@ -1,4 +1,4 @@
-"""Agents on the elastic tether (issue 12): config overrides, models on another tether model, the hybrid's finish."""
+"""Agents on the elastic tether: config overrides, models on another tether model, the hybrid's finish."""
 
 from __future__ import annotations
 

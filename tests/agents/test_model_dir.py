@@ -154,7 +154,7 @@ def test_version_2_names_are_translated(tmp_path: Path, smoke_model: Path) -> No
 def test_version_1_with_a_removed_option_is_refused(tmp_path: Path, smoke_model: Path) -> None:
     model = _copy_model(smoke_model, tmp_path / "m")
     _edit_meta(model, format_version=1, action_map="safe_cubic", obs_features="phase")
-    with pytest.raises(UserError, match=r"action_map='safe_cubic' is a first-round option.*round1-experiments"):
+    with pytest.raises(UserError, match=r"action_map='safe_cubic' is a first-round option.*commit a0b2278"):
         load_policy(model, SMOKE_PARAMS)
 
 

@@ -51,7 +51,7 @@ def test_sensing_is_validated_in_one_line() -> None:
 def test_description_round_trip_label_and_differences() -> None:
     s = Sensing("measured", SensorParams(angle_noise_std=1e-3, length_noise_std=0.1), "kalman")
     assert Sensing.from_description(json.loads(json.dumps(s.describe()))) == s
-    assert Sensing.from_description({}) == STATE  # a model from before issue 9
+    assert Sensing.from_description({}) == STATE  # a model from before the measured observation
     assert s.label() == "kalman, angle noise 0.001 rad, length_noise_std 0.1"
     other = Sensing("measured", SensorParams(angle_noise_std=3e-3), "difference")
     notes = s.differences(other)

@@ -1,4 +1,4 @@
-"""The minimum-time capture reference (issue 11) on a small case, judged by the env.
+"""The minimum-time capture reference on a small case, judged by the env.
 
 Small case: a 0.015-rad roll, no pitch, at rest at 1,000 m, 2-minute decision intervals,
 captures up to half an orbit considered, episodes of 3 orbits (the yo-yo law captures this state in

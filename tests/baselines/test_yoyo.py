@@ -1,4 +1,4 @@
-"""The yo-yo law against the note's claims (issue 3), and its policy interface.
+"""The yo-yo law against the note's claims, and its policy interface.
 
 Thresholds are the note's / the issue's: roll 0.2 -> 0.01 rad within 8 orbits, no tension violation,
 pitch and length end inside the environment's capture bounds, runs 180 deg of roll phase apart agree,

@@ -214,7 +214,7 @@ class TetherLibrationEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32
     ## Version History
 
     * v0: Initial version.  ``observation_mode="measured"`` and ``sensor`` are an
-      option of v0 (issue 9); the default ``"state"`` is the original observation.
+      option of v0; the default ``"state"`` is the original observation.
     * v0: ``reset`` refuses initial states beyond the bounds of "Starting State" (rates past the
       observation space, which used to overflow or raise inside the step), and a step whose values
       go non-finite ends the episode as "diverged"; every finite trajectory is unchanged.
