@@ -15,6 +15,7 @@ nav:
   - The limit (optimal control): optimal.md
   - Sensing: sensing.md
   - The elastic tether: elastic.md
+  - Reliability: reliability.md
   - Architecture: architecture.md
   - API reference: api.md
   - Experiment log: experiment-log.md

@@ -1,9 +1,9 @@
 """Bit-identity check of the hybrid's learning objective: step HandoverObjective with seeded random actions, save
 its float64 rewards, and compare two saves with ``np.array_equal``.
 
-    PYTHONPATH=$PWD python notes/knobs_handover_reward_check.py save before.npz   # on the old tree
-    PYTHONPATH=$PWD python notes/knobs_handover_reward_check.py save after.npz    # on the new tree
-    python notes/knobs_handover_reward_check.py compare before.npz after.npz
+    PYTHONPATH=$PWD python scripts/checks/handover_reward.py save before.npz   # on the old tree
+    PYTHONPATH=$PWD python scripts/checks/handover_reward.py save after.npz    # on the new tree
+    python scripts/checks/handover_reward.py compare before.npz after.npz
 
 Runs (8 sub-envs each): the training stack of TrainConfig() and of the elastic config with its step limit
 (random agent outputs), raw env commands of +-1 (many terminations) with roll_cost 0 and 2, and a scripted
