@@ -38,20 +38,24 @@ except PackageNotFoundError:  # a source tree that was never installed
 ENV_ID = "TetherLibration-v0"
 ENV_ID_CAPTURE = "TetherLibrationCapture-v0"
 
-if ENV_ID not in registry:
-    register(
-        id=ENV_ID,
-        entry_point="tether_env.envs.libration:TetherLibrationEnv",
-        vector_entry_point="tether_env.envs.vector:TetherLibrationVectorEnv",
-        max_episode_steps=DEFAULT_MAX_EPISODE_STEPS,
-    )
-if ENV_ID_CAPTURE not in registry:
-    register(
-        id=ENV_ID_CAPTURE,
-        entry_point="tether_env.envs.capture:TetherLibrationCaptureEnv",
-        vector_entry_point="tether_env.envs.capture:TetherLibrationCaptureVectorEnv",
-        max_episode_steps=DEFAULT_MAX_EPISODE_STEPS,
-    )
+
+def _register_envs() -> None:
+    """Register each env id with its single and vector entry points (once per process)."""
+    entry_points = {
+        ENV_ID: ("libration:TetherLibrationEnv", "vector:TetherLibrationVectorEnv"),
+        ENV_ID_CAPTURE: ("capture:TetherLibrationCaptureEnv", "capture:TetherLibrationCaptureVectorEnv"),
+    }
+    for env_id, (single, vector) in entry_points.items():
+        if env_id not in registry:
+            register(
+                id=env_id,
+                entry_point=f"tether_env.envs.{single}",
+                vector_entry_point=f"tether_env.envs.{vector}",
+                max_episode_steps=DEFAULT_MAX_EPISODE_STEPS,
+            )
+
+
+_register_envs()
 
 __all__ = [
     "DEFAULT_MAX_EPISODE_STEPS",
