@@ -47,14 +47,13 @@ from tether_env.physics.elastic import (
     slew_lag,
     spring_damper_force,
 )
-from tether_env.physics.elastic_rk4 import integrate_rk4_batch
+from tether_env.physics.elastic_rk4 import Trig, angle_trig, integrate_rk4_batch
 from tether_env.physics.rigid import FloatArray, accelerations_from_trig, tension_from_trig
-from tether_env.physics.rigid_integrator import StepResult
+from tether_env.physics.rigid_integrator import StepResult, check_batch_state, per_system, zero_step_result
 
 METHODS = ("split", "rk4")
 
 Slow = tuple[float, float, float, float, float, float]
-Trig = tuple[float, float, float, float]
 Flow = tuple[float, float, float, float, float, float, float, float]
 
 
@@ -130,11 +129,6 @@ def elastic_integrator_params(
 
 
 @njit
-def _trig(theta: float, phi: float) -> Trig:
-    return (math.sin(theta), math.cos(theta), math.sin(phi), math.cos(phi))
-
-
-@njit
 def _axial_flow(slow: Slow, trig: Trig, gain: float, offset: float, tau: float, p: ElasticIntegratorParams) -> Flow:
     """Coefficients and the exact tau-propagator of flow A at a substep boundary.
 
@@ -184,12 +178,12 @@ def _slow_rk4(
     a1, b1 = _libration_rates(slow, trig, x, xd, omega)
     s2 = (slow[0] + half * slow[1], slow[1] + half * a1, slow[2] + half * slow[3], slow[3] + half * b1,
           l_mid, ld_mid)  # fmt: skip
-    a2, b2 = _libration_rates(s2, _trig(s2[0], s2[2]), x, xd, omega)
+    a2, b2 = _libration_rates(s2, angle_trig(s2[0], s2[2]), x, xd, omega)
     s3 = (slow[0] + half * s2[1], slow[1] + half * a2, slow[2] + half * s2[3], slow[3] + half * b2,
           l_mid, ld_mid)  # fmt: skip
-    a3, b3 = _libration_rates(s3, _trig(s3[0], s3[2]), x, xd, omega)
+    a3, b3 = _libration_rates(s3, angle_trig(s3[0], s3[2]), x, xd, omega)
     s4 = (slow[0] + h * s3[1], slow[1] + h * a3, slow[2] + h * s3[3], slow[3] + h * b3, l_end, ld_end)
-    a4, b4 = _libration_rates(s4, _trig(s4[0], s4[2]), x, xd, omega)
+    a4, b4 = _libration_rates(s4, angle_trig(s4[0], s4[2]), x, xd, omega)
     w = h / 6.0
     return (
         slow[0] + w * (slow[1] + 2.0 * s2[1] + 2.0 * s3[1] + s4[1]),
@@ -242,7 +236,7 @@ def _split_row(
     xd = state[i, 5] - state[i, 7]
     h = p.substep
     tau = 0.5 * h / p.nodes_per_half
-    trig = _trig(slow[0], slow[2])
+    trig = angle_trig(slow[0], slow[2])
     lowest = spring_damper_force(x, xd, slow[4], p.spring.axial_stiffness, p.spring.damping_ratio)
     t = 0.0
     slack_at = 0.0 if lowest < p.tension_floor else math.inf
@@ -255,7 +249,7 @@ def _split_row(
         slow = _slow_rk4(slow, trig, x, xd, gain, offset, lag0, t, p)
         t += h
         k += 1
-        trig = _trig(slow[0], slow[2])
+        trig = angle_trig(slow[0], slow[2])
         flow = _axial_flow(slow, trig, gain, offset, tau, p)
         x, xd, lowest, slack_at = _half_axial_flow(x, xd, flow, t - 0.5 * h, lag0, tau, p, lowest)  # end of k
         if slack_at < math.inf:
@@ -322,24 +316,21 @@ def integrate_elastic(
     """
     if not isinstance(p, ElasticIntegratorParams):
         raise ValueError(f"p must be an ElasticIntegratorParams, got {type(p).__name__}")
-    if state.ndim != 2 or state.shape[1] != 8:
-        raise ValueError(f"state must have shape (N, 8), got {state.shape}")
-    if state.dtype != np.float64 or not state.flags.c_contiguous:
-        raise ValueError("state must be a C-contiguous float64 array (it is updated in place)")
+    check_batch_state(state, 8)
     if method not in METHODS:
         raise ValueError(f"method must be one of {METHODS}, got {method!r}")
     if method == "split" and not math.isfinite(p.tension_floor):
         raise ValueError("the split's exact spring solution holds only while taut: use method='rk4' through slack")
     n = state.shape[0]
-    gain = np.broadcast_to(np.asarray(reel_gain, dtype=np.float64), (n,)).copy()
-    offset = np.broadcast_to(np.asarray(reel_offset, dtype=np.float64), (n,)).copy()
+    gain = per_system(reel_gain, n)
+    offset = per_system(reel_offset, n)
     if reel_accel is None:
         reel_accel = gain * state[:, 6] + offset
     elif reel_accel.shape != (n,) or reel_accel.dtype != np.float64:
         raise ValueError(f"reel_accel must be a float64 array of shape ({n},), got {reel_accel.shape}")
     if active is None:
         active = np.ones(n, dtype=np.bool_)
-    result = StepResult(np.zeros(n), np.zeros(n, dtype=np.int8), np.zeros(n))
+    result = zero_step_result(n)
     kernel = integrate_split_batch if method == "split" else integrate_rk4_batch
     kernel(state, gain, offset, reel_accel, active, p, result)
     return result

@@ -27,10 +27,9 @@ Trig = tuple[float, float, float, float]
 
 
 @njit
-def _trig(theta: float, phi: float) -> Trig:
+def angle_trig(theta: float, phi: float) -> Trig:
+    """(sin theta, cos theta, sin phi, cos phi): what the equations take of the two angles."""
     return (math.sin(theta), math.cos(theta), math.sin(phi), math.cos(phi))
-
-
 
 
 @njit
@@ -61,11 +60,11 @@ def _rk4_step(
     lag_mid = slew_lag(lag0, p.max_jerk, t0 + 0.5 * h)
     k1 = _rates(s, trig, gain * s[6] + offset + slew_lag(lag0, p.max_jerk, t0), p)
     s2 = _axpy(s, 0.5 * h, k1)
-    k2 = _rates(s2, _trig(s2[0], s2[2]), gain * s2[6] + offset + lag_mid, p)
+    k2 = _rates(s2, angle_trig(s2[0], s2[2]), gain * s2[6] + offset + lag_mid, p)
     s3 = _axpy(s, 0.5 * h, k2)
-    k3 = _rates(s3, _trig(s3[0], s3[2]), gain * s3[6] + offset + lag_mid, p)
+    k3 = _rates(s3, angle_trig(s3[0], s3[2]), gain * s3[6] + offset + lag_mid, p)
     s4 = _axpy(s, h, k3)
-    k4 = _rates(s4, _trig(s4[0], s4[2]), gain * s4[6] + offset + slew_lag(lag0, p.max_jerk, t0 + h), p)
+    k4 = _rates(s4, angle_trig(s4[0], s4[2]), gain * s4[6] + offset + slew_lag(lag0, p.max_jerk, t0 + h), p)
     w = h / 6.0
     out = _axpy(s, w, k1)
     out = _axpy(out, 2.0 * w, k2)
@@ -95,7 +94,7 @@ def integrate_rk4_batch(
         t = 0.0
         k = 0
         while code == 0 and k < p.n_substeps:
-            s = _rk4_step(s, _trig(s[0], s[2]), gain[i], offset[i], lag0, t, p)
+            s = _rk4_step(s, angle_trig(s[0], s[2]), gain[i], offset[i], lag0, t, p)
             k += 1
             t += p.substep
             force = _spring_force(s, p)

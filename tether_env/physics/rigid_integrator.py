@@ -56,6 +56,24 @@ class StepResult(NamedTuple):
     """Time integrated before the event, or the full interval (s)."""
 
 
+def zero_step_result(n: int) -> StepResult:
+    """A zeroed :class:`StepResult` of ``n`` systems, for a kernel to fill."""
+    return StepResult(np.zeros(n), np.zeros(n, dtype=np.int8), np.zeros(n))
+
+
+def check_batch_state(state: FloatArray, width: int) -> None:
+    """ValueError unless ``state`` is an (N, ``width``) C-contiguous float64 array (integrators update it in place)."""
+    if state.ndim != 2 or state.shape[1] != width:
+        raise ValueError(f"state must have shape (N, {width}), got {state.shape}")
+    if state.dtype != np.float64 or not state.flags.c_contiguous:
+        raise ValueError("state must be a C-contiguous float64 array (it is updated in place)")
+
+
+def per_system(values: npt.ArrayLike, n: int) -> FloatArray:
+    """A scalar or (n,) law coefficient as a fresh (n,) float64 array, one value per system."""
+    return np.broadcast_to(np.asarray(values, dtype=np.float64), (n,)).copy()
+
+
 @njit
 def _rk4_substep(
     state: tuple[float, float, float, float, float, float],
@@ -193,15 +211,12 @@ def integrate(
     integrates through negative tension, for analysis).  Systems with
     ``active[i] == False`` are not touched.
     """
-    if state.ndim != 2 or state.shape[1] != 6:
-        raise ValueError(f"state must have shape (N, 6), got {state.shape}")
-    if state.dtype != np.float64 or not state.flags.c_contiguous:
-        raise ValueError("state must be a C-contiguous float64 array (it is updated in place)")
+    check_batch_state(state, 6)
     if not (duration > 0 and max_substep > 0):
         raise ValueError("duration and max_substep must be > 0 s")
     n = state.shape[0]
-    gain = np.broadcast_to(np.asarray(length_accel_gain, dtype=np.float64), (n,)).copy()
-    offset = np.broadcast_to(np.asarray(length_accel_offset, dtype=np.float64), (n,)).copy()
+    gain = per_system(length_accel_gain, n)
+    offset = per_system(length_accel_offset, n)
     n_substeps = max(1, math.ceil(duration / max_substep - 1e-9))
     if active is None:
         active = np.ones(n, dtype=np.bool_)
@@ -214,7 +229,7 @@ def integrate(
         float(angle_limit),
         0.0 if stop_on_slack else -math.inf,
     )
-    result = StepResult(np.zeros(n), np.zeros(n, dtype=np.int8), np.zeros(n))
+    result = zero_step_result(n)
     integrate_batch(state, gain, offset, active, p, result)
     return result
 
