@@ -37,12 +37,12 @@ from tether_env.task.kernel import (
     KernelParams,
     StepBuffers,
     TetherModel,
-    action_law,
+    apply_actions,
+    cost_batch,
     end_diverged,
     kernel_params,
     observe_batch,
     step_buffers,
-    step_cost,
 )
 from tether_env.task.reset import check_rate, initial_rate_bounds, parse_initial_state, state_column
 
@@ -96,23 +96,15 @@ def step_elastic_batch(
     map it onto the reel, integrate by the split, observe (reel length and rate), cost."""
     task = p.task
     out = buf.task
-    n = state.shape[0]
-    for i in range(n):
-        if not active[i]:
-            continue
-        a, gain, offset = action_law(action[i], task)
-        action[i] = a
-        out.gain[i] = gain
-        out.offset[i] = offset
-        out.length_accel[i] = gain * state[i, REEL_LENGTH] + offset
+    apply_actions(state, action, active, task, out)  # task.length_column is the reel's
     integrate_split_batch(state, out.gain, out.offset, buf.reel_accel, active, p.integrator, out.integration)
     observe_batch(state, active, task, out)
-    for i in range(n):
+    for i in range(state.shape[0]):
         if active[i]:
             if p.slew_limited:
                 out.length_accel[i] = buf.reel_accel[i]
             buf.stretch[i] = state[i, 4] - state[i, REEL_LENGTH]
-            out.cost[i] = step_cost(i, action[i], task, out)
+    cost_batch(action, active, task, out)
     end_diverged(state, active, out)
 
 

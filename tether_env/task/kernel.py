@@ -20,7 +20,7 @@ import numpy.typing as npt
 from tether_env.jit import jitable, njit
 from tether_env.params import RewardConfig, TetherParams
 from tether_env.physics.rigid import EVENT_NAMES, LENGTH, FloatArray
-from tether_env.physics.rigid_integrator import IntegratorParams, StepResult
+from tether_env.physics.rigid_integrator import IntegratorParams, StepResult, zero_step_result
 
 #: Observation scales: obs = (theta / A, theta_dot / (sqrt(3) omega A), phi / A,
 #: phi_dot / (2 omega A), (L - L_nom) / OBS_LENGTH_SCALE, Ldot / OBS_LENGTH_RATE_SCALE).
@@ -181,7 +181,7 @@ def step_buffers(n: int) -> StepBuffers:
         length_accel=np.zeros(n),
         gain=np.zeros(n),
         offset=np.zeros(n),
-        integration=StepResult(np.zeros(n), np.zeros(n, dtype=np.int8), np.zeros(n)),
+        integration=zero_step_result(n),
         roll_energy=np.zeros(n),
         pitch_energy=np.zeros(n),
         roll_amplitude=np.zeros(n),
@@ -234,6 +234,29 @@ def action_law(action: float, p: KernelParams) -> tuple[float, float, float]:
     if a >= 0.0:
         return a, a * p.deploy_gain, 0.0
     return a, 0.0, a * p.brake
+
+
+@njit
+def apply_actions(state: FloatArray, action: FloatArray, active: npt.NDArray[np.bool_], p: KernelParams,
+                  buf: StepBuffers) -> None:  # fmt: skip
+    """Clip each active row's action in place and record the law it commands (:func:`action_law`):
+    gain, offset and the acceleration they give the driven length (column ``p.length_column``) now."""
+    for i in range(state.shape[0]):
+        if not active[i]:
+            continue
+        a, gain, offset = action_law(action[i], p)
+        action[i] = a
+        buf.gain[i] = gain
+        buf.offset[i] = offset
+        buf.length_accel[i] = gain * state[i, p.length_column] + offset
+
+
+@njit
+def cost_batch(action: FloatArray, active: npt.NDArray[np.bool_], p: KernelParams, buf: StepBuffers) -> None:
+    """:func:`step_cost` of each active row into ``buf.cost``."""
+    for i in range(action.shape[0]):
+        if active[i]:
+            buf.cost[i] = step_cost(i, action[i], p, buf)
 
 
 @njit

@@ -20,12 +20,12 @@ from tether_env.task.kernel import (
     KernelParams,
     StepBuffers,
     TetherModel,
-    action_law,
+    apply_actions,
+    cost_batch,
     end_diverged,
     kernel_params,
     observe_batch,
     step_buffers,
-    step_cost,
 )
 from tether_env.task.reset import parse_initial_state
 
@@ -35,20 +35,10 @@ def step_batch(
     state: FloatArray, action: FloatArray, active: npt.NDArray[np.bool_], p: KernelParams, buf: StepBuffers
 ) -> None:
     """One control step of the active rows: clip the action (in place) and map it, integrate, observe, cost."""
-    n = state.shape[0]
-    for i in range(n):
-        if not active[i]:
-            continue
-        a, gain, offset = action_law(action[i], p)
-        action[i] = a
-        buf.gain[i] = gain
-        buf.offset[i] = offset
-        buf.length_accel[i] = buf.gain[i] * state[i, 4] + buf.offset[i]
+    apply_actions(state, action, active, p, buf)
     integrate_batch(state, buf.gain, buf.offset, active, p.integrator, buf.integration)
     observe_batch(state, active, p, buf)
-    for i in range(n):
-        if active[i]:
-            buf.cost[i] = step_cost(i, action[i], p, buf)
+    cost_batch(action, active, p, buf)
     end_diverged(state, active, buf)
 
 
