@@ -59,6 +59,8 @@ from tether_env.physics.rigid import (
     FloatArray,
     accelerations_from_trig,
     jacobi_integral,
+    split_components,
+    stack_components,
     tension_from_trig,
 )
 
@@ -98,14 +100,14 @@ class ElasticTetherState(NamedTuple):
 
     def as_array(self) -> FloatArray:
         """Stack into an array with the components on the last axis."""
-        return np.stack([np.asarray(v, dtype=np.float64) for v in self], axis=-1)
+        return stack_components(self)
 
     @classmethod
     def from_array(cls, state: npt.ArrayLike) -> ElasticTetherState:
         arr = np.asarray(state, dtype=np.float64)
         if arr.shape[-1] != 8:
             raise ValueError(f"an elastic state has 8 components on its last axis, got shape {arr.shape}")
-        return cls(*(arr[..., i] for i in range(8)))
+        return cls(*split_components(arr, 8))
 
 
 class AxialSpring(NamedTuple):
@@ -315,7 +317,7 @@ def elastic_state_from_rigid(state: npt.ArrayLike, orbit_rate: float, axial_stif
     arr = np.asarray(state, dtype=np.float64)
     if arr.shape[-1] != 6:
         raise ValueError(f"a rigid state has 6 components on its last axis, got shape {arr.shape}")
-    theta, theta_dot, phi, phi_dot, length, length_dot = (arr[..., i] for i in range(6))
+    theta, theta_dot, phi, phi_dot, length, length_dot = split_components(arr, 6)
     reel_length, reel_rate = equilibrium_reel(
         theta, theta_dot, phi, phi_dot, length, length_dot, orbit_rate, axial_stiffness
     )

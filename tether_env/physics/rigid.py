@@ -25,6 +25,7 @@ an integration interval is the affine law ``Lddot = gain * L + offset``
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -62,12 +63,22 @@ class TetherState(NamedTuple):
 
     def as_array(self) -> FloatArray:
         """Stack into an array with the components on the last axis."""
-        return np.stack([np.asarray(v, dtype=np.float64) for v in self], axis=-1)
+        return stack_components(self)
 
     @classmethod
     def from_array(cls, state: npt.ArrayLike) -> TetherState:
-        arr = np.asarray(state, dtype=np.float64)
-        return cls(*(arr[..., i] for i in range(6)))
+        return cls(*split_components(state, 6))
+
+
+def stack_components(components: Iterable[ArrayLike]) -> FloatArray:
+    """A state's components (floats, or arrays of one shape) stacked into one float64 array, on its last axis."""
+    return np.stack([np.asarray(v, dtype=np.float64) for v in components], axis=-1)
+
+
+def split_components(state: npt.ArrayLike, count: int) -> tuple[Any, ...]:
+    """The first ``count`` components of a state array (the slices of its last axis), as float64."""
+    arr = np.asarray(state, dtype=np.float64)
+    return tuple(arr[..., i] for i in range(count))
 
 
 def orbit_rate(altitude: float, earth_mu: float = 3.986004418e14, earth_radius: float = 6_378_137.0) -> float:
