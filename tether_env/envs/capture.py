@@ -88,6 +88,7 @@ class TetherLibrationCaptureEnv(AgentInterfaceWrapper):
     |------------------------|--------------------------------|-------------------------------------------------|
     | terminated             | "captured"                     | the capture bounds have held for 1 orbit        |
     | terminated             | "tension", "length", "angle"   | as in TetherLibration-v0                        |
+    | terminated             | "diverged"                     | as in TetherLibration-v0 (non-finite values)    |
     | truncated              | ""                             | the horizon, 12 orbits                          |
 
     ## Arguments
@@ -105,6 +106,8 @@ class TetherLibrationCaptureEnv(AgentInterfaceWrapper):
       target-length action, the phase features, the capture-time reward and the episode end at a held
       capture.  (A task of its own beside ``TetherLibration-v0``, not a newer version of it:
       ``TetherLibration-v0`` stays the physics env every benchmark runs.)
+      Initial states outside the documented rate bounds are refused, and a step that goes non-finite
+      ends as "diverged" (as in ``TetherLibration-v0``; every finite trajectory is unchanged).
     """
 
     def __init__(
