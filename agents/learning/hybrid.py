@@ -150,15 +150,16 @@ def finish_with_yoyo(
     if law_memory is not None:
         fmem[:], imem[:] = law_memory
     memory = (fmem, imem, np.zeros(n, dtype=np.float32), np.zeros((n, 6)))
+    elastic: tuple[ElasticKernelParams, ElasticStepBuffers] | None = None
     if tether_model_of(params).has_reel:
         ekernel = elastic_kernel_params(params, RewardConfig())
         ebuf = elastic_step_buffers(n)
         if reel_accel is not None:
             ebuf.reel_accel[:] = np.asarray(reel_accel, dtype=np.float64).reshape(n)
-        _finish_elastic_batch(states, obs, left, ekernel, (law, share, memory), ebuf, last_outside, terminated_at)
+        kernel, buf, elastic = ekernel.task, ebuf.task, (ekernel, ebuf)
     else:
-        kernel = kernel_params(params, RewardConfig())
-        _finish_batch(states, obs, left, kernel, (law, share, memory), step_buffers(n), last_outside, terminated_at)
+        kernel, buf = kernel_params(params, RewardConfig()), step_buffers(n)
+    _finish_batch(states, obs, left, kernel, (law, share, memory), buf, last_outside, terminated_at, elastic)
     return last_outside, terminated_at
 
 
@@ -236,39 +237,23 @@ def _finish_batch(
     buf: StepBuffers,
     last_outside: npt.NDArray[np.int64],
     terminated_at: npt.NDArray[np.int64],
+    elastic: tuple[ElasticKernelParams, ElasticStepBuffers] | None,
 ) -> None:
+    """The capped law from ``state`` to each row's last step.  ``elastic``: None for the rigid tether;
+    for the elastic one its kernel and buffers, whose ``task`` parts are ``kernel`` and ``buf`` (numba
+    compiles one branch per tether: the ``is None`` test on an argument is settled at compile time)."""
     law, cap_share, memory = finisher
     n = state.shape[0]
     action = np.zeros(n)
     active = steps_left > 0
     for k in range(1, np.max(steps_left) + 1):
         _law_actions(obs, memory, action, kernel, law, cap_share)
-        step_batch(state, action, active, kernel, buf)
+        if elastic is None:
+            step_batch(state, action, active, kernel, buf)
+        else:
+            step_elastic_batch(state, action, active, elastic[0], elastic[1])
         obs[:, :] = buf.obs
         if not _tally(k, buf, active, steps_left, last_outside, terminated_at):
-            break
-
-
-@njit
-def _finish_elastic_batch(
-    state: npt.NDArray[np.float64],
-    obs: npt.NDArray[np.float32],
-    steps_left: npt.NDArray[np.int64],
-    kernel: ElasticKernelParams,
-    finisher: tuple[LawParams, float, LawMemory],
-    buf: ElasticStepBuffers,
-    last_outside: npt.NDArray[np.int64],
-    terminated_at: npt.NDArray[np.int64],
-) -> None:
-    law, cap_share, memory = finisher
-    n = state.shape[0]
-    action = np.zeros(n)
-    active = steps_left > 0
-    for k in range(1, np.max(steps_left) + 1):
-        _law_actions(obs, memory, action, kernel.task, law, cap_share)
-        step_elastic_batch(state, action, active, kernel, buf)
-        obs[:, :] = buf.task.obs
-        if not _tally(k, buf.task, active, steps_left, last_outside, terminated_at):
             break
 
 
