@@ -24,6 +24,7 @@ import numpy.typing as npt
 
 from agents.errors import UserError
 from tether_env import Scenario, TetherLibrationEnv, TetherParams
+from tether_env.envs.rendering import frame_panels, style_history_panels, style_tether_panels
 
 VIDEO_EXTRA = "video"
 #: Largest angle magnification: beyond it a 0.01-rad residual already fills the panel.
@@ -115,20 +116,8 @@ class FramePainter:
 
         fig = Figure(figsize=(WIDTH / DPI, HEIGHT / DPI), dpi=DPI)
         canvas = FigureCanvasAgg(fig)
-        ax_plane = fig.add_axes((0.04, 0.12, 0.22, 0.76))
-        ax_roll = fig.add_axes((0.28, 0.12, 0.22, 0.76))
-        ax_angles = fig.add_axes((0.6, 0.55, 0.37, 0.38))
-        ax_length = fig.add_axes((0.6, 0.1, 0.37, 0.38))
-        for ax, title in ((ax_plane, "in-plane (pitch)"), (ax_roll, "out-of-plane (roll)")):
-            ax.axvline(0, color="0.8", lw=0.8, ls="--")
-            ax.set_xlim(-1.1, 1.1)
-            ax.set_ylim(-1.2, 0.2)
-            ax.set_aspect("equal")
-            ax.set_xticks([])
-            ax.set_yticks([])
-            ax.set_title(title, fontsize=9)
-        ax_plane.set_xlabel("velocity ->", fontsize=8)
-        ax_roll.set_xlabel("orbit normal ->", fontsize=8)
+        ax_plane, ax_roll, ax_angles, ax_length = frame_panels(fig)
+        style_tether_panels(ax_plane, ax_roll)
         if angle_scale != 1.0:
             fig.text(0.27, 0.955, f"angles x {angle_scale:g}", ha="center", fontsize=9, color="tab:red",
                      weight="bold")  # fmt: skip
@@ -140,13 +129,7 @@ class FramePainter:
         ax_length.set_ylim(*_span(trajectory.length, 1.0))
         for name, color in (("roll", "tab:orange"), ("pitch", "tab:green")):
             ax_angles.plot([], [], color=color, label=name)
-        ax_angles.set_ylabel("deg", fontsize=8)
-        ax_angles.legend(fontsize=7, loc="upper right")
-        ax_length.set_ylabel("length (m)", fontsize=8)
-        ax_length.set_xlabel("time (orbits)", fontsize=8)
-        for ax in (ax_angles, ax_length):
-            ax.tick_params(labelsize=7)
-            ax.grid(alpha=0.3)
+        style_history_panels(ax_angles, ax_length)
         canvas.draw()
         image = np.ascontiguousarray(np.asarray(canvas.buffer_rgba())[:, :, :3])
         height = image.shape[0]
