@@ -13,9 +13,26 @@ integer 1,000,000, ``"2.5"`` is refused, and ``"9007199254740993"`` is kept to t
 from __future__ import annotations
 
 import argparse
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TypeVar
 
 from agents.values import as_float, as_nonnegative_int, as_positive_int
+
+Number = TypeVar("Number", int, float)
+
+
+def _converted(convert: Callable[[str, str], Number], text: str) -> Number:
+    """``convert("value", text)``, its ValueError as argparse's error (without the word "value")."""
+    try:
+        return convert("value", text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc).replace("value ", "", 1)) from None
+
+
+def _above(high: str, why: str, text: str) -> argparse.ArgumentTypeError:
+    """The error for ``text``, above the bound ``high`` (as printed) set for ``why``."""
+    return argparse.ArgumentTypeError(f"must be at most {high} ({why}), got {text!r}")
 
 
 @dataclass(frozen=True)
@@ -27,13 +44,9 @@ class IntRange:
     why: str
 
     def __call__(self, text: str) -> int:
-        convert = as_positive_int if self.low >= 1 else as_nonnegative_int
-        try:
-            number = convert("value", text)
-        except ValueError as exc:
-            raise argparse.ArgumentTypeError(str(exc).replace("value ", "", 1)) from None
+        number = _converted(as_positive_int if self.low >= 1 else as_nonnegative_int, text)
         if number > self.high:
-            raise argparse.ArgumentTypeError(f"must be at most {self.high:,} ({self.why}), got {text!r}")
+            raise _above(f"{self.high:,}", self.why, text)
         return number
 
     @property
@@ -52,16 +65,13 @@ class FloatRange:
     positive: bool = False
 
     def __call__(self, text: str) -> float:
-        try:
-            number = as_float("value", text)
-        except ValueError as exc:
-            raise argparse.ArgumentTypeError(str(exc).replace("value ", "", 1)) from None
+        number = _converted(as_float, text)
         if self.positive and not number > 0:
             raise argparse.ArgumentTypeError(f"must be a positive number, got {text!r}")
         if number < self.low:
             raise argparse.ArgumentTypeError(f"must be >= {self.low:g}, got {text!r}")
         if number > self.high:
-            raise argparse.ArgumentTypeError(f"must be at most {self.high:,g} ({self.why}), got {text!r}")
+            raise _above(f"{self.high:,g}", self.why, text)
         return number
 
     @property
