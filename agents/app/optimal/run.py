@@ -29,7 +29,7 @@ import hashlib
 import json
 import math
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import asdict, replace
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -212,10 +212,11 @@ def run_optimal(
         states = benchmark_states(n_episodes, seed, params, scenario)
         say(f"running {', '.join(loaded) or 'no policies'} on the {n_episodes} benchmark episode(s) to compare with")
         captures = policy_captures(loaded, n_episodes, seed, scenario, params, bars)
+        job = _Comparison(cache, params, options, captures, loaded)
         for i, state in enumerate(states):
             say(f"episode {i + 1}/{n_episodes}: solving the minimum-time capture (from the cache if solved before; "
                 f"at most {options.max_total_time_s:g} s per search)")  # fmt: skip
-            episodes.append(_episode(i, state, cache, params, options, captures, loaded, out))
+            episodes.append(_episode(i, state, job, out))
             if progress is not None:
                 progress(_progress_line(episodes[-1], n_episodes))
             if i + 1 < len(states):  # the finished part is on disk while the run goes on
@@ -255,15 +256,19 @@ def _capture_or_inf(attempt: dict[str, Any]) -> float:
     return math.inf if time is None else time
 
 
-def _resolve(
-    index: int,
-    state: np.ndarray,
-    cache: SolutionCache,
-    params: TetherParams,
-    options: OptimalParams,
-    captures: dict[str, list[float | None]],
-    policies: Mapping[str, Any],
-) -> tuple[list[dict[str, Any]], dict[str, Any]]:
+@dataclass(frozen=True)
+class _Comparison:
+    """What every episode's solves share: the solution cache, the env's parameters, the solver's
+    options, each policy's capture time per episode (orbits; None: no capture), and the policies."""
+
+    cache: SolutionCache
+    params: TetherParams
+    options: OptimalParams
+    captures: dict[str, list[float | None]]
+    policies: Mapping[str, Any]
+
+
+def _resolve(index: int, state: np.ndarray, job: _Comparison) -> tuple[list[dict[str, Any]], dict[str, Any]]:
     """Every attempt on one state and the one whose replay captures earliest.
 
     First the default warm start (the yo-yo law's trajectory); while the env rejects its replay (a solution
@@ -271,40 +276,33 @@ def _resolve(
     :data:`MARGIN_FACTORS` times the options'.  Then, for each policy that captures earlier than the best so
     far, a solve warm-started from that policy's own actions, with the margin that last worked.
     """
+    options = job.options
     attempts: list[dict[str, Any]] = []
     opts = options
     for factor in MARGIN_FACTORS:
         opts = replace(options, tension_margin=options.tension_margin * factor) if factor != 1.0 else options
-        attempts.append(_attempt(cache, state, params, opts, DEFAULT_WARM_START))
+        attempts.append(_attempt(job.cache, state, job.params, opts, DEFAULT_WARM_START))
         record = attempts[-1]["record"]
         if not (record["success"] and record["optimal_capture_time_orbits"] is None):
             break
     best = min(attempts, key=_capture_or_inf)
-    for name in policies:
+    for name in job.policies:
         if name == DEFAULT_WARM_START:
             continue  # the default warm start is the yo-yo law's own trajectory
-        theirs, mine = captures[name][index], _capture(best)
+        theirs, mine = job.captures[name][index], _capture(best)
         if theirs is not None and (mine is None or theirs < mine):
             # The solver missed the optimum: start again from the policy's own trajectory.
-            run = rollout(state, params, policy=policies[name])
-            attempts.append(_attempt(cache, state, params, opts, name, run.actions))
+            run = rollout(state, job.params, policy=job.policies[name])
+            attempts.append(_attempt(job.cache, state, job.params, opts, name, run.actions))
             value = _capture(attempts[-1])
             if value is not None and (mine is None or value < mine):
                 best = attempts[-1]
     return attempts, best
 
 
-def _episode(
-    index: int,
-    state: np.ndarray,
-    cache: SolutionCache,
-    params: TetherParams,
-    options: OptimalParams,
-    captures: dict[str, list[float | None]],
-    policies: Mapping[str, Any],
-    out: Path,
-) -> dict[str, Any]:
-    attempts, best = _resolve(index, state, cache, params, options, captures, policies)
+def _episode(index: int, state: np.ndarray, job: _Comparison, out: Path) -> dict[str, Any]:
+    attempts, best = _resolve(index, state, job)
+    captures, policies = job.captures, job.policies
     actions_file = out / "actions" / f"episode_{index:04d}.npy"
     actions_file.parent.mkdir(parents=True, exist_ok=True)
     with atomic_open(actions_file) as fh:
