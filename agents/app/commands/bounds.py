@@ -15,7 +15,7 @@ from __future__ import annotations
 import argparse
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TypeVar
+from typing import ClassVar, Generic, TypeVar
 
 from agents.values import as_float, as_nonnegative_int, as_positive_int
 
@@ -30,39 +30,49 @@ def _converted(convert: Callable[[str, str], Number], text: str) -> Number:
         raise argparse.ArgumentTypeError(str(exc).replace("value ", "", 1)) from None
 
 
-def _above(high: str, why: str, text: str) -> argparse.ArgumentTypeError:
-    """The error for ``text``, above the bound ``high`` (as printed) set for ``why``."""
-    return argparse.ArgumentTypeError(f"must be at most {high} ({why}), got {text!r}")
+class _UpperBound(Generic[Number]):
+    """The bound the range types share: ``high``, set for the reason ``why``, printed with ``high_format``."""
 
-
-@dataclass(frozen=True)
-class IntRange:
-    """An argparse type: an integer in ``[low, high]`` (``low`` is 0 or 1), refused above ``high`` with ``why``."""
-
-    low: int
-    high: int
+    high: Number
     why: str
+    high_format: ClassVar[str]
 
-    def __call__(self, text: str) -> int:
-        number = _converted(as_positive_int if self.low >= 1 else as_nonnegative_int, text)
+    def _at_most_high(self, number: Number, text: str) -> Number:
+        """``number`` (read from ``text``), refused above ``high``."""
         if number > self.high:
-            raise _above(f"{self.high:,}", self.why, text)
+            shown = format(self.high, self.high_format)
+            raise argparse.ArgumentTypeError(f"must be at most {shown} ({self.why}), got {text!r}")
         return number
 
     @property
     def help(self) -> str:
         """The bound for an option's help text."""
-        return f"at most {self.high:,}: {self.why}"
+        return f"at most {format(self.high, self.high_format)}: {self.why}"
 
 
 @dataclass(frozen=True)
-class FloatRange:
+class IntRange(_UpperBound[int]):
+    """An argparse type: an integer in ``[low, high]`` (``low`` is 0 or 1), refused above ``high`` with ``why``."""
+
+    low: int
+    high: int
+    why: str
+    high_format: ClassVar[str] = ","
+
+    def __call__(self, text: str) -> int:
+        number = _converted(as_positive_int if self.low >= 1 else as_nonnegative_int, text)
+        return self._at_most_high(number, text)
+
+
+@dataclass(frozen=True)
+class FloatRange(_UpperBound[float]):
     """An argparse type: a finite number in ``[low, high]`` (``positive``: above 0), refused above ``high``."""
 
     low: float
     high: float
     why: str
     positive: bool = False
+    high_format: ClassVar[str] = ",g"
 
     def __call__(self, text: str) -> float:
         number = _converted(as_float, text)
@@ -70,14 +80,7 @@ class FloatRange:
             raise argparse.ArgumentTypeError(f"must be a positive number, got {text!r}")
         if number < self.low:
             raise argparse.ArgumentTypeError(f"must be >= {self.low:g}, got {text!r}")
-        if number > self.high:
-            raise _above(f"{self.high:,g}", self.why, text)
-        return number
-
-    @property
-    def help(self) -> str:
-        """The bound for an option's help text."""
-        return f"at most {self.high:,g}: {self.why}"
+        return self._at_most_high(number, text)
 
 
 MAX_SEED = 2**32 - 1
