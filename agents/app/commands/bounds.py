@@ -13,61 +13,74 @@ integer 1,000,000, ``"2.5"`` is refused, and ``"9007199254740993"`` is kept to t
 from __future__ import annotations
 
 import argparse
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import ClassVar, Generic, TypeVar
 
 from agents.values import as_float, as_nonnegative_int, as_positive_int
 
+Number = TypeVar("Number", int, float)
 
-@dataclass(frozen=True)
-class IntRange:
-    """An argparse type: an integer in ``[low, high]`` (``low`` is 0 or 1), refused above ``high`` with ``why``."""
 
-    low: int
-    high: int
+def _converted(convert: Callable[[str, str], Number], text: str) -> Number:
+    """``convert("value", text)``, its ValueError as argparse's error (without the word "value")."""
+    try:
+        return convert("value", text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc).replace("value ", "", 1)) from None
+
+
+class _UpperBound(Generic[Number]):
+    """The bound the range types share: ``high``, set for the reason ``why``, printed with ``high_format``."""
+
+    high: Number
     why: str
+    high_format: ClassVar[str]
 
-    def __call__(self, text: str) -> int:
-        convert = as_positive_int if self.low >= 1 else as_nonnegative_int
-        try:
-            number = convert("value", text)
-        except ValueError as exc:
-            raise argparse.ArgumentTypeError(str(exc).replace("value ", "", 1)) from None
+    def _at_most_high(self, number: Number, text: str) -> Number:
+        """``number`` (read from ``text``), refused above ``high``."""
         if number > self.high:
-            raise argparse.ArgumentTypeError(f"must be at most {self.high:,} ({self.why}), got {text!r}")
+            shown = format(self.high, self.high_format)
+            raise argparse.ArgumentTypeError(f"must be at most {shown} ({self.why}), got {text!r}")
         return number
 
     @property
     def help(self) -> str:
         """The bound for an option's help text."""
-        return f"at most {self.high:,}: {self.why}"
+        return f"at most {format(self.high, self.high_format)}: {self.why}"
 
 
 @dataclass(frozen=True)
-class FloatRange:
+class IntRange(_UpperBound[int]):
+    """An argparse type: an integer in ``[low, high]`` (``low`` is 0 or 1), refused above ``high`` with ``why``."""
+
+    low: int
+    high: int
+    why: str
+    high_format: ClassVar[str] = ","
+
+    def __call__(self, text: str) -> int:
+        number = _converted(as_positive_int if self.low >= 1 else as_nonnegative_int, text)
+        return self._at_most_high(number, text)
+
+
+@dataclass(frozen=True)
+class FloatRange(_UpperBound[float]):
     """An argparse type: a finite number in ``[low, high]`` (``positive``: above 0), refused above ``high``."""
 
     low: float
     high: float
     why: str
     positive: bool = False
+    high_format: ClassVar[str] = ",g"
 
     def __call__(self, text: str) -> float:
-        try:
-            number = as_float("value", text)
-        except ValueError as exc:
-            raise argparse.ArgumentTypeError(str(exc).replace("value ", "", 1)) from None
+        number = _converted(as_float, text)
         if self.positive and not number > 0:
             raise argparse.ArgumentTypeError(f"must be a positive number, got {text!r}")
         if number < self.low:
             raise argparse.ArgumentTypeError(f"must be >= {self.low:g}, got {text!r}")
-        if number > self.high:
-            raise argparse.ArgumentTypeError(f"must be at most {self.high:,g} ({self.why}), got {text!r}")
-        return number
-
-    @property
-    def help(self) -> str:
-        """The bound for an option's help text."""
-        return f"at most {self.high:,g}: {self.why}"
+        return self._at_most_high(number, text)
 
 
 MAX_SEED = 2**32 - 1
