@@ -3,18 +3,20 @@
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 import time
 from pathlib import Path
 from typing import Any
 
 from agents.app.commands.benchmark import policy_list
-from agents.app.commands.bounds import OPTIMAL_EPISODES, SEED
+from agents.app.commands.bounds import OPTIMAL_EPISODES, SEED, FloatRange
 from agents.app.commands.common import add_env_arguments, env_params, policy_names, positive_float, positive_int
 from agents.errors import UserError
 from agents.files import check_output_dir
 
 DEFAULT_EPISODES = 100
+SOLVE_TIME = FloatRange(0.0, 86_400.0, "a day per state", positive=True)
 
 
 def _require_casadi() -> None:
@@ -26,16 +28,24 @@ def _require_casadi() -> None:
         raise UserError(str(exc)) from None
 
 
-def _options(args: argparse.Namespace, episode_orbits: float) -> Any:
-    """The solver's options; the latest capture considered leaves the hold window inside the episode."""
+def _options(args: argparse.Namespace, params: Any) -> Any:
+    """The solver's options; the latest capture considered leaves the hold window inside the episode, and one
+    decision interval fits in the capture window."""
     from baselines.optimal import OptimalParams
 
+    episode_orbits = params.horizon_orbits
     room = episode_orbits - OptimalParams.hold_orbits
     latest = args.max_capture_orbits if args.max_capture_orbits is not None else min(OptimalParams.horizon_orbits, room)
     if latest > room or latest <= 0:
         raise UserError(
             f"--max-capture-orbits {latest:g}: a capture and its {OptimalParams.hold_orbits:g}-orbit hold must fit "
             f"in the episode ({episode_orbits:g} orbits)"
+        )
+    window_steps = math.floor(latest * params.orbit_period / params.control_interval + 1e-9)
+    if args.decision_steps > window_steps:
+        raise UserError(
+            f"--decision-steps {args.decision_steps:,}: at most {window_steps:,}, the env's control steps in the "
+            f"{latest:g}-orbit capture window"
         )
     try:
         return OptimalParams(
@@ -55,7 +65,7 @@ def cmd_optimal(args: argparse.Namespace) -> int:
     out = check_output_dir(args.out, own=("optimal.md", "cache"), command="optimal", force=args.force)
     _require_casadi()
     params = env_params(args)
-    options = _options(args, params.horizon_orbits)
+    options = _options(args, params)
     single_thread_torch()
     policies = load_policies(args.policies, params)  # every policy checked before any solve
     started = time.perf_counter()
@@ -111,7 +121,8 @@ def register(sub: Any) -> None:
     add_env_arguments(op, "for the solver and every policy")
     op.add_argument(
         "--decision-steps", type=positive_int, default=OptimalParams.decision_steps,
-        help="env control steps (10 s) per decision interval of the solver",
+        help="env control steps (10 s) per decision interval of the solver (at most the control steps in the "
+        "capture window)",
     )  # fmt: skip
     op.add_argument(
         "--max-capture-orbits", type=positive_float, default=None,
@@ -119,8 +130,9 @@ def register(sub: Any) -> None:
         f"{OptimalParams.horizon_orbits:g}, or less where the episode is too short for it and its hold window)",
     )  # fmt: skip
     op.add_argument(
-        "--max-solve-time", type=positive_float, default=OptimalParams.max_total_time_s,
-        help="time limit of the search for one state (s); a state without a capture by then is a failure",
+        "--max-solve-time", type=SOLVE_TIME, default=OptimalParams.max_total_time_s,
+        help=f"time limit of the search for one state (s; {SOLVE_TIME.help}); a state without a capture by then is "
+        "a failure",
     )  # fmt: skip
     op.add_argument("--out", type=Path, default=Path("optimal"), help="output directory")
     op.add_argument("--force", action="store_true", help="write into a non-empty --out that holds no optimal output")

@@ -35,6 +35,7 @@ def _files(folder: Path) -> list[str]:
         (["benchmark", "--episodes", "100001"], ["--episodes", "must be at most 100,000"]),
         (["robustness", "--episodes", "1e9"], ["--episodes", "must be at most 100,000"]),
         (["optimal", "--episodes", "1e9"], ["--episodes", "must be at most 10,000"]),
+        (["optimal", "--max-solve-time", "1e99"], ["--max-solve-time", "must be at most 86,400"]),
         (["train", "--n-envs", "1e9"], ["--n-envs", "must be at most 1,024"]),
         (["train", "--n-envs", "100000"], ["--n-envs", "must be at most 1,024"]),
         (["train", "--timesteps", "1e99"], ["--timesteps", "must be at most 1,000,000,000"]),
@@ -58,6 +59,13 @@ def test_sizes_above_their_bound_are_refused(
     result = cli(*args, *outputs.get(command, ["--out", out]))
     one_line_error(result, *fragments)
     assert "overlap" not in result.err
+    assert not out.exists()
+
+
+def test_optimal_decision_steps_fit_the_capture_window(cli: Any, one_line_error: Any, tmp_path: Path) -> None:
+    pytest.importorskip("casadi")
+    out = tmp_path / "out"
+    one_line_error(cli("optimal", "--decision-steps", "1e9", "--out", out), "--decision-steps", "at most 1,612")
     assert not out.exists()
 
 
