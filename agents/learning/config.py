@@ -48,6 +48,8 @@ DEFAULT_CONFIG_PATH = Path(__file__).resolve().parents[1] / "configs" / "ppo_def
 equal to ``TrainConfig()``."""
 
 BASE_POLICIES = ("none", "yoyo_finish")
+#: Most sub-envs of one training run: PPO collects ``n_steps * n_envs`` steps between updates.
+MAX_N_ENVS = 1024
 """``TrainConfig.base_policy`` values."""
 
 #: RewardConfig overrides of the shipped run (they score its validation runs).
@@ -177,7 +179,11 @@ class TrainConfig:
             object.__setattr__(self, f.name, coerce(f.name, getattr(self, f.name)))
         check(self.total_timesteps >= 1, f"total_timesteps must be >= 1, got {self.total_timesteps}")
         check(self.seed >= 0, f"seed must be >= 0, got {self.seed}")
-        check(self.n_envs >= 1, f"n_envs must be >= 1, got {self.n_envs}")
+        check(
+            1 <= self.n_envs <= MAX_N_ENVS,
+            f"n_envs must be in [1, {MAX_N_ENVS:,}] (PPO collects n_steps x n_envs steps between updates), "
+            f"got {self.n_envs}",
+        )
         check(
             self.scenario in SCENARIOS,
             f"unknown scenario {self.scenario!r}; choose one of {sorted(SCENARIOS)}",

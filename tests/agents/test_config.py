@@ -59,7 +59,7 @@ def test_overlay_keeps_base_values_and_merges_env(tmp_path: Path) -> None:
 
 
 def test_replace_validates_again() -> None:
-    with pytest.raises(ValueError, match="n_envs must be >= 1"):
+    with pytest.raises(ValueError, match=r"n_envs must be in \[1, 1,024\]"):
         TrainConfig().replace(n_envs=0)
 
 
@@ -70,7 +70,8 @@ def test_replace_validates_again() -> None:
         ("gamma: 1.5\n", "gamma must be in (0, 1]"),
         ("learning_rate: .nan\n", "learning_rate must be finite"),
         ("learning_rate: fast\n", "learning_rate must be a number"),
-        ("n_envs: 0\n", "n_envs must be >= 1"),
+        ("n_envs: 0\n", "n_envs must be in"),
+        ("n_envs: 1000000000\n", "n_envs must be in"),
         ("n_steps: 2.5\n", "n_steps must be an integer"),
         ("total_timesteps: -3\n", "total_timesteps must be >= 1"),
         ("batch_size: 100000\n", "batch_size (100000) exceeds the rollout size"),

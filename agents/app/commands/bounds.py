@@ -17,7 +17,9 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import ClassVar, Generic, TypeVar
 
+from agents.learning.config import MAX_N_ENVS
 from agents.values import as_float, as_nonnegative_int, as_positive_int
+from tether_env.sensing.sensors import MAX_HISTORY
 
 Number = TypeVar("Number", int, float)
 
@@ -102,10 +104,8 @@ MAX_TIMESTEPS = 1_000_000_000
 so about 5 days; the memory does not grow with the timesteps."""
 TIMESTEPS = IntRange(1, MAX_TIMESTEPS, "500 times the shipped 2M-step run, about 5 days of training")
 
-MAX_N_ENVS = 1024
-"""Parallel training sub-envs: PPO collects n_steps x n_envs steps between updates (512 x 1,024 = 524,288
-with the shipped n_steps, minutes per rollout), and the training seeds seed ... seed + n_envs - 1 must stay
-below the validation seeds."""
+# Parallel training sub-envs (TrainConfig's bound): PPO collects n_steps x n_envs steps between updates
+# (512 x 1,024 = 524,288 with the shipped n_steps, minutes per rollout).
 N_ENVS = IntRange(1, MAX_N_ENVS, "PPO collects n_steps x n_envs steps between two updates")
 
 MAX_SWEEP_SEEDS = 100
@@ -115,7 +115,7 @@ MAX_CONCURRENT = 256
 """Seeds a sweep trains at a time: Ray starts one training process per seed."""
 CONCURRENT = IntRange(1, MAX_CONCURRENT, "Ray starts one training process per seed")
 
-MAX_SENSOR_HISTORY_S = 21_600.0
-"""``--sensor-history`` (s): each sub-env keeps one reading per control interval before t = 0, so 6 h is
-2,160 readings (with the 10-s interval), about 100 MB for a batch of 1,000 episodes."""
-SENSOR_HISTORY = FloatRange(0.0, MAX_SENSOR_HISTORY_S, "one reading per control interval is kept per sub-env")
+MAX_SENSOR_HISTORY_S = MAX_HISTORY
+"""``--sensor-history`` (s): :class:`~tether_env.SensorParams`' own bound (each reading before t = 0 is
+integrated at every reset)."""
+SENSOR_HISTORY = FloatRange(0.0, MAX_SENSOR_HISTORY_S, "each reading before t = 0 is simulated at every reset")

@@ -30,7 +30,7 @@ def _files(folder: Path) -> list[str]:
         (["reproduce", "--orbits", "1e9"], ["--orbits", "must be at most 120"]),
         (["simulate", "--orbits", "1e9"], ["--orbits", "must be at most 1,000"]),
         (["simulate", "--orbits", "2e4"], ["--orbits", "must be at most 1,000"]),
-        (["evaluate", "--observation", "measured", "--sensor-history", "1e9"], ["--sensor-history", "at most 21,600"]),
+        (["evaluate", "--observation", "measured", "--sensor-history", "1e9"], ["--sensor-history", "at most 10,000"]),
         (["evaluate", "--episodes", "1e99"], ["--episodes", "must be at most 100,000"]),
         (["benchmark", "--episodes", "100001"], ["--episodes", "must be at most 100,000"]),
         (["robustness", "--episodes", "1e9"], ["--episodes", "must be at most 100,000"]),
@@ -71,7 +71,7 @@ def test_optimal_decision_steps_fit_the_capture_window(cli: Any, one_line_error:
 
 def test_bounds_are_in_the_help(cli: Any) -> None:
     for command, bound in (("reproduce", "at most 256"), ("simulate", "at most 1,000"), ("evaluate", "at most 100,000"),
-                           ("evaluate", "at most 21,600"), ("train", "at most 1,024"),
+                           ("evaluate", "at most 10,000"), ("train", "at most 1,024"),
                            ("train", "at most 1,000,000,000"), ("train", "at most 4,294,967,295")):  # fmt: skip
         text = " ".join(cli(command, "--help").out.split())
         assert bound in text, (command, bound)
@@ -127,7 +127,7 @@ def test_train_keeps_integers_exactly(cli: Any, tmp_path: Path, monkeypatch: pyt
 
 @pytest.mark.parametrize(
     ("yaml", "fragment"),
-    [("seed: 4294967296\n", "seed must be at most 4,294,967,295"), ("n_envs: 2000\n", "n_envs must be at most 1,024"),
+    [("seed: 4294967296\n", "seed must be at most 4,294,967,295"), ("n_envs: 2000\n", "n_envs must be in [1, 1,024]"),
      ("total_timesteps: 1e12\n", "total_timesteps must be at most 1,000,000,000")],
 )  # fmt: skip
 def test_config_values_are_bounded_before_config_yaml(
