@@ -132,7 +132,7 @@ CASES = [
     ("base_policy", "bogus", "base_policy must be one of 'none', 'yoyo_finish', got 'bogus'"),
     ("algorithm", "SAC", "algorithm must be 'PPO', got 'SAC'"),
     ("env_id", "Other-v0", "env_id must be one of"),
-    ("normalization.reward", "yes", "normalization.reward must be true or false, got 'yes'"),
+    ("normalization.normalize_reward", "yes", "normalization.normalize_reward must be true or false, got 'yes'"),
     ("normalization.file", "../stats.json", "normalization.file must be 'normalization.json'"),
     ("env_params.altitude", "high", "env_params.altitude must be a finite number, got 'high'"),
     ("env_params.tether_model", 1, "env_params.tether_model must be a string"),

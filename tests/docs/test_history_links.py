@@ -11,7 +11,10 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
 # A commit hash: 7-40 hex digits with at least one digit and one letter (plain numbers and words are not hashes).
-HASH = re.compile(r"(?<![0-9A-Za-z_.-])(?=[0-9a-f]*[0-9])(?=[0-9a-f]*[a-f])[0-9a-f]{7,40}(?![0-9A-Za-z_-])")
+# Numbers in exponent notation ("1e999999999") are not hashes either.
+HASH = re.compile(
+    r"(?<![0-9A-Za-z_.-])(?![0-9]+e[0-9]+(?![0-9A-Za-z_-]))(?=[0-9a-f]*[0-9])(?=[0-9a-f]*[a-f])[0-9a-f]{7,40}(?![0-9A-Za-z_-])"
+)
 # A hash of digits alone, where the text says it is a commit ("commit 1929380", "commits 1929380 and ...").
 COMMIT_WORD = re.compile(r"\bcommits?\s+`?([0-9a-f]{7,40})\b", re.IGNORECASE)
 # A tag or branch as links and checkouts name it: .../tree/NAME, .../commit/NAME, "git checkout NAME", "tag `NAME`".
@@ -49,7 +52,7 @@ def named_refs() -> list[tuple[str, str]]:
 def test_the_pattern_finds_hashes_and_only_hashes() -> None:
     assert HASH.findall("commit a0b2278, 6635cb1cb91c49104eac9c582a3524469cc820f4") == [
         "a0b2278", "6635cb1cb91c49104eac9c582a3524469cc820f4"]
-    assert HASH.findall("1000000 steps, 2.24e-03 N/kg, 0.0091 rad, effaced, step_0001015808") == []
+    assert HASH.findall("1000000 steps, 2.24e-03 N/kg, 0.0091 rad, effaced, step_0001015808, 1e999999999") == []
     assert COMMIT_WORD.findall("at commit 1929380; Commit `a0b2278`") == ["1929380", "a0b2278"]
     assert REF.findall("[x](../../tree/round1-experiments) and `git checkout 1929380`") == [
         "round1-experiments", "1929380"]
