@@ -36,6 +36,9 @@ def _bar_counts(text: str, desc: str) -> list[tuple[float, float]]:
 
 def _train_on_terminal(monkeypatch: pytest.MonkeyPatch, *args: object, **kwargs: object) -> str:
     terminal = _Terminal()
+    # Draw at every update: tqdm otherwise redraws at most every 0.1 s, and a fast validation (erased when
+    # it closes) might show no count but its first.
+    monkeypatch.setenv("TQDM_MININTERVAL", "0")
     monkeypatch.setattr(sys, "stderr", terminal)
     train(*args, **kwargs)  # type: ignore[arg-type]
     monkeypatch.undo()
