@@ -34,6 +34,16 @@ def _in_git_checkout() -> bool:
     return done.returncode == 0
 
 
+def _full_history() -> bool:
+    """A checkout with the whole history (a shallow clone lacks the old commits the docs name)."""
+    if not _in_git_checkout():
+        return False
+    done = subprocess.run(
+        ["git", "rev-parse", "--is-shallow-repository"], cwd=ROOT, capture_output=True, text=True, check=False
+    )
+    return done.returncode == 0 and done.stdout.strip() == "false"
+
+
 def _resolves(ref: str) -> bool:
     done = subprocess.run(["git", "cat-file", "-e", f"{ref}^{{commit}}"], cwd=ROOT, capture_output=True, check=False)
     return done.returncode == 0
@@ -62,7 +72,7 @@ def test_the_documents_name_commits() -> None:
     assert {ref for _, ref in named_refs()} >= {"a0b2278", "1929380"}
 
 
-@pytest.mark.skipif(not _in_git_checkout(), reason="not in a git checkout")
+@pytest.mark.skipif(not _full_history(), reason="not in a git checkout with the whole history")
 @pytest.mark.parametrize(("document", "ref"), named_refs())
 def test_named_commit_or_tag_exists(document: str, ref: str) -> None:
     assert _resolves(ref), f"{document} names {ref!r}, which is no commit or tag of this repository"
