@@ -139,7 +139,10 @@ def _assert_completed(run_dir: Path) -> None:
     assert not _partial_writes(run_dir)
 
 
-def _kill_and_resume(tmp_path: Path, kills: int, seed: int) -> dict[str, int]:
+def _kill_and_resume(
+    tmp_path: Path, kills: int, seed: int, moments: list[tuple[str, float]] | None = None
+) -> dict[str, int]:
+    """``kills`` kills at seeded random moments (or at ``moments``), each followed by a resume."""
     rng = np.random.default_rng(seed)
     config = tmp_path / "tiny.yaml"
     config.write_text(TINY)
@@ -155,7 +158,7 @@ def _kill_and_resume(tmp_path: Path, kills: int, seed: int) -> dict[str, int]:
             if i < kills:
                 write = rng.random() < 0.6
                 moment = ("write", int(rng.integers(1, 12))) if write else ("after", float(rng.uniform(0.0, 4.0)))
-                killed = _kill_at(proc, run_dir, moment)
+                killed = _kill_at(proc, run_dir, moments[i] if moments else moment)
             else:
                 killed = False
             if not killed:  # it ran to its end before the kill moment came
@@ -169,7 +172,13 @@ def _kill_and_resume(tmp_path: Path, kills: int, seed: int) -> dict[str, int]:
             if proc.poll() is None:
                 _kill_session(proc)
         counts["killed"] += 1
-        if _check_every_checkpoint_resumes(run_dir) is None:
+        latest = _check_every_checkpoint_resumes(run_dir)
+        if latest is not None and latest.name == "step_0000001024":
+            # Killed after its last write (the final checkpoint comes last): the run is whole, nothing to resume.
+            _assert_completed(run_dir)
+            counts["completed"] += 1
+            run_dir, fresh = tmp_path / f"run_{i + 1}", True
+        elif latest is None:
             # Killed before its first checkpoint: resume refuses in one line, and the run starts anew.
             _assert_refused(_cli("train", "--resume", run_dir, "--no-progress"), str(run_dir))
             counts["refused"] += 1
@@ -180,8 +189,10 @@ def _kill_and_resume(tmp_path: Path, kills: int, seed: int) -> dict[str, int]:
 
 
 def test_kill_9_twice_then_resume_completes(tmp_path: Path) -> None:
-    """Two kills during checkpoint writes, each followed by a resume of the latest checkpoint."""
-    counts = _kill_and_resume(tmp_path, kills=2, seed=0)
+    """Two kills, each followed by a resume of the latest checkpoint: the moment the first checkpoint appears
+    (so that there is one to resume, however fast the machine), then during the resumed run's second atomic
+    write.  The random moments are the slow test's."""
+    counts = _kill_and_resume(tmp_path, kills=2, seed=0, moments=[("after", 0.0), ("write", 2)])
     assert counts["killed"] == 2 and counts["resumed"] >= 1 and counts["completed"] >= 1, counts
 
 
