@@ -17,6 +17,10 @@ def progress_enabled(enabled: bool) -> bool:
     return bool(enabled and isatty is not None and isatty())
 
 
+#: Shortest time between two redraws of a bar (s): tqdm's own default.
+MIN_REDRAW_S = 0.1
+
+
 def progress_bar(
     enabled: bool,
     total: int,
@@ -38,6 +42,6 @@ def progress_bar(
 
     bar = tqdm(
         total=total, initial=initial, desc=f"{desc:>12}", unit=unit, unit_scale=unit_scale, leave=leave,
-        dynamic_ncols=True, file=sys.stderr,
+        dynamic_ncols=True, file=sys.stderr, mininterval=MIN_REDRAW_S,
     )  # fmt: skip
     return bar, bar.update

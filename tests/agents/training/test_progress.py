@@ -10,6 +10,7 @@ from pathlib import Path
 
 import pytest
 
+import agents.progress
 from agents.learning.config import TrainConfig
 from agents.learning.training.kickstart import kickstart_work
 from agents.learning.training.train import timesteps_trained, train
@@ -38,7 +39,7 @@ def _train_on_terminal(monkeypatch: pytest.MonkeyPatch, *args: object, **kwargs:
     terminal = _Terminal()
     # Draw at every update: tqdm otherwise redraws at most every 0.1 s, and a fast validation (erased when
     # it closes) might show no count but its first.
-    monkeypatch.setenv("TQDM_MININTERVAL", "0")
+    monkeypatch.setattr(agents.progress, "MIN_REDRAW_S", 0.0)
     monkeypatch.setattr(sys, "stderr", terminal)
     train(*args, **kwargs)  # type: ignore[arg-type]
     monkeypatch.undo()
