@@ -48,9 +48,15 @@ DEFAULT_CONFIG_PATH = Path(__file__).resolve().parents[1] / "configs" / "ppo_def
 equal to ``TrainConfig()``."""
 
 BASE_POLICIES = ("none", "yoyo_finish")
-#: Most sub-envs of one training run: PPO collects ``n_steps * n_envs`` steps between updates.
-MAX_N_ENVS = 1024
 """``TrainConfig.base_policy`` values."""
+
+MAX_SEED = 2**32 - 1
+"""numpy's seed range, which Stable-Baselines3 seeds training with (``np.random.seed``)."""
+MAX_TIMESTEPS = 1_000_000_000
+"""Training timesteps: 500 times the shipped 2,000,000-step run, which took 845 s (about 2,400 steps/s),
+so about 5 days; the memory does not grow with the timesteps."""
+MAX_N_ENVS = 1024
+"""Sub-envs of one training run: PPO collects ``n_steps * n_envs`` steps between updates."""
 
 #: RewardConfig overrides of the shipped run (they score its validation runs).
 SHIPPED_REWARD = {"roll_weight": 0.35, "pitch_weight": 0.15, "length_weight": 0.1, "uncaptured_weight": 0.4}
@@ -178,7 +184,17 @@ class TrainConfig:
         for f in fields(self):
             object.__setattr__(self, f.name, coerce(f.name, getattr(self, f.name)))
         check(self.total_timesteps >= 1, f"total_timesteps must be >= 1, got {self.total_timesteps}")
+        check(
+            self.total_timesteps <= MAX_TIMESTEPS,
+            f"total_timesteps must be at most {MAX_TIMESTEPS:,} (500 times the shipped 2M-step run, about 5 days "
+            f"of training), got {self.total_timesteps:,}",
+        )
         check(self.seed >= 0, f"seed must be >= 0, got {self.seed}")
+        check(
+            self.seed <= MAX_SEED,
+            f"seed must be at most {MAX_SEED:,} (the range of numpy seeds, which training is seeded with), "
+            f"got {self.seed:,}",
+        )
         check(
             1 <= self.n_envs <= MAX_N_ENVS,
             f"n_envs must be in [1, {MAX_N_ENVS:,}] (PPO collects n_steps x n_envs steps between updates), "

@@ -17,7 +17,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import ClassVar, Generic, TypeVar
 
-from agents.learning.config import MAX_N_ENVS
+from agents.learning.config import MAX_N_ENVS, MAX_SEED, MAX_TIMESTEPS
 from agents.values import as_float, as_nonnegative_int, as_positive_int
 from tether_env.sensing.sensors import MAX_HISTORY
 
@@ -85,8 +85,6 @@ class FloatRange(_UpperBound[float]):
         return self._at_most_high(number, text)
 
 
-MAX_SEED = 2**32 - 1
-"""numpy's seed range, which Stable-Baselines3 seeds training with (``np.random.seed``)."""
 SEED = IntRange(0, MAX_SEED, "the range of numpy seeds")
 
 MAX_EPISODES = 100_000
@@ -99,9 +97,6 @@ MAX_OPTIMAL_EPISODES = 10_000
 """Initial states ``tether-rl optimal`` solves: each is one nonlinear program of up to --max-solve-time."""
 OPTIMAL_EPISODES = IntRange(1, MAX_OPTIMAL_EPISODES, "each is one solve of up to --max-solve-time")
 
-MAX_TIMESTEPS = 1_000_000_000
-"""Training timesteps: 500 times the shipped 2,000,000-step run, which took 845 s (about 2,400 steps/s),
-so about 5 days; the memory does not grow with the timesteps."""
 TIMESTEPS = IntRange(1, MAX_TIMESTEPS, "500 times the shipped 2M-step run, about 5 days of training")
 
 # Parallel training sub-envs (TrainConfig's bound): PPO collects n_steps x n_envs steps between updates

@@ -11,10 +11,8 @@ from typing import Any
 from agents.app.commands.bounds import (
     CONCURRENT,
     EPISODES,
-    MAX_N_ENVS,
     MAX_SEED,
     MAX_SWEEP_SEEDS,
-    MAX_TIMESTEPS,
     N_ENVS,
     SEED,
     TIMESTEPS,
@@ -66,19 +64,7 @@ def _config(args: argparse.Namespace) -> tuple[Any, Path]:
         config = config.replace(**changes) if changes else config
     except ValueError as exc:
         raise UserError(str(exc)) from None
-    _check_sizes(config)
     return config, Path(out)
-
-
-def _check_sizes(config: Any) -> None:
-    """The bounds of --seed, --timesteps and --n-envs, also for values from --config or a checkpoint."""
-    for key, high, why in (
-        ("seed", MAX_SEED, "the range of numpy seeds, which training is seeded with"),
-        ("total_timesteps", MAX_TIMESTEPS, TIMESTEPS.why),
-        ("n_envs", MAX_N_ENVS, N_ENVS.why),
-    ):
-        if getattr(config, key) > high:
-            raise UserError(f"{key} must be at most {high:,} ({why}), got {getattr(config, key):,}")
 
 
 def _check_resume_files(config: Any, resume_dir: Path | None) -> None:
