@@ -60,7 +60,7 @@ NET_ARCH_MAX_WIDTH = 4096
 #: actions in [-1, 1] (the shipped runs use -2 and -3).
 LOG_STD_INIT_RANGE = (-10.0, 2.0)
 #: Largest timestep count of a training record (a million times the shipped 2M-step runs' length).
-MAX_TIMESTEPS = 10**12
+MAX_RECORDED_TIMESTEPS = 10**12
 #: The agent interface's numbers: (low, high, low is open).  ``target_range``: u = +-1 asks for the
 #: nominal length +- this, at most the 1000-m nominal length itself; ``tracking_rate``: at most
 #: 0.1 rad/s, a 10-s time constant, the control interval (the default 4.6e-3 rad/s asks for the deployment
@@ -355,7 +355,7 @@ def _training(path: str, value: Any) -> None:
         raise ValueError(f"{path} must be an object (the training record), got {show(value)}")
     typed: dict[str, Check] = {
         "kind": _text,
-        "timesteps": lambda p, v: integer(p, v, 0, MAX_TIMESTEPS),
+        "timesteps": lambda p, v: integer(p, v, 0, MAX_RECORDED_TIMESTEPS),
         "seed": lambda p, v: integer(p, v, 0, 2**64 - 1),
         "config": lambda p, v: v if isinstance(v, dict) else _not_object(p, v),
     }
