@@ -101,15 +101,20 @@ def _rk4_substep(
     return [xi + dt / 6.0 * (a + 2.0 * b + 2.0 * c + d) for xi, a, b, c, d in zip(x, k1, k2, k3, k4, strict=True)]
 
 
-def interval_function(params: TetherParams, steps: int, substeps: int | None = None) -> Any:
+def interval_function(
+    params: TetherParams, steps: int, substeps: int | None = None, tension_share: float = 0.0
+) -> Any:
     """CasADi ``Function('interval', [z0, u], [z1, path])`` over ``steps`` env control steps.
 
     ``substeps``: RK4 substeps per control step (default: the env's own,
-    ``params.substeps_per_step``, 1-s substeps).
+    ``params.substeps_per_step``, 1-s substeps).  ``tension_share``: the
+    tension outputs are reduced by this share of the static tension
+    ``3 omega^2 L`` at each point's length, so that a lower bound on them keeps
+    that share free.
     ``z0``, ``z1``: scaled states (6); ``u``: (deploy, brake) shares (2).
     ``path``: ``2 n + 1`` values for the ``n = steps * substeps`` substeps:
-    the tension per unit mass in units of omega^2 L_nom at the start and at
-    every substep end (where the env checks it, with this interval's length
+    the tension per unit mass in units of omega^2 L_nom (less ``tension_share``
+    of the static tension) at the start and at every substep end (where the env checks it, with this interval's length
     acceleration), then the scaled length at every substep end (where the env
     checks the stops).
     """
@@ -129,7 +134,8 @@ def interval_function(params: TetherParams, steps: int, substeps: int | None = N
 
     def tension(s: list[Any]) -> Any:
         accel = u[0] * params.deploy_accel_gain * s[4] - u[1] * params.brake_accel_limit
-        return tension_from_trig(ca.cos(s[0]), ca.cos(s[2]), s[1], s[3], s[4], accel, omega) / unit
+        tension = tension_from_trig(ca.cos(s[0]), ca.cos(s[2]), s[1], s[3], s[4], accel, omega)
+        return (tension - tension_share * 3.0 * omega**2 * s[4]) / unit
 
     tensions = [tension(x)]
     lengths = []

@@ -4,7 +4,15 @@ from __future__ import annotations
 
 import math
 import numbers
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
+from typing import Any
+
+#: The flyable reference's margins (:meth:`OptimalParams.flyable`).
+FLYABLE_TENSION_SHARE = 0.10
+"""A tenth of the static tension kept at every node."""
+FLYABLE_TERMINAL_MARGIN = 0.5
+"""Half of each squared capture bound kept free at and after the capture node: the amplitudes end within
+0.71 of their bounds."""
 
 
 @dataclass(frozen=True)
@@ -46,6 +54,10 @@ class OptimalParams:
     """Lowest tension allowed at every RK4 node, in units of omega^2 L_nom
     (about 1e-6 N/kg at the defaults; the static tension is 3 units): room
     for the solver's constraint tolerance, so that the env never sees T < 0."""
+    tension_share: float = 0.0
+    """Share of the static tension ``3 omega^2 L`` (at each node's own length) that the tension must keep
+    on top of ``tension_margin``: 0 rides the slack bound (the limit); :meth:`flyable` keeps 10 %, room
+    that a feedback policy, a float32 action or a sensor error can use without going slack."""
     length_margin: float = 1.0
     """Distance kept from the length stops at every RK4 node (m)."""
     complementarity_weight: float = 1.0
@@ -65,11 +77,12 @@ class OptimalParams:
     (scaled units; 1e-8 of a 100-m length unit is 1 um)."""
     max_searches: int = 14
     """Most solves in the search over the capture node."""
-    jit: bool = False
-    """Compile the NLP's functions to C with the system compiler (CasADi's
-    ``shell`` compiler).  Off by default: measured, it made the interval's
-    derivatives only about 2x faster and took 35-200 s to compile per
-    problem size, and the search builds one size per capture node."""
+    jit: bool = True
+    """Compile the interval function and its derivatives to C with the system compiler (CasADi's
+    ``shell`` compiler, ``gcc -O1``), once per process and model: the NLP of every capture node maps the
+    same compiled function.  Measured on a benchmark state: an IPOPT iteration 5-8x faster (the
+    Hessian of the Lagrangian 63 -> 6 ms), for about 35 s of compiling at the first solve of a
+    process.  ``False`` evaluates CasADi's symbolic functions instead (no compiler needed)."""
     threads: int = 1
     """Threads for the mapped interval function (CasADi ``map(..., 'thread', n)``)."""
 
@@ -103,5 +116,14 @@ class OptimalParams:
                 raise ValueError(f"OptimalParams.{name} must be > 0, got {getattr(self, name)!r}")
         if not 0.0 <= self.terminal_margin < 1.0:
             raise ValueError(f"OptimalParams.terminal_margin must be in [0, 1), got {self.terminal_margin!r}")
+        if not 0.0 <= self.tension_share < 1.0:
+            raise ValueError(f"OptimalParams.tension_share must be in [0, 1), got {self.tension_share!r}")
         if self.length_margin < 0 or self.complementarity_weight < 0:
             raise ValueError("OptimalParams.length_margin and complementarity_weight must be >= 0")
+
+    @classmethod
+    def flyable(cls, **changes: Any) -> OptimalParams:
+        """The flyable reference's options: :data:`FLYABLE_TENSION_SHARE` of the static tension kept at every
+        node and :data:`FLYABLE_TERMINAL_MARGIN` of each squared capture bound kept free, other fields as given.
+        The limit is the default options (tension down to the slack bound, the end on the capture bound)."""
+        return replace(cls(tension_share=FLYABLE_TENSION_SHARE, terminal_margin=FLYABLE_TERMINAL_MARGIN), **changes)

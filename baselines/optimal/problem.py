@@ -11,7 +11,7 @@ Constraints, for a capture node ``c`` set per solve through the bounds alone
 (so one compiled NLP serves every ``c`` and every initial state):
 
 * continuity ``F(Z[:, k], U[:, k]) = Z[:, k + 1]``;
-* tension >= ``tension_margin`` at every RK4 node and the length inside the
+* tension >= ``tension_margin`` plus ``tension_share`` of the static tension at every RK4 node and the length inside the
   stops (less ``length_margin``) at every substep;
 * ``Z[:, 0]`` is the initial state; the controls of intervals ``k >= c`` are
   zero (the env's action 0: the tether is held) and ``Ldot = 0`` at node ``c``,
@@ -28,6 +28,7 @@ can be met at ``c`` and held.  :mod:`baselines.optimal.solver` searches ``c``.
 from __future__ import annotations
 
 import math
+import shutil
 import time
 from dataclasses import dataclass
 from typing import Any
@@ -88,10 +89,40 @@ def max_capture_node(params: TetherParams, options: OptimalParams) -> int:
     return max(1, math.ceil(options.horizon_orbits * params.orbit_period / interval_s))
 
 
+#: CasADi's options that compile a function (and, through ``der_options``, every derivative CasADi builds
+#: of it) to C with the system compiler.
+JIT_OPTIONS: dict[str, Any] = {"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O1"], "verbose": False}}
+JIT_COMPILER = "gcc"
+"""The compiler CasADi's ``shell`` compiler calls."""
+_INTERVALS: dict[tuple[TetherParams, int, int, float, bool], Any] = {}
+
+
+def compiled_interval(params: TetherParams, options: OptimalParams) -> Any:
+    """The interval function of ``options`` (with ``options.jit``, compiled to C with its derivatives), built
+    once per process: the NLPs of all capture nodes map this one function, so the compiler runs once."""
+    key = (params, options.decision_steps, options.substeps, options.tension_share, options.jit)
+    if key not in _INTERVALS:
+        interval = interval_function(params, options.decision_steps, options.substeps, options.tension_share)
+        if options.jit:
+            if shutil.which(JIT_COMPILER) is None:
+                raise RuntimeError(
+                    f"OptimalParams(jit=True) compiles the solver's model with {JIT_COMPILER}, which is not on PATH: "
+                    "install it, or set jit=False (tether-rl optimal --no-jit), 5-8x slower"
+                )
+            ca = import_casadi()
+            inputs = interval.sx_in()
+            interval = ca.Function(
+                interval.name(), inputs, interval.call(inputs), interval.name_in(), interval.name_out(),
+                {**JIT_OPTIONS, "der_options": dict(JIT_OPTIONS)},
+            )  # fmt: skip
+        _INTERVALS[key] = interval
+    return _INTERVALS[key]
+
+
 class CaptureProblem:
     """The capture NLP with capture node ``capture_node`` (and the hold window after it).
 
-    Built (and compiled, with ``options.jit``) once per size; :meth:`solve`
+    Built once per size (its interval function once per process: :func:`compiled_interval`); :meth:`solve`
     takes the initial state and a warm start.
     """
 
@@ -114,7 +145,7 @@ class CaptureProblem:
 
     def _build(self, ca: Any) -> Any:
         n = self.n_intervals
-        interval = interval_function(self.params, self.steps, self.options.substeps)
+        interval = compiled_interval(self.params, self.options)
         mapped = interval.map(n, "thread", self.options.threads) if self.options.threads > 1 else interval.map(n)
         z = ca.MX.sym("Z", 6, n + 1)
         u = ca.MX.sym("U", 2, n)
@@ -143,8 +174,6 @@ class CaptureProblem:
             "sb": "yes",
         }
         opts: dict[str, Any] = {"ipopt": ipopt, "print_time": False, "error_on_fail": False}
-        if self.options.jit:
-            opts.update({"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O1"], "verbose": False}})
         return ca.nlpsol("capture", "ipopt", {"x": x, "f": objective, "g": g}, opts)
 
     # -- layout -------------------------------------------------------------------------------

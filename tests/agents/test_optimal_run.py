@@ -16,6 +16,7 @@ import pytest
 
 pytest.importorskip("casadi")
 
+import agents.app.optimal.pool as optimal_pool
 import agents.app.optimal.run as optimal_run
 from tether_env import TetherLibrationEnv, TetherParams
 from tether_env.physics.rigid import STATE_FIELDS
@@ -51,16 +52,17 @@ def test_benchmark_states_are_the_seeded_resets() -> None:
 
 def test_results_layout_and_cache(tmp_path: Any, monkeypatch: pytest.MonkeyPatch) -> None:
     calls: list[dict[str, Any]] = []
-    monkeypatch.setattr(optimal_run, "solve_min_time", stand_in(calls))
+    monkeypatch.setattr(optimal_pool, "solve_min_time", stand_in(calls))
     lines: list[str] = []
     first = optimal_run.run_optimal(
-        tmp_path, n_episodes=2, seed=5, params=PARAMS, policies=("zero",), progress=lines.append
+        tmp_path, workers=1, n_episodes=2, seed=5, params=PARAMS, policies=("zero",), progress=lines.append
     )
     assert len(calls) == 2
-    # A line as each stage starts (the policies' episodes, each solve), and one as each state is done.
+    # A line as each stage starts (the policies' episodes, the solves), and one as each state is done.
     assert lines[0].startswith("running zero on the 2 benchmark episode(s)")
-    assert [line.split(":")[0] for line in lines[1:]] == ["episode 1/2"] * 2 + ["episode 2/2"] * 2
-    assert "solving" in lines[1] and "optimal" in lines[2]
+    assert lines[1].startswith("solving 2 state(s) on 1 worker(s)")
+    assert [line.split(":")[0] for line in lines[2:]] == ["1/2 done, episode 1", "2/2 done, episode 2"]
+    assert "optimal" in lines[2]
     data = json.loads((tmp_path / "results.json").read_text())
     assert data["partial"] is False and data["seed"] == 5 and data["policies"] == ["zero"]
     states = optimal_run.benchmark_states(2, 5, PARAMS)
@@ -75,7 +77,8 @@ def test_results_layout_and_cache(tmp_path: Any, monkeypatch: pytest.MonkeyPatch
     assert data["summary"]["n_failed"] == 2 and data["summary"]["failed_episodes"] == [0, 1]
     assert "| optimal | 0 of 2 (2 failed) |" in (tmp_path / "optimal.md").read_text()
     assert (tmp_path / "optimal_ratios.png").stat().st_size > 0
-    second = optimal_run.run_optimal(tmp_path, n_episodes=2, seed=5, params=PARAMS, policies=("zero",))
+    second = optimal_run.run_optimal(
+        tmp_path, workers=1, n_episodes=2, seed=5, params=PARAMS, policies=("zero",))
     assert len(calls) == 2  # nothing solved again
     assert all(e["from_cache"] for e in second["episodes"])
     assert [e["initial_state"] for e in second["episodes"]] == [e["initial_state"] for e in first["episodes"]]
@@ -85,11 +88,12 @@ def test_a_policy_earlier_than_the_solution_starts_a_second_solve(
     tmp_path: Any, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     calls: list[dict[str, Any]] = []
-    monkeypatch.setattr(optimal_run, "solve_min_time", stand_in(calls))
+    monkeypatch.setattr(optimal_pool, "solve_min_time", stand_in(calls))
     # The policy (zero control here) is said to capture: the stand-in's solution does not, so the solver
     # must be run again from the policy's own actions.
     monkeypatch.setattr(optimal_run, "policy_captures", lambda policies, n, *a: {k: [0.05] * n for k in policies})
-    results = optimal_run.run_optimal(tmp_path, n_episodes=1, seed=5, params=PARAMS, policies=("zero",))
+    results = optimal_run.run_optimal(
+        tmp_path, workers=1, n_episodes=1, seed=5, params=PARAMS, policies=("zero",))
     assert len(calls) == 2
     assert calls[0]["warm_start_actions"] is None
     np.testing.assert_array_equal(calls[1]["warm_start_actions"], np.zeros(PARAMS.max_episode_steps))
@@ -103,8 +107,9 @@ def test_a_replay_the_env_rejects_is_solved_again_with_more_tension_margin(
     tmp_path: Any, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     calls: list[dict[str, Any]] = []
-    monkeypatch.setattr(optimal_run, "solve_min_time", stand_in(calls, success=True))
-    results = optimal_run.run_optimal(tmp_path, n_episodes=1, seed=5, params=PARAMS, policies=("yoyo",))
+    monkeypatch.setattr(optimal_pool, "solve_min_time", stand_in(calls, success=True))
+    results = optimal_run.run_optimal(
+        tmp_path, workers=1, n_episodes=1, seed=5, params=PARAMS, policies=("yoyo",))
     base = optimal_run.OptimalParams().tension_margin
     margins = [c["options"].tension_margin for c in calls]
     assert margins == pytest.approx([base * f for f in optimal_run.MARGIN_FACTORS])
@@ -116,15 +121,17 @@ def test_a_replay_the_env_rejects_is_solved_again_with_more_tension_margin(
 
 def test_ctrl_c_keeps_the_finished_solutions(tmp_path: Any, monkeypatch: pytest.MonkeyPatch) -> None:
     calls: list[dict[str, Any]] = []
-    monkeypatch.setattr(optimal_run, "solve_min_time", stand_in(calls, interrupt_at=1))
+    monkeypatch.setattr(optimal_pool, "solve_min_time", stand_in(calls, interrupt_at=1))
     with pytest.raises(optimal_run.OptimalInterrupted) as info:
-        optimal_run.run_optimal(tmp_path, n_episodes=3, seed=5, params=PARAMS, policies=("zero",))
+        optimal_run.run_optimal(
+        tmp_path, workers=1, n_episodes=3, seed=5, params=PARAMS, policies=("zero",))
     assert info.value.done == 1
     data = json.loads((tmp_path / "results.json").read_text())
     assert data["partial"] is True and len(data["episodes"]) == 1
     assert len(list((tmp_path / "cache").glob("*.json"))) == 1
-    monkeypatch.setattr(optimal_run, "solve_min_time", stand_in(calls))
-    optimal_run.run_optimal(tmp_path, n_episodes=3, seed=5, params=PARAMS, policies=("zero",))
+    monkeypatch.setattr(optimal_pool, "solve_min_time", stand_in(calls))
+    optimal_run.run_optimal(
+        tmp_path, workers=1, n_episodes=3, seed=5, params=PARAMS, policies=("zero",))
     assert len(calls) == 3  # the first episode came from the cache
 
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import sys
 import time
+from dataclasses import replace as replace_options
 
 import numpy as np
 import pytest
@@ -119,7 +120,8 @@ def test_time_limit_stops_a_solve():
 
 
 @pytest.mark.parametrize(
-    "kwargs", [{"decision_steps": 0}, {"terminal_margin": 1.0}, {"max_solve_time_s": -1.0}, {"jit": 1}]
+    "kwargs",
+    [{"decision_steps": 0}, {"terminal_margin": 1.0}, {"max_solve_time_s": -1.0}, {"jit": 1}, {"tension_share": 1.0}],
 )
 def test_bad_options_are_one_value_error(kwargs):
     with pytest.raises(ValueError, match="OptimalParams"):
@@ -153,3 +155,86 @@ def test_mpc_captures_in_the_env(solved):
     assert mpc.capture_step <= run.capture_step + 2 * OPTIONS.decision_steps
     replans_to_capture = mpc.capture_step * PARAMS.control_interval / 600.0 + 1
     assert 1 <= len(policy.decision_times_s) <= replans_to_capture + 1
+
+
+@pytest.fixture(scope="module")
+def flyable():
+    options = OptimalParams.flyable(decision_steps=12, horizon_orbits=0.5, hold_orbits=0.05, jit=False)
+    return options, solve_min_time(STATE, PARAMS, options=options)
+
+
+def test_the_flyable_reference_keeps_its_margins(solved, flyable):
+    """Tension at least the share of the static tension 3 omega^2 L at every env substep of the replay (less
+    the solver's 10-s RK4 against the env's 1-s one), and the end inside the terminal set."""
+    import gymnasium as gym
+
+    options, solution = flyable
+    limit, limit_run = solved
+    assert solution.success and solution.capture_step >= limit.capture_step
+    env = gym.make("TetherLibration-v0", params=PARAMS)
+    env.reset(options={"initial_state": dict(zip(STATE_FIELDS, STATE, strict=True))})
+    lowest = np.inf
+    for k in range(PARAMS.max_episode_steps):
+        action = solution.actions[k] if k < solution.actions.size else 0.0
+        _, _, terminated, truncated, info = env.step(np.array([action], dtype=np.float32))
+        state = env.unwrapped.state
+        lowest = min(lowest, info["tension"] / (3.0 * PARAMS.orbit_rate**2 * state.length))
+        assert not terminated
+        if k + 1 == solution.capture_step:
+            roll = np.hypot(state.phi, state.phi_dot / (2.0 * PARAMS.orbit_rate))
+            assert roll**2 <= (1.0 - options.terminal_margin + 0.05) * PARAMS.capture_roll_amplitude**2
+    assert truncated
+    assert lowest >= 0.9 * options.tension_share  # the limit goes down to the slack bound
+    assert limit_run.min_tension / (3.0 * PARAMS.orbit_rate**2 * 1000.0) < 0.5 * options.tension_share
+
+
+@pytest.mark.parametrize("which", ["limit", "flyable"])
+def test_float32_actions_capture_and_stay_captured(solved, flyable, which):
+    """The solution's actions sent as the env's float32 actions through gym.make capture, as in float64."""
+    import gymnasium as gym
+
+    solution = solved[0] if which == "limit" else flyable[1]
+    env = gym.make("TetherLibration-v0", params=PARAMS)
+    env.reset(options={"initial_state": dict(zip(STATE_FIELDS, STATE, strict=True))})
+    captured = []
+    for k in range(PARAMS.max_episode_steps):
+        action = solution.actions[k] if k < solution.actions.size else 0.0
+        _, _, terminated, truncated, info = env.step(np.array([action], dtype=np.float32))
+        assert not terminated
+        captured.append(bool(info["captured"]))
+    assert truncated and all(captured[solution.capture_step :])
+
+
+def test_compiled_interval_equals_the_symbolic_one():
+    """The C-compiled interval function (and its Jacobian) gives CasADi's symbolic values to round-off."""
+    from baselines.optimal.problem import compiled_interval
+
+    ca = import_casadi()
+    options = OptimalParams(decision_steps=1, tension_share=0.1)
+    compiled = compiled_interval(PARAMS, options)
+    symbolic = compiled_interval(PARAMS, OptimalParams(decision_steps=1, tension_share=0.1, jit=False))
+    assert compiled is compiled_interval(PARAMS, options)  # built once per process
+    z = StateScale.of(PARAMS).to_scaled([0.05, 1e-5, 0.15, -2e-4, 980.0, 0.3])
+    for f in (lambda g: g, lambda g: g.jacobian()):
+        args = [z, [0.3, 0.0]] + ([] if f(compiled) is compiled else [np.zeros(6), np.zeros(3)])
+        for a, b in zip(f(compiled).call(args), f(symbolic).call(args), strict=True):
+            np.testing.assert_allclose(np.asarray(ca.DM(a)), np.asarray(ca.DM(b)), rtol=1e-12, atol=1e-12)
+
+
+def test_tension_share_lowers_the_tension_outputs_by_that_share_of_the_static_tension():
+    """At rest at 1 km with no reel command the tension is the static 3 omega^2 L: the share takes it off."""
+    from baselines.optimal.model import tension_unit
+
+    z = StateScale.of(PARAMS).to_scaled([0.0, 0.0, 0.0, 0.0, 1000.0, 0.0])
+    plain = np.asarray(interval_function(PARAMS, 1, 1)(z, [0.0, 0.0])[1]).ravel()
+    shared = np.asarray(interval_function(PARAMS, 1, 1, tension_share=0.25)(z, [0.0, 0.0])[1]).ravel()
+    static = 3.0 * PARAMS.orbit_rate**2 * 1000.0 / tension_unit(PARAMS)
+    np.testing.assert_allclose(plain[:2], static, rtol=1e-12)
+    np.testing.assert_allclose(shared[:2], 0.75 * static, rtol=1e-12)
+
+
+@pytest.mark.slow
+def test_the_compiled_solver_finds_the_same_capture():
+    solution = solve_min_time(STATE, PARAMS, options=replace_options(OPTIONS, jit=True))
+    reference = solve_min_time(STATE, PARAMS, options=OPTIONS)
+    assert solution.status == "optimal" and solution.capture_step == reference.capture_step

@@ -96,6 +96,8 @@ EPISODES = IntRange(1, MAX_EPISODES, "each episode runs up to 776 control steps 
 MAX_OPTIMAL_EPISODES = 10_000
 """Initial states ``tether-rl optimal`` solves: each is one nonlinear program of up to --max-solve-time."""
 OPTIMAL_EPISODES = IntRange(1, MAX_OPTIMAL_EPISODES, "each is one solve of up to --max-solve-time")
+MAX_OPTIMAL_WORKERS = 1024
+OPTIMAL_WORKERS = IntRange(1, MAX_OPTIMAL_WORKERS, "one solver process each, about 0.3 GiB")
 
 TIMESTEPS = IntRange(1, MAX_TIMESTEPS, "500 times the shipped 2M-step run, about 5 days of training")
 

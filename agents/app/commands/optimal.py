@@ -10,7 +10,7 @@ from pathlib import Path
 from typing import Any
 
 from agents.app.commands.benchmark import policy_list
-from agents.app.commands.bounds import OPTIMAL_EPISODES, SEED, FloatRange
+from agents.app.commands.bounds import OPTIMAL_EPISODES, OPTIMAL_WORKERS, SEED, FloatRange
 from agents.app.commands.common import add_env_arguments, env_params, policy_names, positive_float, positive_int
 from agents.errors import UserError
 from agents.files import check_output_dir
@@ -26,6 +26,14 @@ def _require_casadi() -> None:
         import_casadi()
     except ImportError as exc:
         raise UserError(str(exc)) from None
+
+
+def _require_ray() -> None:
+    try:
+        import ray  # noqa: F401
+    except ImportError:
+        raise UserError("tether-rl optimal runs its solves on Ray: install the 'sweep' extra, "
+                        "pip install -e '.[sweep]', or give --workers 1 (one process, no Ray)") from None
 
 
 def _options(args: argparse.Namespace, params: Any) -> Any:
@@ -47,15 +55,28 @@ def _options(args: argparse.Namespace, params: Any) -> Any:
             f"--decision-steps {args.decision_steps:,}: at most {window_steps:,}, the env's control steps in the "
             f"{latest:g}-orbit capture window"
         )
+    make = OptimalParams.flyable if args.reference == "flyable" else OptimalParams
     try:
-        return OptimalParams(
+        return make(
             decision_steps=args.decision_steps,
             horizon_orbits=latest,
             max_total_time_s=args.max_solve_time,
             max_solve_time_s=min(args.max_solve_time, OptimalParams.max_solve_time_s),
+            jit=not args.no_jit,
         )
     except ValueError as exc:
         raise UserError(str(exc)) from None
+
+
+def _require_compiler(options: Any) -> None:
+    """One line when the solver's model is to be compiled and the compiler is missing."""
+    import shutil
+
+    from baselines.optimal.problem import JIT_COMPILER
+
+    if options.jit and shutil.which(JIT_COMPILER) is None:
+        raise UserError(f"the solver compiles its model with {JIT_COMPILER}, which is not on PATH: install it, "
+                        "or give --no-jit (5-8x slower solves)")  # fmt: skip
 
 
 def cmd_optimal(args: argparse.Namespace) -> int:
@@ -66,6 +87,11 @@ def cmd_optimal(args: argparse.Namespace) -> int:
     _require_casadi()
     params = env_params(args)
     options = _options(args, params)
+    _require_compiler(options)
+    if args.workers != 1 or args.address is not None:
+        _require_ray()
+    if args.workers is not None and args.address is not None:
+        raise UserError("--workers and --address: give one (a cluster's CPUs set its worker count)")
     single_thread_torch()
     policies = load_policies(args.policies, params)  # every policy checked before any solve
     started = time.perf_counter()
@@ -78,6 +104,7 @@ def cmd_optimal(args: argparse.Namespace) -> int:
         results = run_optimal(
             out, n_episodes=args.episodes, seed=args.seed, params=params, options=options, policies=policies,
             scenario=args.scenario, progress=progress, command=args.argv, bars=not args.no_progress,
+            workers=args.workers, address=args.address,
         )  # fmt: skip
     except OptimalInterrupted as exc:
         print(f"tether-rl: interrupted; {exc.done} of {args.episodes} episodes (and every finished solve, in "
@@ -134,6 +161,20 @@ def register(sub: Any) -> None:
         help=f"time limit of the search for one state (s; {SOLVE_TIME.help}); a state without a capture by then is "
         "a failure",
     )  # fmt: skip
+    op.add_argument(
+        "--reference", choices=("limit", "flyable"), default="limit",
+        help="limit: the minimum time under the env's limits alone (tension down to the slack bound, the end on "
+        "the capture bounds); flyable: keeps 10 %% of the static tension and half of each squared capture bound "
+        "free (OptimalParams.flyable), a trajectory a feedback policy can follow (default limit)",
+    )  # fmt: skip
+    op.add_argument(
+        "--workers", type=OPTIMAL_WORKERS, default=None,
+        help=f"solver processes on this machine (default: one per core, on Ray; 1: in this process, no Ray; "
+        f"{OPTIMAL_WORKERS.help})",
+    )  # fmt: skip
+    op.add_argument("--address", default=None, help="a Ray cluster address to solve on (default: this machine)")
+    op.add_argument("--no-jit", action="store_true",
+                    help="evaluate the solver's model symbolically instead of compiling it with gcc (5-8x slower)")
     op.add_argument("--out", type=Path, default=Path("optimal"), help="output directory")
     op.add_argument("--force", action="store_true", help="write into a non-empty --out that holds no optimal output")
     op.add_argument("--no-progress", action="store_true", help="no progress lines on stderr")

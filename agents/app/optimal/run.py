@@ -28,7 +28,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Generator, Iterator, Mapping, Sequence
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -36,13 +36,14 @@ from typing import Any
 import numpy as np
 
 from agents.app.benchmark.run import unique_labels
+from agents.app.optimal.pool import LocalPool, RayPool, SolveRequest, make_pool
 from agents.app.optimal.reference import summary_table, write_outputs
 from agents.evaluation import PartialEvaluation, evaluate_policy
 from agents.files import atomic_open, atomic_write_text, remove_partial_writes
 from agents.learning.policies import load_policy
 from agents.progress import progress_bar
 from agents.runinfo import command_line, git_commit, package_version
-from baselines.optimal import OptimalParams, replay, rollout, solve_min_time
+from baselines.optimal import OptimalParams, rollout
 from tether_env import TetherLibrationEnv, TetherParams
 from tether_env.physics.rigid import STATE_FIELDS
 
@@ -52,7 +53,7 @@ DEFAULT_WARM_START = "yoyo"
 MARGIN_FACTORS = (1.0, 10.0, 100.0)
 """Tension margins tried, in units of the options' own, while the env rejects a solution's replay."""
 #: Bumped whenever the solver's search changes what it returns for the same key.
-CACHE_VERSION = 4
+CACHE_VERSION = 5
 
 __all__ = ["OptimalInterrupted", "load_policies", "run_optimal", "summary_table"]
 
@@ -120,33 +121,6 @@ class SolutionCache:
         atomic_write_text(self.directory / f"{key}.json", json.dumps(record, indent=1))
 
 
-def solve_cached(
-    cache: SolutionCache,
-    state: np.ndarray,
-    params: TetherParams,
-    options: OptimalParams,
-    warm_start: str = "yoyo",
-    warm_start_actions: np.ndarray | None = None,
-) -> tuple[dict[str, Any], np.ndarray, bool]:
-    """(record, actions, solved now) for one state: from the cache, or solved, replayed and stored."""
-    key = cache_key(state, params, options, warm_start)
-    hit = cache.get(key)
-    if hit is not None:
-        return hit[0], hit[1], False
-    solution = solve_min_time(state, params, warm_start_actions=warm_start_actions, options=options)
-    run = replay(solution, state, params)
-    record = {
-        **solution.to_dict(),
-        "warm_start": warm_start,
-        "predicted_capture_time_orbits": solution.capture_time_orbits,
-        "optimal_capture_time_orbits": run.capture_time_orbits if solution.success else None,
-        "replay_min_tension": run.min_tension,
-        "replay_termination_reason": run.termination_reason,
-    }
-    cache.put(key, record, solution.actions)
-    return record, solution.actions, True
-
-
 def policy_captures(
     policies: Mapping[str, Any], n_episodes: int, seed: int, scenario: str, params: TetherParams, bars: bool = False
 ) -> dict[str, list[float | None]]:
@@ -179,13 +153,16 @@ def run_optimal(
     progress: Callable[[str], None] | None = None,
     command: Sequence[str] | str | None = None,
     bars: bool = False,
+    workers: int | None = None,
+    address: str | None = None,
 ) -> dict[str, Any]:
     """Solve, replay and compare the first ``n_episodes`` benchmark states; write the outputs; return results.
 
     ``policies``: specs (``"yoyo"``, ``"ppo"``, a model path) or already loaded policies by label.
-    ``progress`` is called with a line as each stage starts (the policies' episodes, each state's solve) and
-    as each state is done; ``bars``: progress bars of the policies' episodes on a terminal.
-    Ctrl-C writes the finished episodes and raises :class:`OptimalInterrupted`.
+    ``progress`` is called with a line as each stage starts and as each state is done; ``bars``: progress
+    bars of the policies' episodes on a terminal.  The solves run on Ray (:mod:`agents.app.optimal.pool`):
+    ``workers`` local processes (default one per core; 1: in this process, no Ray), or the cluster at
+    ``address``.  Ctrl-C writes the finished episodes and raises :class:`OptimalInterrupted`.
     """
     if n_episodes < 1:
         raise ValueError(f"n_episodes must be >= 1, got {n_episodes}")
@@ -203,8 +180,13 @@ def run_optimal(
         "package_version": package_version(),
         "git_commit": git_commit()["commit"],
     }
-    episodes: list[dict[str, Any]] = []
+    finished: dict[int, dict[str, Any]] = {}
     say = progress if progress is not None else _silent
+
+    def episodes() -> list[dict[str, Any]]:
+        return [finished[i] for i in sorted(finished)]
+
+    pool: LocalPool | RayPool | None = None
     try:
         cache = SolutionCache(out / "cache")
         for folder in (out, out / "actions"):
@@ -213,36 +195,71 @@ def run_optimal(
         say(f"running {', '.join(loaded) or 'no policies'} on the {n_episodes} benchmark episode(s) to compare with")
         captures = policy_captures(loaded, n_episodes, seed, scenario, params, bars)
         job = _Comparison(cache, params, options, captures, loaded)
-        for i, state in enumerate(states):
-            say(f"episode {i + 1}/{n_episodes}: solving the minimum-time capture (from the cache if solved before; "
-                f"at most {options.max_total_time_s:g} s per search)")  # fmt: skip
-            episodes.append(_episode(i, state, job, out))
-            if progress is not None:
-                progress(_progress_line(episodes[-1], n_episodes))
-            if i + 1 < len(states):  # the finished part is on disk while the run goes on
-                write_outputs(out, header, episodes, partial=True)
+        pool = make_pool(address, workers)
+        say(f"solving {n_episodes} state(s) on {pool.workers} worker(s) (from the cache where solved before; at "
+            f"most {options.max_total_time_s:g} CPU s per search)")  # fmt: skip
+        for i, episode in _solve_all(states, job, pool, out):
+            finished[i] = episode
+            say(_progress_line(episode, n_episodes, len(finished)))
+            if len(finished) < n_episodes:  # the finished part is on disk while the run goes on
+                write_outputs(out, header, episodes(), partial=True)
     except (KeyboardInterrupt, PartialEvaluation):
-        write_outputs(out, header, episodes, partial=True)
-        raise OptimalInterrupted(out, len(episodes)) from None
-    return write_outputs(out, header, episodes, partial=False)
+        write_outputs(out, header, episodes(), partial=True)
+        raise OptimalInterrupted(out, len(finished)) from None
+    finally:
+        if pool is not None:
+            pool.close()
+    return write_outputs(out, header, episodes(), partial=False)
+
+
+def _solve_all(
+    states: np.ndarray, job: _Comparison, pool: LocalPool | RayPool, out: Path
+) -> Iterator[tuple[int, dict[str, Any]]]:
+    """(index, episode) as each state's attempts finish: each state's :func:`_resolve` runs as a coroutine
+    whose solves the pool runs (those in the cache are answered at once), at most two per worker in flight."""
+    plans = {i: _resolve(i, state, job) for i, state in enumerate(states)}
+    waiting = list(plans)
+    in_flight = 0
+
+    def advance(i: int, answer: dict[str, Any] | None) -> tuple[int, dict[str, Any]] | None:
+        """Run state i's coroutine to its next uncached solve (submitted) or its end (returned)."""
+        nonlocal in_flight
+        while True:
+            try:
+                request = plans[i].send(answer) if answer is not None else next(plans[i])
+            except StopIteration as stop:
+                attempts, best = stop.value
+                return i, _episode(i, states[i], attempts, best, job, out)
+            key = cache_key(request.state, request.params, request.options, request.warm_start)
+            hit = job.cache.get(key)
+            if hit is None:
+                pool.submit((i, key, request), request)
+                in_flight += 1
+                return None
+            answer = _attempt(request, hit[0], hit[1], solved_now=False)
+
+    while waiting or in_flight:
+        while waiting and in_flight < 2 * pool.workers:
+            done = advance(waiting.pop(0), None)
+            if done is not None:
+                yield done
+        if in_flight:
+            (i, key, request), (record, actions) = pool.next_result()
+            in_flight -= 1
+            job.cache.put(key, record, actions)
+            done = advance(i, _attempt(request, record, actions, solved_now=True))
+            if done is not None:
+                yield done
 
 
 def _silent(_line: str) -> None:
     pass
 
 
-def _attempt(
-    cache: SolutionCache,
-    state: np.ndarray,
-    params: TetherParams,
-    options: OptimalParams,
-    warm_start: str,
-    warm_start_actions: np.ndarray | None = None,
-) -> dict[str, Any]:
-    record, actions, solved = solve_cached(cache, state, params, options, warm_start, warm_start_actions)
+def _attempt(request: SolveRequest, record: dict[str, Any], actions: np.ndarray, solved_now: bool) -> dict[str, Any]:
     return {
-        "warm_start": warm_start, "tension_margin": options.tension_margin, "record": record, "actions": actions,
-        "solved_now": solved,
+        "warm_start": request.warm_start, "tension_margin": request.options.tension_margin, "record": record,
+        "actions": actions, "solved_now": solved_now,
     }  # fmt: skip
 
 
@@ -268,8 +285,11 @@ class _Comparison:
     policies: Mapping[str, Any]
 
 
-def _resolve(index: int, state: np.ndarray, job: _Comparison) -> tuple[list[dict[str, Any]], dict[str, Any]]:
-    """Every attempt on one state and the one whose replay captures earliest.
+def _resolve(
+    index: int, state: np.ndarray, job: _Comparison
+) -> Generator[SolveRequest, dict[str, Any], tuple[list[dict[str, Any]], dict[str, Any]]]:
+    """Every attempt on one state and the one whose replay captures earliest, as a coroutine: it yields each
+    solve it needs and is sent that solve's attempt (:func:`_attempt`).
 
     First the default warm start (the yo-yo law's trajectory); while the env rejects its replay (a solution
     the solver found, whose tracked actions end slack or uncaptured in the env), again with a tension margin
@@ -281,7 +301,7 @@ def _resolve(index: int, state: np.ndarray, job: _Comparison) -> tuple[list[dict
     opts = options
     for factor in MARGIN_FACTORS:
         opts = replace(options, tension_margin=options.tension_margin * factor) if factor != 1.0 else options
-        attempts.append(_attempt(job.cache, state, job.params, opts, DEFAULT_WARM_START))
+        attempts.append((yield SolveRequest(state, job.params, opts, DEFAULT_WARM_START)))
         record = attempts[-1]["record"]
         if not (record["success"] and record["optimal_capture_time_orbits"] is None):
             break
@@ -293,15 +313,16 @@ def _resolve(index: int, state: np.ndarray, job: _Comparison) -> tuple[list[dict
         if theirs is not None and (mine is None or theirs < mine):
             # The solver missed the optimum: start again from the policy's own trajectory.
             run = rollout(state, job.params, policy=job.policies[name])
-            attempts.append(_attempt(job.cache, state, job.params, opts, name, run.actions))
+            attempts.append((yield SolveRequest(state, job.params, opts, name, run.actions)))
             value = _capture(attempts[-1])
             if value is not None and (mine is None or value < mine):
                 best = attempts[-1]
     return attempts, best
 
 
-def _episode(index: int, state: np.ndarray, job: _Comparison, out: Path) -> dict[str, Any]:
-    attempts, best = _resolve(index, state, job)
+def _episode(
+    index: int, state: np.ndarray, attempts: list[dict[str, Any]], best: dict[str, Any], job: _Comparison, out: Path
+) -> dict[str, Any]:
     captures, policies = job.captures, job.policies
     actions_file = out / "actions" / f"episode_{index:04d}.npy"
     actions_file.parent.mkdir(parents=True, exist_ok=True)
@@ -337,6 +358,8 @@ def _episode(index: int, state: np.ndarray, job: _Comparison, out: Path) -> dict
         ],
         "replay_min_tension": best["record"]["replay_min_tension"],
         "replay_termination_reason": best["record"]["replay_termination_reason"],
+        "float32_capture_time_orbits": best["record"].get("float32_capture_time_orbits"),
+        "float32_min_tension": best["record"].get("float32_min_tension"),
         "policy_capture_time_orbits": mine,
         "ratio_to_optimal": {name: ratio(value, optimum) for name, value in mine.items()},
         "policy_beats_optimum": [n for n, v in mine.items() if v is not None and optimum is not None and v < optimum],
@@ -350,11 +373,11 @@ def ratio(policy: float | None, optimum: float | None) -> float | None:
     return math.inf if policy is None else policy / optimum
 
 
-def _progress_line(e: dict[str, Any], total: int) -> str:
+def _progress_line(e: dict[str, Any], total: int, done: int) -> str:
     opt = e["optimal_capture_time_orbits"]
     others = ", ".join(f"{k} {'-' if v is None else f'{v:.2f}'}" for k, v in e["policy_capture_time_orbits"].items())
     where = "cached" if e["from_cache"] else f"{e['solve_time_s']:.0f} s"
     return (
-        f"episode {e['index'] + 1}/{total}: optimal {'-' if opt is None else f'{opt:.2f}'} orbits "
+        f"{done}/{total} done, episode {e['index'] + 1}: optimal {'-' if opt is None else f'{opt:.2f}'} orbits "
         f"({e['solver_status']}, {where}); {others}"
     )

@@ -14,12 +14,12 @@ import pytest
 
 pytest.importorskip("casadi")
 
-import agents.app.optimal.run as optimal_run
+import agents.app.optimal.pool as optimal_pool
 
 SHORT = ["--env", "horizon_orbits=0.3"]
 #: A tiny search: 2-minute decisions, captures up to 0.05 orbit considered (the default in a 0.3-orbit
 #: episode; a paper state needs about one orbit: the search ends "not_captured_in_horizon" after a small solve).
-TINY = ["--decision-steps", "12", "--no-progress"]
+TINY = ["--decision-steps", "12", "--no-progress", "--workers", "1", "--no-jit"]
 
 
 @pytest.fixture
@@ -27,7 +27,7 @@ def no_solver(monkeypatch: pytest.MonkeyPatch) -> None:
     def refuse(*args: Any, **kwargs: Any) -> Any:
         raise AssertionError("the solver ran before the input was checked")
 
-    monkeypatch.setattr(optimal_run, "solve_min_time", refuse)
+    monkeypatch.setattr(optimal_pool, "solve_min_time", refuse)
 
 
 @pytest.mark.parametrize(
@@ -88,17 +88,17 @@ def fake_solver(calls: list[int], interrupt_at: int | None = None) -> Any:
 def test_ctrl_c_keeps_finished_solutions_and_exits_130(cli: Any, tmp_path: Path,
                                                        monkeypatch: pytest.MonkeyPatch) -> None:  # fmt: skip
     calls: list[int] = []
-    monkeypatch.setattr(optimal_run, "solve_min_time", fake_solver(calls, interrupt_at=1))
+    monkeypatch.setattr(optimal_pool, "solve_min_time", fake_solver(calls, interrupt_at=1))
     out = tmp_path / "o"
-    args = ["optimal", "--episodes", "2", "--policies", "zero", *SHORT, "--out", out]
+    args = ["optimal", "--episodes", "2", "--policies", "zero", *SHORT, "--workers", "1", "--out", out]
     result = cli(*args)
     assert result.code == 130 and "Traceback" not in result.err
-    assert "1 of 2 episodes" in result.err and "episode 1/2: optimal - orbits (time_limit, 1 s)" in result.err
+    assert "1 of 2 episodes" in result.err and "1/2 done, episode 1: optimal - orbits (time_limit, 1 s)" in result.err
     assert json.loads((out / "results.json").read_text())["partial"] is True
-    monkeypatch.setattr(optimal_run, "solve_min_time", fake_solver(calls))
+    monkeypatch.setattr(optimal_pool, "solve_min_time", fake_solver(calls))
     result = cli(*args)
     assert result.code == 0 and len(calls) == 2  # episode 1 from the cache, episode 2 solved
-    assert "episode 1/2: optimal - orbits (time_limit, cached)" in result.err
+    assert "1/2 done, episode 1: optimal - orbits (time_limit, cached)" in result.err
 
 
 def test_benchmark_shows_x_optimal(cli: Any, one_line_error: Any, tmp_path: Path) -> None:
