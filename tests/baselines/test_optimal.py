@@ -188,12 +188,12 @@ def test_the_flyable_reference_keeps_its_margins(solved, flyable):
     assert limit_run.min_tension / (3.0 * PARAMS.orbit_rate**2 * 1000.0) < 0.5 * options.tension_share
 
 
-@pytest.mark.parametrize("which", ["limit", "flyable"])
-def test_float32_actions_capture_and_stay_captured(solved, flyable, which):
-    """The solution's actions sent as the env's float32 actions through gym.make capture, as in float64."""
+def test_float32_actions_of_the_flyable_reference_capture_and_stay_captured(flyable):
+    """The flyable solution's actions sent as the env's float32 actions through gym.make capture and stay
+    captured to the horizon (the limit's need not: it rides the slack bound and ends on the capture bound)."""
     import gymnasium as gym
 
-    solution = solved[0] if which == "limit" else flyable[1]
+    solution = flyable[1]
     env = gym.make("TetherLibration-v0", params=PARAMS)
     env.reset(options={"initial_state": dict(zip(STATE_FIELDS, STATE, strict=True))})
     captured = []

@@ -49,6 +49,12 @@ def cmd_benchmark(args: argparse.Namespace) -> int:
 
         optimal = read_reference(args.optimal)
         check_reference(optimal, args.seed, args.scenario, asdict(params))
+    elif not args.no_optimal:
+        from dataclasses import asdict
+
+        from agents.app.optimal.limit import shipped_limit_for
+
+        optimal = shipped_limit_for(args.seed, args.scenario, asdict(params))
     try:
         result = run_benchmark(
             policies, out_dir=args.out, episodes=args.episodes, seed=args.seed, scenario=args.scenario,
@@ -101,8 +107,10 @@ def register(sub: Any) -> None:
     bm.add_argument(
         "--optimal", type=Path, default=None, metavar="DIR",
         help="a `tether-rl optimal` run with the same seed, scenario and env: adds each policy's median "
-        "capture time over the optimum ('x optimal') on the episodes both have",
+        "capture time over the optimum ('x optimal') on the episodes both have (default: the limit shipped with "
+        "the package, for the default seed, scenario and env)",
     )  # fmt: skip
+    bm.add_argument("--no-optimal", action="store_true", help="no 'x optimal' column, not even the shipped one")
     bm.add_argument("--out", type=Path, default=Path("benchmark"), help="output directory")
     bm.add_argument("--force", action="store_true", help="write into a non-empty --out that holds no benchmark output")
     bm.add_argument("--no-progress", action="store_true", help="no progress bars")

@@ -220,6 +220,7 @@ def compare_with_optimal(episodes_by_policy: dict[str, list[Any]], reference: di
     """
     optimum = {e["index"]: e for e in reference["episodes"]}
     out: dict[str, Any] = {
+        "reference": reference.get("what", "a tether-rl optimal run"),
         "reference_episodes": len(optimum),
         "reference_unsolved": sum(not e["success"] for e in optimum.values()),
         "policies": {},
@@ -230,7 +231,7 @@ def compare_with_optimal(episodes_by_policy: dict[str, list[Any]], reference: di
             ref = optimum.get(record.index)
             if ref is None or not ref["success"]:
                 continue
-            if ref["initial_state"] != record.initial_state:
+            if not _same_start(ref, record.initial_state):
                 raise ValueError(f"episode {record.index}: the optimal run started from another state")
             capture = record.capture_time_orbits if record.success else None
             ratios.append(math.inf if capture is None else capture / ref["optimal_capture_time_orbits"])
@@ -243,6 +244,15 @@ def compare_with_optimal(episodes_by_policy: dict[str, list[Any]], reference: di
     return out
 
 
+def _same_start(reference_episode: dict[str, Any], initial_state: dict[str, float]) -> bool:
+    """The reference episode started where the benchmark's did (its state, or the shipped file's digest)."""
+    from agents.app.optimal.limit import state_digest
+
+    if "initial_state" in reference_episode:
+        return bool(reference_episode["initial_state"] == initial_state)
+    return bool(reference_episode["initial_state_digest"] == state_digest(initial_state))
+
+
 def optimal_note(comparison: dict[str, Any]) -> str:
     """One sentence on which episodes the "x optimal" column covers."""
     counts = {p["episodes"] for p in comparison["policies"].values()}
@@ -250,7 +260,8 @@ def optimal_note(comparison: dict[str, Any]) -> str:
     n = max(counts, default=0)
     m = max(total, default=0)
     text = (
-        f"x optimal: the median over episodes of capture time / optimal capture time (`tether-rl optimal`), "
+        f"x optimal: the median over episodes of capture time / optimal capture time "
+        f"({comparison.get('reference', 'tether-rl optimal')}), "
         f"on the {n} of {m} benchmark episodes that have a solved optimum (the optimal run has "
         f"{comparison['reference_episodes']} episodes, {comparison['reference_unsolved']} unsolved)"
     )
