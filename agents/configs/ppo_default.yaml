@@ -14,8 +14,11 @@ base_policy: yoyo_finish   # "yoyo_finish" (hybrid: the yo-yo law finishes) or "
 roll_cost: 3.0             # "yoyo_finish" only: per-step charge on the log roll amplitude (its capture-time objective)
 termination_penalty: 12.0  # "yoyo_finish" only: extra cost (orbits) of an episode ended early
 accel_step_limit: 0.0      # m/s^2 per control step of the agent's reel commands (0: none; for the elastic tether)
+interface_kind: target_length  # the agent asks for a tether length ("reel_command": the env's reel command)
+cap_share: 0.75            # share of the static tension a deployment command may use
 torch_threads: 1
 kickstart: pump            # start from the smooth pump law (behaviour cloning), then PPO ("none": from scratch)
+kickstart_reference: ""    # kickstart "optimal" only: a `tether-rl optimal --reference flyable` run
 kickstart_steps: 4096
 kickstart_epochs: 20
 

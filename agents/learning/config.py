@@ -36,10 +36,11 @@ from tether_env import (
     get_scenario,
 )
 from tether_env.envs.capture import CAPTURE_REWARD, capture_params
+from tether_env.envs.interface import KINDS as INTERFACE_KINDS
 from tether_env.task.models import tether_model_of
 
 ENV_IDS = (ENV_ID, ENV_ID_CAPTURE)
-KICKSTART_TEACHERS = ("none", "pump")
+KICKSTART_TEACHERS = ("none", "pump", "optimal")
 """``TrainConfig.kickstart`` values."""
 """``TrainConfig.env_id`` values."""
 
@@ -103,12 +104,24 @@ class TrainConfig:
     """Largest change of the agent's commanded reel acceleration from one control step to the next (m/s^2;
     0: none; ``tether_env.envs.interface.AgentInterface.accel_step_limit``): for the elastic tether, where each
     step rings the axial mode (``baselines.stretch_limits.interface_step_limit`` derives a safe value)."""
+    interface_kind: str = "target_length"
+    """The agent interface's kind (``AgentInterface.kind``, ``interface.kind`` in model.json):
+    ``"target_length"``, a length the PD law tracks; ``"reel_command"``, the env's reel command itself, the
+    action a time-optimal trajectory needs."""
+    cap_share: float = 0.75
+    """``AgentInterface.cap_share``: share of the static tension (the tension with Lddot = 0, from the
+    observation) that a deployment command may use up."""
     torch_threads: int = 1
     """torch intra-op threads; 1 is fastest for this small MLP on a 2-core machine."""
     kickstart: str = "pump"
     """``"pump"``: before the first PPO update, fit the policy's mean to the smooth pump law
     (:class:`baselines.PumpPolicy`) and the value to its returns on the training env, then learn from the
-    env's reward alone (``agents.learning.training.kickstart``); ``"none"``: PPO from scratch."""
+    env's reward alone (``agents.learning.training.kickstart``); ``"optimal"``: fit the policy's mean to
+    the trajectories of an optimal reference run (:attr:`kickstart_reference`), the value to the fitted
+    policy's returns; ``"none"``: PPO from scratch."""
+    kickstart_reference: str = ""
+    """``kickstart: optimal`` only: the output directory of ``tether-rl optimal --reference flyable`` on
+    training states (seeds apart from the benchmark's and the validation's)."""
     kickstart_steps: int = 4096
     """Control steps per sub-env of each of the two kickstart rollouts (teacher, then student)."""
     kickstart_epochs: int = 20
@@ -235,6 +248,7 @@ class TrainConfig:
             self.kickstart in KICKSTART_TEACHERS,
             f"unknown kickstart {self.kickstart!r}; choose one of {list(KICKSTART_TEACHERS)}",
         )
+        self._check_interface()
         check(self.kickstart_steps >= 1, f"kickstart_steps must be >= 1, got {self.kickstart_steps}")
         check(self.kickstart_epochs >= 1, f"kickstart_epochs must be >= 1, got {self.kickstart_epochs}")
         self._check_ppo()
@@ -289,6 +303,24 @@ class TrainConfig:
         check(self.clip_reward > 0, f"clip_reward must be > 0, got {self.clip_reward}")
 
     # -- derived objects -----------------------------------------------------------------------
+
+    def _check_interface(self) -> None:
+        """The interface's kind and cap, and the kickstart teachers each kind can use."""
+        check(self.interface_kind in INTERFACE_KINDS,
+              f"unknown interface_kind {self.interface_kind!r}; choose one of {list(INTERFACE_KINDS)}")  # fmt: skip
+        check(0.0 < self.cap_share <= 1.0, f"cap_share must be in (0, 1], got {self.cap_share}")
+        check(
+            not (self.kickstart == "pump" and self.interface_kind != "target_length"),
+            "kickstart 'pump' acts on a target length: it needs interface_kind 'target_length'",
+        )
+        check(
+            not (self.kickstart == "optimal" and self.interface_kind != "reel_command"),
+            "kickstart 'optimal' labels reel commands: it needs interface_kind 'reel_command'",
+        )
+        check(
+            (self.kickstart == "optimal") == bool(self.kickstart_reference),
+            "kickstart_reference is the optimal teacher's run: set it with kickstart 'optimal', and only then",
+        )
 
     def params(self) -> TetherParams:
         """The environment parameters: the env id's defaults with ``env`` overrides."""

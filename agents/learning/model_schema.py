@@ -15,10 +15,10 @@ The rules:
   :data:`MAX_JSON_DEPTH` deep;
 * known values only: ``algorithm`` ``"PPO"``, ``env_id`` a registered env, ``scenario`` a registered
   scenario, ``base_policy`` ``"none"`` or ``"yoyo_finish"``, ``policy.activation`` ``"tanh"`` (the only
-  activation the network builder makes), ``interface.kind`` ``"target_length"``, ``interface.features``
-  exactly the interface's 13 feature names in order, ``files.model`` exactly ``"model.zip"`` (the weights are
-  always read from the directory's own zip: no path redirection), ``normalization.file``
-  ``"normalization.json"`` or null;
+  activation the network builder makes), ``interface.kind`` ``"target_length"`` or ``"reel_command"``,
+  ``interface.features`` exactly the interface's 13 feature names in order, ``files.model`` exactly
+  ``"model.zip"`` (the weights are always read from the directory's own zip: no path redirection),
+  ``normalization.file`` ``"normalization.json"`` or null;
 * ranges, one definition shared with :class:`agents.learning.config.TrainConfig`: ``policy.net_arch`` 1 to
   :data:`NET_ARCH_MAX_LAYERS` hidden layers of 1 to :data:`NET_ARCH_MAX_WIDTH` units (the shipped models:
   64, 64), ``policy.log_std_init`` in :data:`LOG_STD_INIT_RANGE`; the interface's numbers in
@@ -49,6 +49,7 @@ from tether_env import (
     TetherParams,
 )
 from tether_env.envs.interface import FEATURE_COUNT, FEATURE_NAMES, TARGET_SHAPES
+from tether_env.envs.interface import KINDS as INTERFACE_KINDS
 
 #: Deepest nesting of lists and objects a model.json may have (the format itself needs 5).
 MAX_JSON_DEPTH = 32
@@ -287,7 +288,7 @@ def _interface_number(name: str) -> Check:
 
 
 INTERFACE_KEYS = {
-    "kind": Key(_one_of(("target_length",))),
+    "kind": Key(_one_of(INTERFACE_KINDS)),
     "target_range": Key(_interface_number("target_range")),
     "tracking_rate": Key(_interface_number("tracking_rate")),
     "cap_share": Key(_interface_number("cap_share")),
@@ -301,7 +302,7 @@ def check_interface(path: str, value: Any) -> None:
     """``value`` as the agent interface record (:meth:`~tether_env.envs.interface.AgentInterface.describe`)."""
     # The kind first: another kind's keys would only be reported as unknown.
     if isinstance(value, dict) and "kind" in value:
-        choice(f"{path}.kind", value["kind"], ("target_length",))
+        choice(f"{path}.kind", value["kind"], INTERFACE_KINDS)
     obj(path, value, INTERFACE_KEYS)
 
 

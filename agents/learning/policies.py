@@ -182,6 +182,7 @@ def interface_of(meta: dict[str, Any], params: TetherParams) -> AgentInterface:
         cap_share=float(spec["cap_share"]),
         target_shape=str(spec.get("target_shape", "linear")),
         accel_step_limit=float(spec.get("accel_step_limit", 0.0)),
+        kind=str(spec["kind"]),
     )
 
 

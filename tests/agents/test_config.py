@@ -6,8 +6,10 @@ import ast
 import inspect
 import itertools
 import math
+import re
 from dataclasses import fields
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -165,3 +167,19 @@ def test_old_key_names_load_under_their_current_names(tmp_path: Path) -> None:
 def test_shipped_model_training_configs_load() -> None:
     for path in sorted((DEFAULT_CONFIG_PATH.parents[1] / "models").glob("*/training_config.yaml")):
         assert load_config(path).termination_penalty == 12.0, path
+
+
+@pytest.mark.parametrize(
+    ("changes", "fragment"),
+    [
+        ({"interface_kind": "torque"}, "unknown interface_kind 'torque'"),
+        ({"cap_share": 0.0}, "cap_share must be in (0, 1]"),
+        ({"interface_kind": "reel_command"}, "kickstart 'pump' acts on a target length"),
+        ({"kickstart": "optimal", "kickstart_reference": "runs/ref"}, "kickstart 'optimal' labels reel commands"),
+        ({"kickstart": "optimal", "interface_kind": "reel_command"}, "kickstart_reference is the optimal teacher"),
+        ({"kickstart_reference": "runs/ref"}, "kickstart_reference is the optimal teacher"),
+    ],
+)
+def test_interface_and_teacher_combinations_are_one_line(changes: dict[str, Any], fragment: str) -> None:
+    with pytest.raises(ValueError, match=re.escape(fragment)):
+        TrainConfig(**changes)

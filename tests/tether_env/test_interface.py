@@ -123,3 +123,16 @@ def test_limit_step_moves_the_acceleration_by_at_most_the_limit() -> None:
     assert np.all(np.abs(accel(out) - accel(previous)) <= limit * (1 + 1e-12))
     assert np.array_equal(INTERFACE.limit_step(wanted, previous, obs), wanted)  # no limit: identity
     assert AgentInterface(PARAMS, accel_step_limit=limit).describe()["accel_step_limit"] == limit
+
+
+def test_the_reel_command_kind_passes_the_output_under_the_deployment_cap() -> None:
+    params = TetherParams()
+    interface = AgentInterface(params, kind="reel_command", cap_share=0.9)
+    obs = np.array([[0.0, 0.0, 0.5, 0.0, 0.0, 0.0], [0.1, -0.2, 0.3, 0.4, -1.0, 0.5]])
+    cap = interface.deployment_cap(obs)
+    out = np.array([[1.0], [-0.4]])
+    np.testing.assert_array_equal(interface.command(out, obs), np.minimum(out, cap.reshape(out.shape)))
+    assert interface.command(np.array([[-3.0]]), obs[:1])[0, 0] == -1.0
+    assert interface.describe()["kind"] == "reel_command"
+    with pytest.raises(ValueError, match=r"AgentInterface\.kind"):
+        AgentInterface(params, kind="torque")

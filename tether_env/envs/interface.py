@@ -21,6 +21,11 @@ orbit lower the tension; the rest is the margin that covers the tension changes
 within one held control interval.  Exploration noise then moves the tether by
 metres, not by integrated random accelerations.
 
+The reel-command kind (``kind="reel_command"``): u is the env's normalized reel command itself (u = 1
+the deployment limit ``c omega^2 L``, u = -1 the full brake), still capped by the deployment cap: the
+action a policy needs to fly a time-optimal trajectory, which rides the tension limit with bang-bang
+strokes that a tracked target length only approximates.  The target-length settings do not apply to it.
+
 The features (13 values): the 6 observation values; for roll and for pitch, the
 phase of the linear libration (cos, sin: the observation pairs on the unit circle)
 and its log amplitude ``log(A / A_capture) / log(0.2 rad / A_capture)`` (1 at
@@ -48,6 +53,8 @@ from tether_env.task.spaces import observation_space, observation_to_state
 #: Number of features :meth:`AgentInterface.features` returns.
 FEATURE_COUNT = 13
 TARGET_SHAPES = ("linear", "quadratic")
+KINDS = ("target_length", "reel_command")
+"""What the agent's output asks for: a tether length the PD law tracks, or the env's reel command itself."""
 FEATURE_NAMES = (
     "theta",
     "theta_dot",
@@ -83,6 +90,11 @@ class AgentInterface:
     ``u * abs(u) * target_range`` (the same full strokes, and 100 times finer near the nominal length:
     u = 0.1 asks for 2 m, where the capture band is, instead of 20 m)."""
 
+    kind: str = "target_length"
+    """What the output u asks for (:data:`KINDS`): ``"target_length"``, the length the PD law tracks;
+    ``"reel_command"``, the env's normalized reel command itself (see the module docs).  Both are capped
+    by the deployment cap."""
+
     accel_step_limit: float = 0.0
     """Largest change of the commanded reel acceleration from one control step to the next (m/s^2; 0: none).
     The interface itself stays memoryless: :meth:`limit_step` is applied by whoever remembers the last
@@ -102,6 +114,8 @@ class AgentInterface:
         limit = self.accel_step_limit
         if not (isinstance(limit, (int, float)) and np.isfinite(limit) and limit >= 0):
             raise ValueError(f"AgentInterface.accel_step_limit must be a finite number >= 0, got {limit!r}")
+        if self.kind not in KINDS:
+            raise ValueError(f"AgentInterface.kind must be one of {KINDS}, got {self.kind!r}")
         if self.target_shape not in TARGET_SHAPES:
             raise ValueError(f"AgentInterface.target_shape must be one of {TARGET_SHAPES}, got {self.target_shape!r}")
 
@@ -151,6 +165,8 @@ class AgentInterface:
         """The env's normalized command for the agent's output u (clipped to [-1, 1]), per observation row;
         same shape as ``output``."""
         u = np.clip(np.asarray(output, dtype=np.float64), -1.0, 1.0)
+        if self.kind == "reel_command":
+            return np.minimum(u, self.deployment_cap(observation).reshape(u.shape))
         p = self.params
         state = observation_to_state(np.asarray(observation, dtype=np.float64).reshape(-1, 6), p)
         length = state.length.reshape(u.shape)
@@ -213,7 +229,7 @@ class AgentInterface:
     def describe(self) -> dict[str, Any]:
         """The interface's settings under their field names (units in the field docs), for records (``model.json``)."""
         return {
-            "kind": "target_length",
+            "kind": self.kind,
             "target_range": self.target_range,
             "tracking_rate": self.tracking_rate,
             "cap_share": self.cap_share,

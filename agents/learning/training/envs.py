@@ -15,6 +15,8 @@ orbit of its exact-sensing one at 1e-3 rad).  A ``kickstart`` teacher labels the
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 from gymnasium.vector import AutoresetMode, VectorEnv
 from stable_baselines3 import PPO
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
@@ -31,9 +33,10 @@ from tether_env.envs.wrappers import VectorAgentInterface
 def make_interface(config: TrainConfig) -> AgentInterface:
     """The agent interface of a run (the target-length action and the phase features): the capture env's, or the
     default (linear) one on v0."""
-    if config.env_id == ENV_ID_CAPTURE:
-        return capture_interface(config.params())  # no step limit there: TrainConfig refuses one
-    return AgentInterface(config.params(), accel_step_limit=config.accel_step_limit)
+    if config.env_id == ENV_ID_CAPTURE:  # no step limit there: TrainConfig refuses one
+        return replace(capture_interface(config.params()), kind=config.interface_kind, cap_share=config.cap_share)
+    return AgentInterface(config.params(), accel_step_limit=config.accel_step_limit, kind=config.interface_kind,
+                          cap_share=config.cap_share)  # fmt: skip
 
 
 def make_training_env(config: TrainConfig) -> VecEnv:

@@ -182,6 +182,10 @@ def default_run_dir_for(checkpoint_dir: Path) -> Path | None:
 
 def check_run(config: TrainConfig, out_dir: Path, resume: str | Path | None, force: bool = False) -> Path | None:
     """Check a run can start (UserError if not); returns the checkpoint directory to resume."""
+    reference = Path(config.kickstart_reference) / "results.json"
+    if resume is None and config.kickstart == "optimal" and not reference.is_file():
+        raise UserError(f"kickstart_reference: {reference} does not exist (make it with tether-rl optimal "
+                        "--reference flyable on training seeds)")  # fmt: skip
     if resume is None:
         if (out_dir / RUN_FILE).exists():
             raise UserError(
@@ -287,7 +291,8 @@ def _kickstart(model: PPO, env: VecEnv, config: TrainConfig, progress: bool, run
                                unit="it", unit_scale=False)  # fmt: skip
     try:
         record = kickstart(model, env, make_interface(config), config.kickstart, config.kickstart_steps,
-                           config.kickstart_epochs, config.seed, progress=update)  # fmt: skip
+                           config.kickstart_epochs, config.seed, progress=update,
+                           reference=config.kickstart_reference or None)  # fmt: skip
     finally:
         if bar is not None:
             bar.close()

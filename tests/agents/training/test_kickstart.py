@@ -43,3 +43,76 @@ def test_validation_runs_right_after_the_kickstart(tmp_path: Path) -> None:
     rows = [json.loads(x) for x in (tmp_path / "run" / "evaluations.jsonl").read_text().splitlines()]
     assert [r["timesteps"] for r in rows] == [0, 1024, 2048]
     assert rows[0]["wall_time_s"] > 0
+
+
+def _reference_run(directory: Path, params: TetherParams, n: int = 2) -> list[np.ndarray]:
+    """A stand-in for a `tether-rl optimal` run: the yo-yo law's own actions on paper states, as its solutions."""
+    from baselines import YoYoPolicy
+    from baselines.optimal import rollout
+    from tether_env import TetherLibrationEnv
+    from tether_env.physics.rigid import STATE_FIELDS
+
+    env = TetherLibrationEnv(params=params)
+    (directory / "actions").mkdir(parents=True)
+    episodes, all_actions = [], []
+    for i in range(n):
+        env.reset(seed=500_000 + i)
+        state = np.asarray(env.state, dtype=np.float64)
+        run = rollout(state, params, policy=YoYoPolicy(params))
+        assert run.capture_time_orbits is not None
+        np.save(directory / "actions" / f"episode_{i:04d}.npy", run.actions)
+        all_actions.append(run.actions)
+        episodes.append({
+            "index": i, "success": True, "actions_file": f"actions/episode_{i:04d}.npy",
+            "initial_state": dict(zip(STATE_FIELDS, map(float, state), strict=True)),
+            "float32_capture_time_orbits": run.capture_time_orbits,
+        })  # fmt: skip
+    episodes.append({"index": n, "success": False, "actions_file": "", "initial_state": {},
+                     "float32_capture_time_orbits": None})  # fmt: skip
+    (directory / "results.json").write_text(json.dumps({"episodes": episodes}))
+    return all_actions
+
+
+def test_reference_samples_are_the_trajectories_through_one_hold(tmp_path: Path) -> None:
+    from dataclasses import replace
+
+    from agents.learning.training.kickstart import reference_samples
+
+    actions = _reference_run(tmp_path / "ref", TetherParams())
+    params = TetherParams(capture_hold_orbits=0.25)  # the env of the run ends an episode after a held capture
+    interface = replace(capture_interface(params), kind="reel_command")
+    x, y = reference_samples(tmp_path / "ref", interface)
+    records = json.loads((tmp_path / "ref" / "results.json").read_text())["episodes"]
+    captures = [round(e["float32_capture_time_orbits"] * params.orbit_period / params.control_interval)
+                for e in records[:2]]  # fmt: skip
+    # Each solved episode to its capture and through one hold (the env ends it there); the unsolved one not.
+    hold = params.capture_hold_steps
+    assert sum(captures) + 2 * (hold - 1) <= len(x) <= sum(captures) + 2 * hold and y.shape == (len(x), 1)
+    np.testing.assert_array_equal(y[: captures[0], 0], actions[0][: captures[0]].astype(np.float32))
+    env = TetherLibrationVectorEnv(1, params=params)
+    obs, _ = env.reset(options={"initial_state": records[0]["initial_state"]})
+    np.testing.assert_array_equal(x[0], interface.features(obs[0]))
+
+
+def test_the_optimal_teacher_needs_its_run(tmp_path: Path) -> None:
+    import pytest
+
+    from agents.errors import UserError
+    from agents.learning.training import check_run
+
+    config = CONFIG.replace(kickstart="optimal", interface_kind="reel_command", kickstart_reference=str(tmp_path))
+    with pytest.raises(UserError, match=r"results\.json does not exist"):
+        check_run(config, tmp_path / "run", None)
+
+
+def test_kickstart_from_an_optimal_run_fits_its_actions(tmp_path: Path) -> None:
+    params = TetherParams(horizon_orbits=0.3, capture_hold_orbits=0.25)
+    _reference_run(tmp_path / "ref", TetherParams())
+    config = CONFIG.replace(kickstart="optimal", interface_kind="reel_command", cap_share=0.9,
+                            kickstart_reference=str(tmp_path / "ref"), total_timesteps=1024, eval_every=0)  # fmt: skip
+    result = train(config, tmp_path / "run", progress=False)
+    record = json.loads((tmp_path / "run" / "run.json").read_text())["kickstart"]
+    # Both solved episodes, cut at the training env's 0.3-orbit horizon.
+    assert record["teacher"] == "optimal" and record["samples"] == 2 * params.max_episode_steps
+    policy = load_policy(result.model_dir, params)
+    assert policy.interface.kind == "reel_command" and policy.interface.cap_share == 0.9  # type: ignore[attr-defined]
