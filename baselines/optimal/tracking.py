@@ -11,7 +11,11 @@ plan's action is corrected by ``-K_k (x_k - z_k)``, the gain of a discrete
 Riccati recursion on the plan's linearization (CasADi Jacobians of the same
 interval function).  The env is deterministic, so the actions recorded this
 way reproduce the tracked trajectory exactly when replayed open-loop: they
-are the solution's actions.
+are the solution's actions.  They are float32 numbers, the dtype of the env's
+action space: rounding float64 actions to float32 at replay perturbs the
+trajectory by about 1e-8, which the instability grows to a length drift of
+metres after the capture (measured on flyable solutions: 5 of 8 left the 2-m
+band), so the tracking itself runs on the rounded actions.
 """
 
 from __future__ import annotations
@@ -98,13 +102,15 @@ def tracked_actions(
     actions = np.zeros(capture_node * steps + 1)
     for k in range(capture_node):
         error = scale.to_scaled(np.asarray(env.state, dtype=np.float64)) - z[:, k]
-        action = float(np.clip(plan_actions[k] - (gains[k] @ error)[0], -1.0, 1.0))
+        # In float32, the dtype of the env's action space: the replay of these actions as float32 (or as
+        # float64, the same numbers) is this very trajectory, which an open-loop rounding would leave.
+        action = float(np.float32(np.clip(plan_actions[k] - (gains[k] @ error)[0], -1.0, 1.0)))
         actions[k * steps : (k + 1) * steps] = action
         for _ in range(steps):
             _, _, terminated, truncated, _ = env.step(np.array([action]))
             if terminated or truncated:
                 return actions[: (k + 1) * steps]
-    actions[-1] = null_rate_action(env.state.length, env.state.length_dot, params)
+    actions[-1] = float(np.float32(null_rate_action(env.state.length, env.state.length_dot, params)))
     return actions
 
 

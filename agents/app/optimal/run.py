@@ -53,7 +53,7 @@ DEFAULT_WARM_START = "yoyo"
 MARGIN_FACTORS = (1.0, 10.0, 100.0)
 """Tension margins tried, in units of the options' own, while the env rejects a solution's replay."""
 #: Bumped whenever the solver's search changes what it returns for the same key.
-CACHE_VERSION = 5
+CACHE_VERSION = 6
 
 __all__ = ["OptimalInterrupted", "load_policies", "run_optimal", "summary_table"]
 

@@ -1,0 +1,21 @@
+# The PPO run taught by the optimum (the shipped `ppo_opt` policy):
+#   tether-rl optimal --reference flyable --seed 500000 --episodes 300 --policies yoyo --out runs/optimal_teacher
+#   tether-rl train --config agents/configs/ppo_opt.yaml --out runs/ppo_opt
+# Laid over the shipped defaults (agents/configs/ppo_default.yaml): only what differs is listed here.
+# The teacher is the flyable optimal reference on 300 "paper" states of seeds 500,000-500,299 (apart from the
+# benchmark's 10,000-10,999 and the validation's 900,000-): the policy's mean is fitted to its actions on the
+# env's own observations (kickstart "optimal"), then PPO fine-tunes on TetherLibrationCapture-v0's reward.
+# The network's output is the env's reel command itself (interface_kind "reel_command"), under a deployment cap
+# that keeps 10 % of the static tension (cap_share 0.9), as the flyable reference does; no law, pump or
+# solver acts at run time.
+env_id: TetherLibrationCapture-v0
+base_policy: none
+reward: null   # the capture env's own reward (tether_env.envs.capture.CAPTURE_REWARD), no overrides
+interface_kind: reel_command
+cap_share: 0.9
+kickstart: optimal
+kickstart_reference: runs/optimal_teacher
+kickstart_epochs: 40
+net_arch: [256, 256]
+learning_rate: 1.0e-4
+log_std_init: -3.0
