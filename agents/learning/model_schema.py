@@ -67,12 +67,14 @@ MAX_RECORDED_TIMESTEPS = 10**12
 #: 0.1 rad/s, a 10-s time constant, the control interval (the default 4.6e-3 rad/s asks for the deployment
 #: limit at a 100-m error; far faster rates only saturate the command, and episodes end at the length
 #: stops); ``cap_share``: a share of the static tension; ``accel_step_limit``: m/s^2, 0 for none, at most
-#: 1 m/s^2 (ten times the 0.1 m/s^2 brake, beyond which a limit limits nothing).
+#: 1 m/s^2 (ten times the 0.1 m/s^2 brake, beyond which a limit limits nothing); ``stop_margin``: m, within
+#: the 1-km span of the stops.
 INTERFACE_RANGES: dict[str, tuple[float, float, bool]] = {
     "target_range": (0.0, 1000.0, True),
     "tracking_rate": (0.0, 0.1, True),
     "cap_share": (0.0, 1.0, True),
     "accel_step_limit": (0.0, 1.0, False),
+    "stop_margin": (0.0, 1000.0, False),
 }
 
 ENV_IDS = (ENV_ID, ENV_ID_CAPTURE)
@@ -294,6 +296,7 @@ INTERFACE_KEYS = {
     "cap_share": Key(_interface_number("cap_share")),
     "target_shape": Key(_one_of(TARGET_SHAPES), required=False),
     "accel_step_limit": Key(_interface_number("accel_step_limit"), required=False),
+    "stop_margin": Key(_interface_number("stop_margin"), required=False),
     "features": Key(_features, required=False),
 }
 

@@ -183,6 +183,7 @@ def interface_of(meta: dict[str, Any], params: TetherParams) -> AgentInterface:
         target_shape=str(spec.get("target_shape", "linear")),
         accel_step_limit=float(spec.get("accel_step_limit", 0.0)),
         kind=str(spec["kind"]),
+        stop_margin=float(spec.get("stop_margin", AgentInterface.stop_margin)),
     )
 
 

@@ -136,3 +136,32 @@ def test_the_reel_command_kind_passes_the_output_under_the_deployment_cap() -> N
     assert interface.describe()["kind"] == "reel_command"
     with pytest.raises(ValueError, match=r"AgentInterface\.kind"):
         AgentInterface(params, kind="torque")
+
+
+@pytest.mark.parametrize("start", [(1400.0, 0.8), (700.0, -0.5), (600.0, -0.2)])
+def test_the_stop_guard_keeps_a_held_full_command_off_the_stops(start: tuple[float, float]) -> None:
+    """A reel command held at +1 toward the upper stop, or -1 toward the lower one, from a fast approach: the
+    guard stops the tether inside the stops (less its margin), where the raw command would hit them."""
+    from tether_env import TetherLibrationEnv
+
+    params = TetherParams()
+    length, rate = start
+    interface = AgentInterface(params, kind="reel_command", cap_share=0.9)
+    env = TetherLibrationEnv(params=params)
+    state = dict(zip(STATE_FIELDS, (0.0, 0.0, 0.0, 0.0, length, rate), strict=True))
+    output = np.array([[1.0 if rate >= 0 else -1.0]])
+    obs, _ = env.reset(options={"initial_state": state})
+    for _ in range(300):
+        obs, _, terminated, _, info = env.step(interface.command(output, obs[None, :])[0].astype(np.float32))
+        assert not terminated, info["termination_reason"]
+        margin = interface.stop_margin
+        assert params.min_length + margin <= env.state.length <= params.max_length - margin
+    raw = TetherLibrationEnv(params=params)
+    raw.reset(options={"initial_state": state})
+    reasons = []
+    for _ in range(300):
+        _, _, terminated, _, info = raw.step(np.array([output[0, 0]], dtype=np.float32))
+        if terminated:
+            reasons.append(info["termination_reason"])
+            break
+    assert reasons == ["length"]  # without the guard the same command runs into the stop

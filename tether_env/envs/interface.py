@@ -25,6 +25,11 @@ The reel-command kind (``kind="reel_command"``): u is the env's normalized reel 
 the deployment limit ``c omega^2 L``, u = -1 the full brake), still capped by the deployment cap: the
 action a policy needs to fly a time-optimal trajectory, which rides the tension limit with bang-bang
 strokes that a tracked target length only approximates.  The target-length settings do not apply to it.
+Nothing tracks a length there, so a command held a little too long carries the tether into a stop: a stop
+guard, computed from the observation, overrides a command that, held for one control step, would leave no
+room to stop before a length stop less ``stop_margin``: the full brake ahead of the upper stop (stopping
+distance ``Ldot^2 / (2 B)``), the deployment at the cap ahead of the lower one (under ``Lddot = k L`` a
+retraction at ``Ldot`` stops at ``sqrt(L^2 - Ldot^2 / k)``).
 
 The features (13 values): the 6 observation values; for roll and for pitch, the
 phase of the linear libration (cos, sin: the observation pairs on the unit circle)
@@ -95,6 +100,10 @@ class AgentInterface:
     ``"reel_command"``, the env's normalized reel command itself (see the module docs).  Both are capped
     by the deployment cap."""
 
+    stop_margin: float = 5.0
+    """The reel-command kind's stop guard: distance kept from the length stops (m), on top of one control
+    step of travel."""
+
     accel_step_limit: float = 0.0
     """Largest change of the commanded reel acceleration from one control step to the next (m/s^2; 0: none).
     The interface itself stays memoryless: :meth:`limit_step` is applied by whoever remembers the last
@@ -114,6 +123,8 @@ class AgentInterface:
         limit = self.accel_step_limit
         if not (isinstance(limit, (int, float)) and np.isfinite(limit) and limit >= 0):
             raise ValueError(f"AgentInterface.accel_step_limit must be a finite number >= 0, got {limit!r}")
+        if not (isinstance(self.stop_margin, (int, float)) and np.isfinite(self.stop_margin) and self.stop_margin >= 0):
+            raise ValueError(f"AgentInterface.stop_margin must be a finite number >= 0, got {self.stop_margin!r}")
         if self.kind not in KINDS:
             raise ValueError(f"AgentInterface.kind must be one of {KINDS}, got {self.kind!r}")
         if self.target_shape not in TARGET_SHAPES:
@@ -166,7 +177,7 @@ class AgentInterface:
         same shape as ``output``."""
         u = np.clip(np.asarray(output, dtype=np.float64), -1.0, 1.0)
         if self.kind == "reel_command":
-            return np.minimum(u, self.deployment_cap(observation).reshape(u.shape))
+            return self._guarded(u, observation)
         p = self.params
         state = observation_to_state(np.asarray(observation, dtype=np.float64).reshape(-1, 6), p)
         length = state.length.reshape(u.shape)
@@ -176,6 +187,29 @@ class AgentInterface:
         accel = w * w * (target - length) - 2.0 * w * length_dot
         command = self._command_for(accel, length)
         return np.minimum(command, self.deployment_cap(observation).reshape(command.shape))
+
+    def _guarded(self, u: npt.NDArray[np.float64], observation: npt.ArrayLike) -> npt.NDArray[np.float64]:
+        """The reel command ``u`` under the deployment cap and the stop guard (see the module docs): the
+        command is overridden when, held for one control step, it would leave a state that cannot stop
+        before a stop less ``stop_margin``."""
+        p = self.params
+        state = observation_to_state(np.asarray(observation, dtype=np.float64).reshape(-1, 6), p)
+        length = state.length.reshape(u.shape)
+        rate = state.length_dot.reshape(u.shape)
+        cap = self.deployment_cap(observation).reshape(u.shape)
+        command = np.minimum(u, cap)
+        gain, offset = reel_law_from_action(command, p.deploy_accel_gain, p.brake_accel_limit)
+        accel = gain * length + offset
+        dt = p.control_interval
+        length_1 = length + rate * dt + 0.5 * accel * dt * dt
+        rate_1 = rate + accel * dt
+        room_up = np.maximum(p.max_length - self.stop_margin - length_1, 0.0)
+        brake = (rate_1 > 0.0) & (rate_1**2 > 2.0 * p.brake_accel_limit * room_up)
+        k = p.deploy_accel_gain * cap  # Lddot = k L while deploying at the cap
+        reach_sq = length_1**2 - rate_1**2 / np.maximum(k, 1e-300)  # where a retraction at rate_1 stops
+        deploy = (rate_1 < 0.0) & (reach_sq < (p.min_length + self.stop_margin) ** 2)
+        command = np.where(deploy, cap, command)
+        return np.where(brake, -1.0, command)
 
     def limit_step(
         self, command: npt.ArrayLike, previous: npt.ArrayLike, observation: npt.ArrayLike
@@ -235,5 +269,6 @@ class AgentInterface:
             "cap_share": self.cap_share,
             "target_shape": self.target_shape,
             "accel_step_limit": self.accel_step_limit,
+            "stop_margin": self.stop_margin,
             "features": list(FEATURE_NAMES),
         }
