@@ -47,11 +47,25 @@ def _table(header: list[str], align: list[str], rows: list[list[str]]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _us(value: float | None) -> str:
+    """A decision's cost in microseconds, as the benchmark's summary.md writes it."""
+    if value is None:
+        return "-"
+    return f"{value:.1f}" if value < 100 else f"{value:,.0f}"
+
+
 def benchmark_full(run: str) -> str:
     """The benchmark's summary table, as `tether-rl benchmark` writes it to summary.md."""
-    results = load(f"benchmark/{run}/results.json")
+    return benchmark_table(load(f"benchmark/{run}/results.json"))
+
+
+def benchmark_table(results: dict[str, Any]) -> str:
+    """The summary table of a benchmark's results.json; the "decision (us)" column only where the run timed
+    decisions (runs made before it existed have none), "-" for a policy it did not time."""
+    names = results["benchmark"]["policies"]
+    timed = any("decision_cost" in results["policies"][name] for name in names)
     rows = []
-    for name in results["benchmark"]["policies"]:
+    for name in names:
         p = results["policies"][name]
         ct = p["capture_time_orbits"]
         ratio = results["comparison_vs_yoyo"][name]["capture_time_median_ratio"]
@@ -60,10 +74,12 @@ def benchmark_full(run: str) -> str:
             str(p["tension_violations"]), f"{p['min_tension']:.2e}", f"{p['final_roll_amplitude']:.4f}",
             f"{p['final_pitch_amplitude']:.4f}", f"{p['final_length_error']:.2f}", f"{p['tether_travel_m']:.0f}",
         ])
+        if timed:
+            rows[-1].append(_us(p.get("decision_cost", {}).get("median_us")))
     header = ["policy", "success", "capture median (orbits)", "p90", "mean", "median vs yo-yo", "tension violations",
               "min tension (N/kg)", "final roll (rad)", "final pitch (rad)", "final length error (m)",
-              "tether travel (m)"]
-    return _table(header, ["---"] + ["---:"] * 11, rows)
+              "tether travel (m)"] + (["decision (us)"] if timed else [])
+    return _table(header, ["---"] + ["---:"] * (len(header) - 1), rows)
 
 
 def benchmark_headline(run: str) -> str:

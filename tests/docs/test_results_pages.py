@@ -91,3 +91,24 @@ def test_seed_zero_of_each_sweep_is_the_benchmarked_model() -> None:
         ran = bench["policies"][policy]
         assert seed0["success_rate"] == ran["success_rate"]
         assert seed0["capture_time_orbits"]["median"] == pytest.approx(ran["capture_time_orbits"]["median"], abs=1e-9)
+
+
+def test_benchmark_table_with_the_decision_column_renders_as_the_command_wrote_it(tmp_path: Path) -> None:
+    """A run that timed decisions: the renderer's table (with the "decision (us)" column) is summary.md's;
+    a policy without a cost shows "-", and data made before the column existed have none."""
+    from agents.app.benchmark.run import run_benchmark
+    from tether_env import TetherParams
+
+    out = tmp_path / "bench"
+    run_benchmark(["yoyo", "zero"], out_dir=out, episodes=2, params=TetherParams(horizon_orbits=0.1),
+                  progress=False, plots=False)  # fmt: skip
+    data = json.loads((out / "results.json").read_text())
+    rendered = tables.benchmark_table(data)
+    assert "| decision (us) |" in rendered.splitlines()[0]
+    assert _markdown_table(rendered) == _markdown_table((out / "summary.md").read_text())
+    del data["policies"]["zero"]["decision_cost"]
+    zero = next(line for line in tables.benchmark_table(data).splitlines() if line.startswith("| zero |"))
+    assert zero.endswith("| - |")
+    for entry in data["policies"].values():
+        entry.pop("decision_cost", None)
+    assert "decision" not in tables.benchmark_table(data)

@@ -10,6 +10,10 @@ librations (episode ``i`` starts where a single env reset with
 * ``summary.md``: the table, the ratios against the yo-yo law and a plain
   sentence on which policy wins on what;
 * ``capture_times.png``, ``success_vs_amplitude.png``, ``example_trajectory.png``.
+
+After the evaluations, each policy's cost per decision (:mod:`agents.app.benchmark.decision`): the wall-clock
+time of one decision in one env, timed over the first ``decision_cost_episodes`` episodes; it changes no
+other number, as it runs after every evaluation.
 """
 
 from __future__ import annotations
@@ -20,14 +24,17 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
+from agents.app.benchmark.decision import mpc_cost, policy_costs
 from agents.app.benchmark.summary import comparison, summary_markdown
+from agents.decision_cost import DecisionCost, machine
 from agents.evaluation import EvaluationResult, PartialEvaluation, evaluate_policy
 from agents.files import atomic_write_text, check_output_dir, dumps
 from agents.learning.policies import SHIPPED_NAME, load_policy, policy_label
 from agents.progress import progress_bar
 from agents.runinfo import command_line, git_commit, library_versions, now_iso, package_version
 from agents.sensing import STATE, Sensing
-from tether_env import TetherParams, get_scenario
+from tether_env import Scenario, TetherParams, get_scenario
+from tether_env.task.models import tether_model_of
 
 DEFAULT_POLICIES = ("yoyo", "pump", SHIPPED_NAME, "ppo_e2e", "zero")
 """The yo-yo law, the shipped PPO model and zero control."""
@@ -63,6 +70,10 @@ class BenchmarkResult:
     """What every policy was shown."""
     vs_optimal: dict[str, Any] | None = None
     """Each policy against a ``tether-rl optimal`` run (:func:`agents.app.optimal.reference.compare_with_optimal`)."""
+    decision_costs: dict[str, DecisionCost] = field(default_factory=dict)
+    """Each policy's cost per decision (none when not measured or interrupted before)."""
+    mpc_decision_cost: dict[str, Any] | None = None
+    """The MPC's cost per decision (:func:`agents.app.benchmark.decision.mpc_cost`), when asked for."""
 
 
 def unique_labels(specs: Sequence[str]) -> list[str]:
@@ -91,6 +102,8 @@ def run_benchmark(
     plots: bool = True,
     sensing: Sensing = STATE,
     optimal: dict[str, Any] | None = None,
+    decision_cost_episodes: int = 1,
+    mpc_decisions: int = 0,
 ) -> BenchmarkResult:
     """Evaluate ``policies`` on the same initial conditions and write the outputs (see the module doc).
 
@@ -98,6 +111,10 @@ def run_benchmark(
     policy runs through the estimator, on the same readings of the same episodes).
     ``optimal``: the results of a ``tether-rl optimal`` run (:func:`agents.app.optimal.reference.read_reference`)
     with the same seed, scenario and env; each policy's median ratio to its optimum is added.
+
+    ``decision_cost_episodes``: each policy's cost per decision is timed on every decision of the first
+    that many episodes (0: not measured); ``mpc_decisions``: the MPC's, on that many decisions of episode 0
+    (0: not measured; it needs CasADi and the rigid tether).
 
     Every policy is loaded (and checked against the env) before any runs.
     Ctrl-C writes what is finished and raises :class:`BenchmarkInterrupted`.
@@ -109,6 +126,7 @@ def run_benchmark(
     scen = get_scenario(scenario)
     params = params or TetherParams()
     scen.check_fits(params)
+    check_decision_cost(decision_cost_episodes, mpc_decisions, episodes, params)
     out = check_output_dir(Path(out_dir))
     if optimal is not None:
         from agents.app.optimal.reference import check_reference
@@ -154,10 +172,55 @@ def run_benchmark(
         from agents.app.optimal.reference import compare_with_optimal
 
         result.vs_optimal = compare_with_optimal({k: r.episodes for k, r in results.items()}, optimal)
+    if not partial:
+        result.partial = partial = not time_decisions(
+            result, loaded, decision_cost_episodes, mpc_decisions, seed=seed, scenario=scen, params=params
+        )
     result.files = write_outputs(result, loaded, scen.name, seed, episodes, params, cmd, plots=plots)
     if partial:
         raise BenchmarkInterrupted(out, list(results))
     return result
+
+
+def check_decision_cost(decision_cost_episodes: int, mpc_decisions: int, episodes: int, params: TetherParams) -> None:
+    """ValueError, in one line, for decision-cost sizes the benchmark cannot time."""
+    if not 0 <= decision_cost_episodes <= episodes:
+        raise ValueError(
+            f"decision_cost_episodes must be between 0 and the benchmark's {episodes} episodes, "
+            f"got {decision_cost_episodes}"
+        )
+    if mpc_decisions < 0:
+        raise ValueError(f"mpc_decisions must be >= 0, got {mpc_decisions}")
+    if mpc_decisions and tether_model_of(params).has_reel:
+        raise ValueError("the MPC's model is the rigid tether: its cost per decision needs the rigid tether")
+
+
+def time_decisions(
+    result: BenchmarkResult,
+    loaded: dict[str, Any],
+    episodes: int,
+    mpc_decisions: int,
+    *,
+    seed: int,
+    scenario: Scenario,
+    params: TetherParams,
+) -> bool:
+    """Each policy's cost per decision (and the MPC's) into ``result``, after every evaluation so that no other
+    number changes; False if Ctrl-C stopped it (the costs finished are kept)."""
+    sensing = result.sensing
+    try:
+        if episodes:
+            policy_costs(
+                loaded, episodes=episodes, seed=seed, scenario=scenario, params=params, sensing=sensing,
+                done=result.decision_costs.__setitem__,
+            )  # fmt: skip
+        if mpc_decisions:
+            result.mpc_decision_cost = mpc_cost(
+                mpc_decisions, seed=seed, scenario=scenario, params=params, sensing=sensing
+            )
+    except KeyboardInterrupt:
+        return False
+    return True
 
 
 # -- outputs -----------------------------------------------------------------------------------
@@ -198,6 +261,8 @@ def write_outputs(
         "wall_time_s": round(result.wall_time_s, 3),
         "policy_wall_time_s": {k: round(v, 3) for k, v in result.policy_wall_time_s.items()},
     }
+    if result.decision_costs or result.mpc_decision_cost is not None:
+        header["decision_cost_machine"] = machine()
     policies: dict[str, Any] = {}
     for label, r in results.items():
         entry = r.to_dict()
@@ -215,10 +280,14 @@ def write_outputs(
         notes = getattr(loaded.get(label), "notes", None)
         if notes:
             entry["notes"] = notes
+        if label in result.decision_costs:
+            entry["decision_cost"] = result.decision_costs[label].to_dict()
         policies[label] = entry
     data = {"benchmark": header, "policies": policies, "comparison_vs_yoyo": comparison(results)}
     if result.vs_optimal is not None:
         data["comparison_vs_optimal"] = result.vs_optimal
+    if result.mpc_decision_cost is not None:
+        data["mpc_decision_cost"] = result.mpc_decision_cost
     written = []
     path = out / "results.json"
     atomic_write_text(path, dumps(data))
@@ -236,6 +305,8 @@ def write_outputs(
             params,
             result.sensing.label(),
             result.vs_optimal,
+            result.decision_costs,
+            result.mpc_decision_cost,
         ),
     )
     written.append(path)

@@ -6,11 +6,13 @@ import math
 from typing import Any
 
 from agents.app.optimal.reference import optimal_note
+from agents.decision_cost import DecisionCost
 from agents.evaluation import EvaluationResult
 from tether_env import TetherParams
 from tether_env.task.models import tether_model_of
 
 REFERENCE = "yoyo"
+DECISION_COLUMN = "decision (us)"
 GOAL = "success rate at least the yo-yo's, median capture time at most 0.7x the yo-yo's, zero tension violations"
 
 
@@ -52,18 +54,41 @@ def _fmt(x: float | None, digits: int = 2) -> str:
     return "-" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.{digits}f}"
 
 
-def summary_table(results: dict[str, EvaluationResult], vs_optimal: dict[str, Any] | None = None) -> str:
+def format_us(value: float | None) -> str:
+    """A time in microseconds for the tables: one decimal below 100 us, whole microseconds (with commas) above."""
+    if value is None:
+        return "-"
+    return f"{value:.1f}" if value < 100 else f"{value:,.0f}"
+
+
+def _duration(us: float) -> str:
+    """A time given in microseconds in its readable unit: s, ms or us."""
+    if us >= 1e6:
+        return f"{us / 1e6:.1f} s"
+    return f"{us / 1e3:.1f} ms" if us >= 1e3 else f"{us:.1f} us"
+
+
+def summary_table(
+    results: dict[str, EvaluationResult],
+    vs_optimal: dict[str, Any] | None = None,
+    decision_costs: dict[str, DecisionCost] | None = None,
+) -> str:
     """The Markdown table of the metrics, with the median capture-time ratio against the yo-yo law.
 
-    ``vs_optimal`` (:func:`agents.app.optimal.reference.compare_with_optimal`) adds the column "x optimal".
+    ``vs_optimal`` (:func:`agents.app.optimal.reference.compare_with_optimal`) adds the column "x optimal";
+    ``decision_costs`` (when any) the last column, each policy's median cost per decision in microseconds.
     """
     comp = comparison(results)
     optimal = (vs_optimal or {}).get("policies", {})
     extra = " x optimal |" if vs_optimal is not None else ""
+    costs = decision_costs or {}
+    last = f" {DECISION_COLUMN} |" if costs else ""
+    align = "|---|---:|---:|---:|---:|---:|" + ("---:|" if extra else "") + "---:|---:|---:|---:|---:|---:|"
     lines = [
         "| policy | success | capture median (orbits) | p90 | mean | median vs yo-yo |" + extra + " tension violations "
-        "| min tension (N/kg) | final roll (rad) | final pitch (rad) | final length error (m) | tether travel (m) |",
-        "|---|---:|---:|---:|---:|---:|" + ("---:|" if extra else "") + "---:|---:|---:|---:|---:|---:|",
+        "| min tension (N/kg) | final roll (rad) | final pitch (rad) | final length error (m) | tether travel (m) |"
+        + last,
+        align + ("---:|" if last else ""),
     ]
     for label, r in results.items():
         s = r.summary()
@@ -78,8 +103,31 @@ def summary_table(results: dict[str, EvaluationResult], vs_optimal: dict[str, An
             f"| {'-' if ratio is None else f'{ratio:.2f}x'} |{cell} {s['tension_violations']} | {s['min_tension']:.2e} "
             f"| {s['final_roll_amplitude']:.4f} | {s['final_pitch_amplitude']:.4f} | {s['final_length_error']:.2f} "
             f"| {s['tether_travel_m']:.0f} |"
+            + (f" {format_us(costs[label].median_us if label in costs else None)} |" if costs else "")
         )
     return "\n".join(lines) + "\n"
+
+
+def decision_cost_note(decision_costs: dict[str, DecisionCost] | None, mpc: dict[str, Any] | None = None) -> str:
+    """The line under the table that says what the decision column means ('' without one), and the MPC's cost
+    (timed apart: it is not benchmarked)."""
+    lines = []
+    if decision_costs:
+        first = next(iter(decision_costs.values()))
+        episodes = "episode 0" if first.episodes == 1 else f"episodes 0-{first.episodes - 1}"
+        lines.append(
+            f"{DECISION_COLUMN}: the median wall-clock time of one decision (one observation to one action, one env, "
+            f"batch of 1, on this machine) over every decision of {episodes}, after {first.warmup_decisions} "
+            "untimed; with measured angles it includes the estimator's step; p95 and what each includes in "
+            "results.json."
+        )
+    if mpc is not None:
+        lines.append(
+            f"mpc (timed only, not benchmarked; a whole minimum-time search at every decision): median "
+            f"{_duration(mpc['median_us'])}, p95 {_duration(mpc['p95_us'])} over {mpc['decisions']} "
+            f"decisions of episode 0, after {mpc['warmup_decisions']} untimed."
+        )
+    return "\n\n".join(lines)
 
 
 def verdict(results: dict[str, EvaluationResult], reference: str = REFERENCE) -> str:
@@ -145,9 +193,12 @@ def summary_markdown(
     params: TetherParams | None = None,
     sensing: str = "exact state",
     vs_optimal: dict[str, Any] | None = None,
+    decision_costs: dict[str, DecisionCost] | None = None,
+    mpc_decision_cost: dict[str, Any] | None = None,
 ) -> str:
     """The content of ``summary.md``; ``sensing``: what the policies were shown (a label); with ``vs_optimal``,
-    the "x optimal" column and a note on its episodes."""
+    the "x optimal" column and a note on its episodes; with ``decision_costs``, the decision column and the
+    line that says what it is (and the MPC's cost, timed apart)."""
     n = {label: len(r.episodes) for label, r in results.items()}
     lines = [
         f"# Benchmark: scenario {scenario!r}, {episodes} episodes, seed {seed}",
@@ -177,7 +228,10 @@ def summary_markdown(
             + ", ".join(f"{k} {v}" for k, v in n.items()),
             "",
         ]
-    lines += [summary_table(results, vs_optimal)]
+    lines += [summary_table(results, vs_optimal, decision_costs)]
+    note = decision_cost_note(decision_costs, mpc_decision_cost)
+    if note:
+        lines += [note, ""]
     if vs_optimal is not None:
         lines += [optimal_note(vs_optimal), ""]
     lines += [verdict(results), ""]

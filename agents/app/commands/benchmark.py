@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from agents.app.commands.bounds import EPISODES, SEED
+from agents.app.commands.bounds import DECISION_COST_EPISODES, EPISODES, MPC_DECISIONS, SEED
 from agents.app.commands.common import (
     add_env_arguments,
     add_sensing_arguments,
@@ -18,6 +18,7 @@ from agents.app.commands.common import (
     single_thread_torch,
     spoken_list,
 )
+from agents.errors import UserError
 from agents.files import check_output_dir
 
 OWN_FILES = ("summary.md",)
@@ -32,12 +33,29 @@ def policy_list(text: str) -> list[str]:
     return items
 
 
+def check_decision_cost_args(args: argparse.Namespace, params: Any) -> None:
+    """UserError for decision-cost options the benchmark cannot time (before any work)."""
+    if args.decision_cost_episodes > args.episodes:
+        raise UserError(
+            f"--decision-cost-episodes {args.decision_cost_episodes:,}: at most --episodes ({args.episodes:,}); "
+            "the decisions are timed on the benchmark's own episodes"
+        )
+    if args.mpc_decisions:
+        from agents.app.commands.optimal import require_casadi
+        from tether_env.task.models import tether_model_of
+
+        if tether_model_of(params).has_reel:
+            raise UserError("--mpc-decisions: the MPC's model is the rigid tether; drop it or the elastic tether")
+        require_casadi()
+
+
 def cmd_benchmark(args: argparse.Namespace) -> int:
     from agents.app.benchmark.run import DEFAULT_POLICIES, BenchmarkInterrupted, run_benchmark
-    from agents.app.benchmark.summary import summary_table, verdict
+    from agents.app.benchmark.summary import decision_cost_note, summary_table, verdict
 
     check_output_dir(args.out, own=OWN_FILES, command="benchmark", force=args.force)
     params = env_params(args)
+    check_decision_cost_args(args, params)
     sensing = sensing_of(args, params)
     single_thread_torch()
     policies = args.policies or list(DEFAULT_POLICIES)
@@ -53,6 +71,7 @@ def cmd_benchmark(args: argparse.Namespace) -> int:
         result = run_benchmark(
             policies, out_dir=args.out, episodes=args.episodes, seed=args.seed, scenario=args.scenario,
             params=params, progress=not args.no_progress, command=args.argv, sensing=sensing, optimal=optimal,
+            decision_cost_episodes=args.decision_cost_episodes, mpc_decisions=args.mpc_decisions,
         )  # fmt: skip
     except BenchmarkInterrupted as exc:
         print(
@@ -63,7 +82,11 @@ def cmd_benchmark(args: argparse.Namespace) -> int:
         return 130
     for label, spec in result.specs.items():
         print_notes(spec, result.notes.get(label, []))
-    print(summary_table(result.results, result.vs_optimal))
+    print(summary_table(result.results, result.vs_optimal, result.decision_costs))
+    note = decision_cost_note(result.decision_costs, result.mpc_decision_cost)
+    if note:
+        print(note)
+        print()
     if result.vs_optimal is not None:
         from agents.app.optimal.reference import optimal_note
 
@@ -102,6 +125,18 @@ def register(sub: Any) -> None:
         "--optimal", type=Path, default=None, metavar="DIR",
         help="a `tether-rl optimal` run with the same seed, scenario and env: adds each policy's median "
         "capture time over the optimum ('x optimal') on the episodes both have",
+    )  # fmt: skip
+    bm.add_argument(
+        "--decision-cost-episodes", type=DECISION_COST_EPISODES, default=1, metavar="N",
+        help="time every decision of each policy on the first N episodes, in one env (batch of 1), for the "
+        "'decision (us)' column: the median wall-clock time of one decision (0: no column; at most --episodes; "
+        f"default 1; {DECISION_COST_EPISODES.help})",
+    )  # fmt: skip
+    bm.add_argument(
+        "--mpc-decisions", type=MPC_DECISIONS, default=0, metavar="N",
+        help="also time N decisions of episode 0 by the MPC (baselines.optimal.MPCPolicy, a whole minimum-time "
+        "search at every decision; not benchmarked; needs the `optimal` extra and the rigid tether; "
+        f"default 0: not timed; {MPC_DECISIONS.help})",
     )  # fmt: skip
     bm.add_argument("--out", type=Path, default=Path("benchmark"), help="output directory")
     bm.add_argument("--force", action="store_true", help="write into a non-empty --out that holds no benchmark output")

@@ -93,6 +93,12 @@ keeps a record (0.74 kB in results.json); 1,000 episodes of the yo-yo law took 3
 so 100,000 take about 50 minutes per policy and 74 MB of results."""
 EPISODES = IntRange(1, MAX_EPISODES, "each episode runs up to 776 control steps and keeps a record")
 
+DECISION_COST_EPISODES = IntRange(0, MAX_EPISODES, "every decision of each is timed in one env")
+
+MAX_MPC_DECISIONS = 100
+"""MPC decisions ``benchmark --mpc-decisions`` times: each is a whole minimum-time search (up to 300 s of CPU)."""
+MPC_DECISIONS = IntRange(0, MAX_MPC_DECISIONS, "each is a whole minimum-time search, up to 300 s of CPU")
+
 MAX_OPTIMAL_EPISODES = 10_000
 """Initial states ``tether-rl optimal`` solves: each is one nonlinear program of up to --max-solve-time."""
 OPTIMAL_EPISODES = IntRange(1, MAX_OPTIMAL_EPISODES, "each is one solve of up to --max-solve-time")

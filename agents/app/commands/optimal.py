@@ -19,7 +19,8 @@ DEFAULT_EPISODES = 100
 SOLVE_TIME = FloatRange(0.0, 86_400.0, "a day per state", positive=True)
 
 
-def _require_casadi() -> None:
+def require_casadi() -> None:
+    """UserError, naming the ``optimal`` extra, without CasADi."""
     from baselines.optimal.model import import_casadi
 
     try:
@@ -63,7 +64,7 @@ def cmd_optimal(args: argparse.Namespace) -> int:
     from agents.app.optimal.run import OptimalInterrupted, load_policies, run_optimal
 
     out = check_output_dir(args.out, own=("optimal.md", "cache"), command="optimal", force=args.force)
-    _require_casadi()
+    require_casadi()
     params = env_params(args)
     options = _options(args, params)
     single_thread_torch()
