@@ -137,27 +137,9 @@ def run_benchmark(
     loaded = {label: load_policy(spec, params, sensing) for label, spec in zip(labels, specs, strict=True)}
     cmd = command if isinstance(command, str) else command_line(command)
     start = time.perf_counter()
-    results: dict[str, EvaluationResult] = {}
-    timings: dict[str, float] = {}
-    partial = False
-    for label, policy in loaded.items():
-        t0 = time.perf_counter()
-        bar, update = progress_bar(progress, total=episodes * params.max_episode_steps, desc=label)
-        try:
-            results[label] = evaluate_policy(
-                policy, n_episodes=episodes, seed=seed, scenario=scen, params=params, policy_name=label,
-                progress=update, sensing=sensing,
-            )  # fmt: skip
-        except PartialEvaluation as exc:
-            partial = True
-            if exc.result.episodes:
-                results[label] = exc.result
-        finally:
-            if bar is not None:
-                bar.close()
-        timings[label] = time.perf_counter() - t0
-        if partial:
-            break
+    results, timings, partial = evaluate_all(
+        loaded, episodes=episodes, seed=seed, scenario=scen, params=params, sensing=sensing, progress=progress
+    )
     result = BenchmarkResult(
         out_dir=out,
         results=results,
@@ -180,6 +162,41 @@ def run_benchmark(
     if partial:
         raise BenchmarkInterrupted(out, list(results))
     return result
+
+
+def evaluate_all(
+    loaded: dict[str, Any],
+    *,
+    episodes: int,
+    seed: int,
+    scenario: Scenario,
+    params: TetherParams,
+    sensing: Sensing,
+    progress: bool,
+) -> tuple[dict[str, EvaluationResult], dict[str, float], bool]:
+    """Each policy's evaluation, its wall time (s), and whether Ctrl-C stopped them (the finished part kept)."""
+    results: dict[str, EvaluationResult] = {}
+    timings: dict[str, float] = {}
+    partial = False
+    for label, policy in loaded.items():
+        t0 = time.perf_counter()
+        bar, update = progress_bar(progress, total=episodes * params.max_episode_steps, desc=label)
+        try:
+            results[label] = evaluate_policy(
+                policy, n_episodes=episodes, seed=seed, scenario=scenario, params=params, policy_name=label,
+                progress=update, sensing=sensing,
+            )  # fmt: skip
+        except PartialEvaluation as exc:
+            partial = True
+            if exc.result.episodes:
+                results[label] = exc.result
+        finally:
+            if bar is not None:
+                bar.close()
+        timings[label] = time.perf_counter() - t0
+        if partial:
+            break
+    return results, timings, partial
 
 
 def check_decision_cost(decision_cost_episodes: int, mpc_decisions: int, episodes: int, params: TetherParams) -> None:
@@ -226,6 +243,28 @@ def time_decisions(
 # -- outputs -----------------------------------------------------------------------------------
 
 
+def policy_entry(result: BenchmarkResult, label: str, policy: Any) -> dict[str, Any]:
+    """A policy's record in results.json: its metrics and episodes, spec, model, notes and cost per decision."""
+    entry = result.results[label].to_dict()
+    entry["policy_spec"] = result.specs[label]
+    meta = getattr(policy, "meta", None)
+    if meta:
+        training = meta.get("training", {})
+        entry["model"] = {
+            "action_map": meta.get("action_map"),
+            "timesteps": training.get("timesteps"),
+            "seed": training.get("seed"),
+            "git_commit": training.get("git_commit"),
+            "package_version": meta.get("package_version"),
+        }
+    notes = getattr(policy, "notes", None)
+    if notes:
+        entry["notes"] = notes
+    if label in result.decision_costs:
+        entry["decision_cost"] = result.decision_costs[label].to_dict()
+    return entry
+
+
 def write_outputs(
     result: BenchmarkResult,
     loaded: dict[str, Any],
@@ -263,26 +302,7 @@ def write_outputs(
     }
     if result.decision_costs or result.mpc_decision_cost is not None:
         header["decision_cost_machine"] = machine()
-    policies: dict[str, Any] = {}
-    for label, r in results.items():
-        entry = r.to_dict()
-        entry["policy_spec"] = result.specs[label]
-        meta = getattr(loaded.get(label), "meta", None)
-        if meta:
-            training = meta.get("training", {})
-            entry["model"] = {
-                "action_map": meta.get("action_map"),
-                "timesteps": training.get("timesteps"),
-                "seed": training.get("seed"),
-                "git_commit": training.get("git_commit"),
-                "package_version": meta.get("package_version"),
-            }
-        notes = getattr(loaded.get(label), "notes", None)
-        if notes:
-            entry["notes"] = notes
-        if label in result.decision_costs:
-            entry["decision_cost"] = result.decision_costs[label].to_dict()
-        policies[label] = entry
+    policies = {label: policy_entry(result, label, loaded.get(label)) for label in results}
     data = {"benchmark": header, "policies": policies, "comparison_vs_yoyo": comparison(results)}
     if result.vs_optimal is not None:
         data["comparison_vs_optimal"] = result.vs_optimal

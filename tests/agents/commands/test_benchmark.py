@@ -198,3 +198,25 @@ def test_mpc_decisions_time_a_stand_in_mpc(cli: Any, tmp_path: Path, monkeypatch
     assert made[0].replan_every_s == 10.0 and len(made[0].solutions) == 4  # a solve at every decision
     for text in ((out / "summary.md").read_text(), result.out):
         assert "mpc (timed only, not benchmarked" in text and "over 3 decisions of episode 0" in text
+
+
+def test_ctrl_c_while_timing_keeps_the_costs_finished(
+    cli: Any, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    real = benchmark_module.policy_costs
+
+    def interrupted_after_the_first(loaded: dict[str, Any], **kwargs: Any) -> None:
+        first = dict(list(loaded.items())[:1])
+        real(first, **kwargs)
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(benchmark_module, "policy_costs", interrupted_after_the_first)
+    out = tmp_path / "b"
+    result = cli("benchmark", "--policies", "yoyo,zero", "--out", out, *TINY)
+    assert result.code == 130 and "Traceback" not in result.err and "partial results" in result.err
+    data = _read(out / "results.json")
+    assert data["benchmark"]["partial"] is True
+    assert "decision_cost" in data["policies"]["yoyo"] and "decision_cost" not in data["policies"]["zero"]
+    assert all(entry["n_episodes"] == 2 for entry in data["policies"].values())  # every evaluation finished
+    zero = next(line for line in (out / "summary.md").read_text().splitlines() if line.startswith("| zero |"))
+    assert zero.endswith("| - |")
