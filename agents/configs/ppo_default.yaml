@@ -15,6 +15,7 @@ roll_cost: 3.0             # "yoyo_finish" only: per-step charge on the log roll
 termination_penalty: 12.0  # "yoyo_finish" only: extra cost (orbits) of an episode ended early
 accel_step_limit: 0.0      # m/s^2 per control step of the agent's reel commands (0: none; for the elastic tether)
 interface_kind: target_length  # the agent asks for a tether length ("reel_command": the env's reel command)
+target_range: 200.0        # m: the target-length output +-1 asks for L_nom +- this
 cap_share: 0.75            # share of the static tension a deployment command may use
 torch_threads: 1
 kickstart: pump            # start from the smooth pump law (behaviour cloning), then PPO ("none": from scratch)

@@ -108,6 +108,8 @@ class TrainConfig:
     """The agent interface's kind (``AgentInterface.kind``, ``interface.kind`` in model.json):
     ``"target_length"``, a length the PD law tracks; ``"reel_command"``, the env's reel command itself, the
     action a time-optimal trajectory needs."""
+    target_range: float = 200.0
+    """``AgentInterface.target_range`` (m): the target-length kind's output +-1 asks for L_nom +- this."""
     cap_share: float = 0.75
     """``AgentInterface.cap_share``: share of the static tension (the tension with Lddot = 0, from the
     observation) that a deployment command may use up."""
@@ -313,10 +315,7 @@ class TrainConfig:
             not (self.kickstart == "pump" and self.interface_kind != "target_length"),
             "kickstart 'pump' acts on a target length: it needs interface_kind 'target_length'",
         )
-        check(
-            not (self.kickstart == "optimal" and self.interface_kind != "reel_command"),
-            "kickstart 'optimal' labels reel commands: it needs interface_kind 'reel_command'",
-        )
+        check(0.0 < self.target_range <= 1000.0, f"target_range must be in (0, 1000] m, got {self.target_range}")
         check(
             (self.kickstart == "optimal") == bool(self.kickstart_reference),
             "kickstart_reference is the optimal teacher's run: set it with kickstart 'optimal', and only then",

@@ -175,7 +175,7 @@ def test_shipped_model_training_configs_load() -> None:
         ({"interface_kind": "torque"}, "unknown interface_kind 'torque'"),
         ({"cap_share": 0.0}, "cap_share must be in (0, 1]"),
         ({"interface_kind": "reel_command"}, "kickstart 'pump' acts on a target length"),
-        ({"kickstart": "optimal", "kickstart_reference": "runs/ref"}, "kickstart 'optimal' labels reel commands"),
+        ({"target_range": 0.0}, "target_range must be in (0, 1000] m"),
         ({"kickstart": "optimal", "interface_kind": "reel_command"}, "kickstart_reference is the optimal teacher"),
         ({"kickstart_reference": "runs/ref"}, "kickstart_reference is the optimal teacher"),
     ],

@@ -34,9 +34,10 @@ def make_interface(config: TrainConfig) -> AgentInterface:
     """The agent interface of a run (the target-length action and the phase features): the capture env's, or the
     default (linear) one on v0."""
     if config.env_id == ENV_ID_CAPTURE:  # no step limit there: TrainConfig refuses one
-        return replace(capture_interface(config.params()), kind=config.interface_kind, cap_share=config.cap_share)
+        return replace(capture_interface(config.params()), kind=config.interface_kind, cap_share=config.cap_share,
+                       target_range=config.target_range)  # fmt: skip
     return AgentInterface(config.params(), accel_step_limit=config.accel_step_limit, kind=config.interface_kind,
-                          cap_share=config.cap_share)  # fmt: skip
+                          cap_share=config.cap_share, target_range=config.target_range)  # fmt: skip
 
 
 def make_training_env(config: TrainConfig) -> VecEnv:

@@ -11,7 +11,8 @@ learns from the env's reward alone; the teacher is not consulted again.  Teacher
 * ``"optimal"``: the trajectories of a ``tether-rl optimal --reference flyable`` run on training states
   (``reference``: its output directory).  Each solution's actions are replayed in the env from its initial
   state; the samples are the env's observations up to the capture and through one capture hold after it, the
-  labels the actions themselves (a reel-command interface: u is the env's command).  No second batch: a
+  labels the actions themselves (a reel-command interface) or the target lengths whose PD law asks for them
+  (a target-length interface).  No second batch: a
   reference labels only the states of its own trajectories (DAgger would need a solve per visited state),
   so the value is fitted to the student's own returns on the training env.
 """
@@ -33,7 +34,9 @@ from agents.errors import UserError
 from baselines import PumpPolicy
 from tether_env import TetherLibrationEnv
 from tether_env.envs.interface import AgentInterface
+from tether_env.physics.elastic import reel_law_from_action
 from tether_env.physics.rigid import STATE_FIELDS
+from tether_env.task.spaces import observation_to_state
 
 TEACHERS = ("none", "pump", "optimal")
 
@@ -111,6 +114,22 @@ def _fit(module_params: list[torch.nn.Parameter], predict: Any, x: np.ndarray, y
     return float(loss.detach())
 
 
+def _label(interface: AgentInterface, action: float, observation: np.ndarray) -> float:
+    """The interface output that asks for ``action``: the command itself (reel command), or the target length
+    whose PD law asks for the action's length acceleration at this state (target length; clipped to the
+    range, so strokes stronger than the tracking law's reach are weakened)."""
+    if interface.kind == "reel_command":
+        return action
+    p = interface.params
+    state = observation_to_state(np.asarray(observation, dtype=np.float64).reshape(1, 6), p)
+    length, rate = float(state.length[0]), float(state.length_dot[0])
+    gain, offset = reel_law_from_action(np.array([action]), p.deploy_accel_gain, p.brake_accel_limit)
+    accel = float(gain[0]) * length + float(offset[0])
+    w = interface.tracking_rate
+    target = length + (accel + 2.0 * w * rate) / (w * w)
+    return float(interface.output_for(target - p.nominal_length))
+
+
 def reference_samples(reference: str | Path, interface: AgentInterface) -> tuple[np.ndarray, np.ndarray]:
     """(features (n, 13), labels (n, 1)) of a ``tether-rl optimal`` run's trajectories (see the module docs):
     every solved episode whose actions, replayed as float32, capture; UserError when it has none."""
@@ -137,7 +156,7 @@ def reference_samples(reference: str | Path, interface: AgentInterface) -> tuple
         for k in range(min(env.max_episode_steps, capture_step + max(hold, 1))):
             action = actions[k] if k < actions.size else np.float32(0.0)
             feats.append(interface.features(obs))
-            labels.append(float(action))
+            labels.append(_label(interface, float(action), obs))
             obs, _, terminated, _, _ = env.step(np.array([action], dtype=np.float32))
             if terminated:
                 break
