@@ -1,17 +1,18 @@
-# The PPO run taught by the optimum (the shipped `ppo_opt` policy):
+# The PPO run taught by the optimum (the `ppo_opt` policy, not shipped yet: see docs/experiment-log.md, round 5):
 #   tether-rl optimal --reference flyable --seed 500000 --episodes 300 --policies yoyo --out runs/optimal_teacher
 #   tether-rl train --config agents/configs/ppo_opt.yaml --out runs/ppo_opt
 # Laid over the shipped defaults (agents/configs/ppo_default.yaml): only what differs is listed here.
-# The teacher is the flyable optimal reference on 300 "paper" states of seeds 500,000-500,299 (apart from the
+# The teacher is the flyable optimal reference on "paper" states of seeds 500,000-500,299 (apart from the
 # benchmark's 10,000-10,999 and the validation's 900,000-): the policy's mean is fitted to its actions on the
-# env's own observations (kickstart "optimal"), then PPO fine-tunes on TetherLibrationCapture-v0's reward.
-# The network's output is the env's reel command itself (interface_kind "reel_command"), under a deployment cap
-# that keeps 10 % of the static tension (cap_share 0.9), as the flyable reference does; no law, pump or
-# solver acts at run time.
+# env's own observations (kickstart "optimal"; through the target-length interface, each label is the target
+# whose PD law asks for the reference's length acceleration), then PPO fine-tunes on TetherLibrationCapture-v0's
+# reward. The target range spans the stops (500 m) and the deployment cap keeps 10 % of the static tension, as
+# the flyable reference does; no law, pump or solver acts at run time.
 env_id: TetherLibrationCapture-v0
 base_policy: none
 reward: null   # the capture env's own reward (tether_env.envs.capture.CAPTURE_REWARD), no overrides
-interface_kind: reel_command
+interface_kind: target_length
+target_range: 500.0
 cap_share: 0.9
 kickstart: optimal
 kickstart_reference: runs/optimal_teacher
