@@ -148,3 +148,20 @@ def test_benchmark_shows_x_optimal(cli: Any, one_line_error: Any, tmp_path: Path
                 ref_dir, "--out", tmp_path / "c", "--no-progress")  # fmt: skip
     one_line_error(wrong, "--optimal: that run solved seed 10000")
     one_line_error(cli("benchmark", "--optimal", tmp_path, "--out", tmp_path / "d"), "no results.json")
+
+
+@pytest.mark.slow
+def test_ray_workers_give_the_results_of_one_process(cli: Any, tmp_path: Path) -> None:
+    """Two Ray workers and the command's own process solve the same states to the same numbers."""
+    args = ["optimal", "--episodes", "2", "--policies", "zero", *SHORT, "--decision-steps", "12", "--no-progress",
+            "--no-jit"]  # fmt: skip
+    one = cli(*args, "--workers", "1", "--out", tmp_path / "one")
+    two = cli(*args, "--workers", "2", "--out", tmp_path / "two")
+    assert one.code == 0 and two.code == 0, two.err
+    fields = ("index", "initial_state", "optimal_capture_time_orbits", "solver_status", "attempts")
+    a, b = (json.loads((tmp_path / d / "results.json").read_text())["episodes"] for d in ("one", "two"))
+    strip = [{k: e[k] for k in fields} for e in a], [{k: e[k] for k in fields} for e in b]
+    for x, y in zip(*strip, strict=True):
+        for attempt in (*x["attempts"], *y["attempts"]):
+            attempt.pop("solve_time_s"), attempt.pop("from_cache")
+    assert strip[0] == strip[1]
