@@ -1,7 +1,8 @@
 # Shipped PPO configuration: `tether-rl train` with no options trains with this file,
 # and it is the one that produced agents/models/ppo_default/. Every key is a field of
 # agents.learning.config.TrainConfig (see its docstrings); these values are TrainConfig's defaults
-# (tests/agents/test_config.py pins the two equal).
+# (tests/agents/test_config.py pins the two equal). It lists every key PPO uses; the keys only other
+# algorithms use (RecurrentPPO's LSTM, the off-policy replay buffer) are in their files (sac.yaml, ...).
 # A file given with `--config` is laid over this one: keys it leaves out keep these values.
 
 # -- run
@@ -20,6 +21,7 @@ kickstart_steps: 4096
 kickstart_epochs: 20
 
 # -- PPO (Stable-Baselines3)
+algo: PPO                  # or SAC, TQC, CrossQ, RecurrentPPO: their shipped files are sac.yaml, ...
 n_steps: 512
 batch_size: 2048
 n_epochs: 5

@@ -20,8 +20,13 @@ from typing import Any
 
 import yaml
 
+from agents.learning.algorithms import canonical_algo
+from agents.learning.config_checks import KICKSTART_TEACHERS as KICKSTART_TEACHERS
+from agents.learning.config_checks import MAX_N_ENVS as MAX_N_ENVS
+from agents.learning.config_checks import MAX_SEED as MAX_SEED
+from agents.learning.config_checks import MAX_TIMESTEPS as MAX_TIMESTEPS
+from agents.learning.config_checks import check_algorithm, check_run_settings
 from agents.learning.config_values import TABLES, build_params, check, coerce, renamed_keys
-from agents.learning.model_schema import check_log_std_init, check_net_arch
 from agents.sensing import Sensing
 from tether_env import (
     ENV_ID,
@@ -39,24 +44,24 @@ from tether_env.envs.capture import CAPTURE_REWARD, capture_params
 from tether_env.task.models import tether_model_of
 
 ENV_IDS = (ENV_ID, ENV_ID_CAPTURE)
-KICKSTART_TEACHERS = ("none", "pump")
-"""``TrainConfig.kickstart`` values."""
 """``TrainConfig.env_id`` values."""
 
 DEFAULT_CONFIG_PATH = Path(__file__).resolve().parents[1] / "configs" / "ppo_default.yaml"
 """The shipped configuration (the one that trains the shipped model), every key listed; a test pins it
 equal to ``TrainConfig()``."""
 
+SHIPPED_CONFIGS = {
+    "PPO": "ppo_default.yaml",
+    "SAC": "sac.yaml",
+    "TQC": "tqc.yaml",
+    "CrossQ": "crossq.yaml",
+    "RecurrentPPO": "recurrent_ppo.yaml",
+}
+"""Each algorithm's shipped config, in ``agents/configs/``: the defaults of a run of that algorithm (a file
+other than PPO's is laid over PPO's, :func:`default_config`)."""
+
 BASE_POLICIES = ("none", "yoyo_finish")
 """``TrainConfig.base_policy`` values."""
-
-MAX_SEED = 2**32 - 1
-"""numpy's seed range, which Stable-Baselines3 seeds training with (``np.random.seed``)."""
-MAX_TIMESTEPS = 1_000_000_000
-"""Training timesteps: 500 times the shipped 2,000,000-step run, which took 845 s (about 2,400 steps/s),
-so about 5 days; the memory does not grow with the timesteps."""
-MAX_N_ENVS = 1024
-"""Sub-envs of one training run: PPO collects ``n_steps * n_envs`` steps between updates."""
 
 #: RewardConfig overrides of the shipped run (they score its validation runs).
 SHIPPED_REWARD = {"roll_weight": 0.35, "pitch_weight": 0.15, "length_weight": 0.1, "uncaptured_weight": 0.4}
@@ -64,7 +69,7 @@ SHIPPED_REWARD = {"roll_weight": 0.35, "pitch_weight": 0.15, "length_weight": 0.
 
 @dataclass(frozen=True)
 class TrainConfig:
-    """Everything that determines a PPO training run; the defaults are the shipped run.
+    """Everything that determines a training run; the defaults are the shipped (PPO) run.
 
     Frozen: change a field with :meth:`replace` (which validates again).
     """
@@ -74,7 +79,7 @@ class TrainConfig:
     """Environment steps (summed over the parallel sub-envs) to train for.  SB3 trains whole
     rollouts, so a run stops at the first multiple of ``n_steps * n_envs`` at or above this."""
     seed: int = 0
-    """Seed of PPO (torch, numpy) and of the training envs: sub-env ``i`` draws its
+    """Seed of the algorithm (torch, numpy) and of the training envs: sub-env ``i`` draws its
     initial librations from a generator seeded with ``seed + i``."""
     n_envs: int = 32
     """Parallel sub-environments of the batched env (all stepped in one compiled call)."""
@@ -108,38 +113,71 @@ class TrainConfig:
     kickstart: str = "pump"
     """``"pump"``: before the first PPO update, fit the policy's mean to the smooth pump law
     (:class:`baselines.PumpPolicy`) and the value to its returns on the training env, then learn from the
-    env's reward alone (``agents.learning.training.kickstart``); ``"none"``: PPO from scratch."""
+    env's reward alone (``agents.learning.training.kickstart``); ``"none"``: PPO from scratch.  PPO and
+    RecurrentPPO only: the off-policy algorithms need ``"none"``."""
     kickstart_steps: int = 4096
     """Control steps per sub-env of each of the two kickstart rollouts (teacher, then student)."""
     kickstart_epochs: int = 20
     """Passes of the kickstart fits over their samples."""
 
-    # -- PPO -------------------------------------------------------------------------------------
+    # -- algorithm -------------------------------------------------------------------------------
+    algo: str = "PPO"
+    """The learning algorithm (``agents.learning.algorithms``): ``"PPO"`` or ``"SAC"`` (Stable-Baselines3),
+    ``"TQC"``, ``"CrossQ"`` or ``"RecurrentPPO"`` (sb3-contrib); any case.  A key that only some algorithms
+    use (``ALGO_KEYS``; its docstring says which) must keep its default under the others."""
+
+    # -- PPO and RecurrentPPO (the keys that name no algorithm are every algorithm's) ---------------
     n_steps: int = 512
-    """Steps per sub-env per rollout (rollout size is ``n_steps * n_envs``)."""
+    """PPO, RecurrentPPO: steps per sub-env per rollout (rollout size is ``n_steps * n_envs``)."""
     batch_size: int = 2048
-    """Minibatch size of the PPO update; at most the rollout size."""
+    """Minibatch size: of the PPO update (at most the rollout size), or of each off-policy gradient step
+    (transitions sampled from the replay buffer)."""
     n_epochs: int = 5
-    """Passes over each rollout in the PPO update."""
+    """PPO, RecurrentPPO: passes over each rollout in the update."""
     gamma: float = 0.999
     """Discount factor per control step."""
     gae_lambda: float = 0.98
-    """GAE lambda (bias/variance trade-off of the advantage)."""
+    """PPO, RecurrentPPO: GAE lambda (bias/variance trade-off of the advantage)."""
     learning_rate: float = 3e-4
-    """Adam learning rate (constant)."""
+    """Adam learning rate (constant), of every network."""
     clip_range: float = 0.2
-    """PPO clipping range of the probability ratio."""
-    ent_coef: float = 0.0
-    """Entropy bonus coefficient."""
+    """PPO, RecurrentPPO: clipping range of the probability ratio."""
+    ent_coef: float | str = 0.0
+    """Entropy coefficient: PPO's entropy bonus, a number >= 0; the off-policy algorithms' temperature, a
+    number > 0 (fixed), ``"auto"`` (learned toward ``target_entropy``, from 1) or ``"auto_0.1"`` (learned,
+    from 0.1)."""
     vf_coef: float = 0.5
-    """Value-loss coefficient."""
+    """PPO, RecurrentPPO: value-loss coefficient."""
     max_grad_norm: float = 0.5
-    """Gradient-norm clipping."""
+    """PPO, RecurrentPPO: gradient-norm clipping."""
     net_arch: tuple[int, ...] = (64, 64)
-    """Hidden layer sizes of the policy and value MLPs (separate networks)."""
+    """Hidden layer sizes of the policy and value MLPs (separate networks): PPO's; RecurrentPPO's after its
+    LSTMs; the off-policy actor's and each of its Q-networks'."""
     log_std_init: float = -2.0
-    """Initial log standard deviation of the Gaussian policy (-2: exploration moves the target
-    length by about 27 m)."""
+    """PPO, RecurrentPPO: initial log standard deviation of the Gaussian policy (-2: exploration moves the
+    target length by about 27 m).  (The off-policy actors output their log std.)"""
+
+    # -- RecurrentPPO ------------------------------------------------------------------------------
+    lstm_hidden_size: int = 256
+    """RecurrentPPO: units of the policy's LSTM (and of the value's own LSTM)."""
+    n_lstm_layers: int = 1
+    """RecurrentPPO: stacked LSTM layers."""
+
+    # -- off-policy: SAC, TQC, CrossQ --------------------------------------------------------------
+    buffer_size: int = 1_000_000
+    """SAC, TQC, CrossQ: replay buffer size, in transitions (it holds the latest ones)."""
+    learning_starts: int = 100
+    """SAC, TQC, CrossQ: timesteps of uniformly random actions that fill the buffer before the first update."""
+    train_freq: int = 1
+    """SAC, TQC, CrossQ: steps of the sub-envs between updates (``train_freq * n_envs`` transitions)."""
+    gradient_steps: int = 1
+    """SAC, TQC, CrossQ: gradient steps per update (-1: one per transition collected)."""
+    tau: float = 0.005
+    """SAC, TQC: Polyak coefficient of the target Q-networks' soft update (CrossQ has none)."""
+    target_entropy: float | str = "auto"
+    """SAC, TQC, CrossQ: the entropy a learned ``ent_coef`` aims at (``"auto"``: minus the action size, -1)."""
+    top_quantiles_to_drop_per_net: int = 2
+    """TQC: the highest of each critic's 25 quantiles dropped from the target (its overestimation control)."""
 
     # -- normalization -------------------------------------------------------------------------
     normalize_reward: bool = True
@@ -183,23 +221,8 @@ class TrainConfig:
     def __post_init__(self) -> None:
         for f in fields(self):
             object.__setattr__(self, f.name, coerce(f.name, getattr(self, f.name)))
-        check(self.total_timesteps >= 1, f"total_timesteps must be >= 1, got {self.total_timesteps}")
-        check(
-            self.total_timesteps <= MAX_TIMESTEPS,
-            f"total_timesteps must be at most {MAX_TIMESTEPS:,} (500 times the shipped 2M-step run, about 5 days "
-            f"of training), got {self.total_timesteps:,}",
-        )
-        check(self.seed >= 0, f"seed must be >= 0, got {self.seed}")
-        check(
-            self.seed <= MAX_SEED,
-            f"seed must be at most {MAX_SEED:,} (the range of numpy seeds, which training is seeded with), "
-            f"got {self.seed:,}",
-        )
-        check(
-            1 <= self.n_envs <= MAX_N_ENVS,
-            f"n_envs must be in [1, {MAX_N_ENVS:,}] (PPO collects n_steps x n_envs steps between updates), "
-            f"got {self.n_envs}",
-        )
+        object.__setattr__(self, "algo", canonical_algo(self.algo))
+        check_run_settings(self)
         check(
             self.scenario in SCENARIOS,
             f"unknown scenario {self.scenario!r}; choose one of {sorted(SCENARIOS)}",
@@ -230,28 +253,7 @@ class TrainConfig:
             "commit 1929380: see the experiment log)",
         )
         check(self.termination_penalty >= 0, f"termination_penalty must be >= 0, got {self.termination_penalty}")
-        check(self.torch_threads >= 1, f"torch_threads must be >= 1, got {self.torch_threads}")
-        check(
-            self.kickstart in KICKSTART_TEACHERS,
-            f"unknown kickstart {self.kickstart!r}; choose one of {list(KICKSTART_TEACHERS)}",
-        )
-        check(self.kickstart_steps >= 1, f"kickstart_steps must be >= 1, got {self.kickstart_steps}")
-        check(self.kickstart_epochs >= 1, f"kickstart_epochs must be >= 1, got {self.kickstart_epochs}")
-        self._check_ppo()
-        check(self.eval_every >= 0, f"eval_every must be >= 0 (0 disables evaluation), got {self.eval_every}")
-        check(self.eval_episodes >= 1, f"eval_episodes must be >= 1, got {self.eval_episodes}")
-        check(self.eval_seed >= 0, f"eval_seed must be >= 0, got {self.eval_seed}")
-        check(
-            self.checkpoint_every >= 0,
-            f"checkpoint_every must be >= 0 (0: only final and Ctrl-C checkpoints), got {self.checkpoint_every}",
-        )
-        train_seeds = range(self.seed, self.seed + self.n_envs)
-        eval_seeds = range(self.eval_seed, self.eval_seed + self.eval_episodes)
-        check(
-            train_seeds.stop <= eval_seeds.start or eval_seeds.stop <= train_seeds.start,
-            f"the validation seeds [{eval_seeds.start}, {eval_seeds.stop}) overlap the training seeds "
-            f"[{train_seeds.start}, {train_seeds.stop}); change eval_seed or seed",
-        )
+        check_algorithm(self)
         # Build the env objects once: their own validation reports bad overrides.
         params = self.params()
         check(
@@ -264,29 +266,6 @@ class TrainConfig:
             get_scenario(self.scenario).check_fits(params)
         except ValueError as exc:
             raise ValueError(f"env: {exc}") from None
-
-    def _check_ppo(self) -> None:
-        """ValueError, naming the key, for an impossible PPO setting."""
-        check(self.n_steps >= 1, f"n_steps must be >= 1, got {self.n_steps}")
-        check(self.batch_size >= 2, f"batch_size must be >= 2, got {self.batch_size}")
-        check(
-            self.batch_size <= self.n_steps * self.n_envs,
-            f"batch_size ({self.batch_size}) exceeds the rollout size n_steps * n_envs "
-            f"({self.n_steps} * {self.n_envs} = {self.n_steps * self.n_envs}); "
-            "lower batch_size or raise n_steps/n_envs",
-        )
-        check(self.n_epochs >= 1, f"n_epochs must be >= 1, got {self.n_epochs}")
-        check(0 < self.gamma <= 1, f"gamma must be in (0, 1], got {self.gamma}")
-        check(0 <= self.gae_lambda <= 1, f"gae_lambda must be in [0, 1], got {self.gae_lambda}")
-        check(self.learning_rate > 0, f"learning_rate must be > 0, got {self.learning_rate}")
-        check(self.clip_range > 0, f"clip_range must be > 0, got {self.clip_range}")
-        check(self.ent_coef >= 0, f"ent_coef must be >= 0, got {self.ent_coef}")
-        check(self.vf_coef >= 0, f"vf_coef must be >= 0, got {self.vf_coef}")
-        check(self.max_grad_norm > 0, f"max_grad_norm must be > 0, got {self.max_grad_norm}")
-        # The network's limits are model.json's (one definition): a config cannot train what cannot be loaded.
-        check_net_arch("net_arch", list(self.net_arch))
-        check_log_std_init("log_std_init", self.log_std_init)
-        check(self.clip_reward > 0, f"clip_reward must be > 0, got {self.clip_reward}")
 
     # -- derived objects -----------------------------------------------------------------------
 
@@ -378,10 +357,19 @@ def load_config(path: str | Path, base: TrainConfig | None = None) -> TrainConfi
     """Read a YAML config file; keys it leaves out take ``base``'s values.
 
     ``base`` defaults to the dataclass defaults; the command line passes the
-    shipped defaults (:func:`default_config`).  Raises ``ValueError`` with a
+    shipped defaults (:func:`run_config`).  Raises ``ValueError`` with a
     clear message for a missing or unreadable file, unknown keys and bad values.
     """
     path = Path(path)
+    data = _read_config_file(path)
+    try:
+        return TrainConfig.from_dict(data, base=base)
+    except ValueError as exc:
+        raise ValueError(f"config file {path}: {exc}") from None
+
+
+def _read_config_file(path: Path) -> Mapping[str, Any]:
+    """The mapping a YAML config file holds (ValueError, one line, if it holds none)."""
     try:
         text = path.read_text()
     except FileNotFoundError:
@@ -398,15 +386,36 @@ def load_config(path: str | Path, base: TrainConfig | None = None) -> TrainConfi
         data = {}
     if not isinstance(data, Mapping):
         raise ValueError(f"config file {path} must hold a mapping of keys to values, got {type(data).__name__}")
+    return data
+
+
+def default_config(algo: str = "PPO") -> TrainConfig:
+    """The shipped config of ``algo``: ``agents/configs/ppo_default.yaml`` for PPO (the dataclass defaults),
+    another algorithm's file of :data:`SHIPPED_CONFIGS` laid over it."""
+    algo = canonical_algo(algo)
+    base = load_config(DEFAULT_CONFIG_PATH)
+    if algo == "PPO":
+        return base
+    return load_config(DEFAULT_CONFIG_PATH.parent / SHIPPED_CONFIGS[algo], base=base)
+
+
+def run_config(path: str | Path | None = None, algo: str | None = None) -> TrainConfig:
+    """The config a run trains with: the file ``path`` (if any) laid over the shipped config of its algorithm.
+
+    The algorithm is ``algo`` when given (it replaces the file's ``algo`` key, as a command-line flag does),
+    else the file's ``algo``, else PPO; its shipped config (:func:`default_config`) fills the keys the file
+    leaves out, so that ``algo: SAC`` alone trains the shipped SAC run.
+    """
+    data: Mapping[str, Any] = {} if path is None else _read_config_file(Path(path))
+    where = f"config file {path}: " if path is not None else ""
+    stated = data.get("algo")
+    chosen = algo if algo is not None else stated if isinstance(stated, str) else "PPO"
     try:
-        return TrainConfig.from_dict(data, base=base)
+        chosen = canonical_algo(chosen)
+        base = default_config(chosen)
+        return TrainConfig.from_dict({**data, **({"algo": chosen} if algo is not None else {})}, base=base)
     except ValueError as exc:
-        raise ValueError(f"config file {path}: {exc}") from None
-
-
-def default_config() -> TrainConfig:
-    """The shipped defaults, read from ``agents/configs/ppo_default.yaml``."""
-    return load_config(DEFAULT_CONFIG_PATH)
+        raise ValueError(f"{where}{exc}") from None
 
 
 def env_params(overrides: Mapping[str, Any]) -> TetherParams:

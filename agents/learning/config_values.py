@@ -43,13 +43,19 @@ INT_FIELDS = {
     "checkpoint_every",
     "kickstart_steps",
     "kickstart_epochs",
+    "lstm_hidden_size",
+    "n_lstm_layers",
+    "buffer_size",
+    "learning_starts",
+    "train_freq",
+    "gradient_steps",
+    "top_quantiles_to_drop_per_net",
 }
 FLOAT_FIELDS = {
     "gamma",
     "gae_lambda",
     "learning_rate",
     "clip_range",
-    "ent_coef",
     "vf_coef",
     "max_grad_norm",
     "log_std_init",
@@ -57,10 +63,14 @@ FLOAT_FIELDS = {
     "termination_penalty",
     "roll_cost",
     "accel_step_limit",
+    "tau",
 }
+AUTO_FIELDS = {"ent_coef", "target_entropy"}
+"""Numbers that may also be ``"auto"`` (SB3's learned entropy coefficient, its default target entropy);
+``ent_coef`` also ``"auto_<initial value>"``, e.g. ``"auto_0.1"``."""
 BOOL_FIELDS = {"normalize_reward"}
 TABLES = ("env", "reward", "sensor")
-STR_FIELDS = {"scenario", "base_policy", "env_id", "kickstart", "observation_mode", "estimator"}
+STR_FIELDS = {"algo", "scenario", "base_policy", "env_id", "kickstart", "observation_mode", "estimator"}
 
 
 def check(condition: bool, message: str) -> None:
@@ -73,6 +83,8 @@ def coerce(name: str, value: Any) -> Any:
         return as_int(name, value)
     if name in FLOAT_FIELDS:
         return as_float(name, value)
+    if name in AUTO_FIELDS:
+        return auto_or_float(name, value)
     if name in BOOL_FIELDS:
         if not isinstance(value, bool):
             raise ValueError(f"{name} must be true or false, got {value!r}")
@@ -92,6 +104,24 @@ def coerce(name: str, value: Any) -> Any:
             raise ValueError(f"{name} must be a mapping of field names to values, got {value!r}")
         return dict(value)
     return value  # pragma: no cover - every field is listed above
+
+
+def auto_or_float(name: str, value: Any) -> float | str:
+    """``value`` as a float, or as the text ``"auto"`` / ``"auto_<number>"`` (ValueError, naming ``name``)."""
+    if isinstance(value, str) and value.strip().lower().startswith("auto"):
+        text = value.strip().lower()
+        if text == "auto":
+            return text
+        form = "'auto' or 'auto_<initial value > 0>'" if name == "ent_coef" else "'auto'"
+        if name == "ent_coef" and text.startswith("auto_"):
+            try:
+                initial = as_float(name, text[len("auto_") :])
+            except ValueError:
+                initial = 0.0
+            if initial > 0:
+                return text
+        raise ValueError(f"{name} must be a number or {form}, got {value!r}")
+    return as_float(name, value)
 
 
 def build_params(cls: Any, overrides: Mapping[str, Any], label: str, base: Any = None) -> Any:

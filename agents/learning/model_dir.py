@@ -2,20 +2,26 @@
 
 A model directory (format version 3) holds:
 
-* ``model.json``: what the model is and was trained for: format and version, the algorithm, the
+* ``model.json``: what the model is and was trained for: format and version, the algorithm (PPO, SAC, TQC,
+  CrossQ or RecurrentPPO; a file without one is PPO's), the
   agent interface (:meth:`~tether_env.envs.interface.AgentInterface.describe`), the base policy
   (``"yoyo_finish"`` for the hybrid, ``"none"``), what it was shown (``observation_mode``, and in
   ``"measured"`` mode its ``estimator`` and ``sensor``; absent: the exact state), the policy network
-  (hidden layers, initial log std), observation/feature/action spaces, env parameters, reward config, scenario, the
-  normalization, package version and the training record;
-* ``model.zip``: the Stable-Baselines3 PPO save (``PPO.load`` reads it);
+  (hidden layers, activation, initial log std, the LSTM's or the quantile critics' sizes:
+  :func:`agents.learning.algorithms.policy_record`), observation/feature/action spaces, env parameters, reward
+  config, scenario, the normalization, package version and the training record;
+* ``model.zip``: the Stable-Baselines3 / sb3-contrib save of the algorithm (``PPO.load``, ``SAC.load``, ...
+  read it);
 * ``normalization.json``: the running reward statistics of SB3's VecNormalize (for resuming), when
-  training normalized rewards.
+  training normalized rewards;
+* ``replay_buffer.npz``: in an off-policy algorithm's checkpoints, its replay buffer (for resuming;
+  :mod:`agents.learning.replay_buffer`, plain arrays).
 
 Loading runs no pickle from the directory: the policy is rebuilt from ``model.json`` and only its
-weights (``policy.pth``, and ``policy.optimizer.pth`` to resume) are read from the zip, with
-``torch.load(weights_only=True)``; SB3's pickled entries of the zip and any ``*.pkl`` file are never
-opened.  Version 1 directories (the first round's, with ``vecnormalize.pkl``) load the same way
+weights (``policy.pth``, and to resume the optimizers' ``*.optimizer.pth`` and the learned entropy
+coefficient's ``pytorch_variables.pth``) are read from the zip, with ``torch.load(weights_only=True)``; SB3's
+pickled entries of the zip and any ``*.pkl`` file are never opened, and the replay buffer is read with
+``numpy.load(allow_pickle=False)``.  Version 1 directories (the first round's, with ``vecnormalize.pkl``) load the same way
 when their options still exist; version 2 ones have their old key names translated
 (:data:`VERSION_2_NAMES`: the interface's settings had their units in their names, the normalization
 record its own name; the training record's config keys are translated where it is read,
@@ -37,12 +43,15 @@ from gymnasium import spaces
 
 from agents.errors import UserError
 from agents.files import atomic_directory, json_default
+from agents.learning.algorithms import network_kwargs, policy_class
 from agents.learning.model_schema import (
     MODEL_FILE,
     NORMALIZATION_FILE,
+    REPLAY_BUFFER_FILE,
     check_model_meta,
     check_policy,
 )
+from agents.learning.replay_buffer import save_replay_buffer
 from agents.runinfo import package_version
 from agents.sensing import Sensing
 from tether_env import RewardConfig, TetherParams
@@ -51,7 +60,7 @@ from tether_env.task.spaces import action_space, observation_space
 
 if TYPE_CHECKING:
     from stable_baselines3.common.base_class import BaseAlgorithm
-    from stable_baselines3.common.policies import ActorCriticPolicy
+    from stable_baselines3.common.policies import BasePolicy
     from stable_baselines3.common.vec_env import VecNormalize
 
 MODEL_FORMAT = "tether-rl-model"
@@ -93,29 +102,32 @@ def model_metadata(
     env_id: str,
     interface: AgentInterface,
     base_policy: str,
-    net_arch: tuple[int, ...],
-    log_std_init: float,
+    policy: dict[str, Any],
     reward: RewardConfig,
     scenario: str,
     normalize_reward: bool,
     training: dict[str, Any],
     sensing: dict[str, Any] | None = None,
+    algorithm: str = "PPO",
+    replay_buffer: bool = False,
 ) -> dict[str, Any]:
-    """The content of ``model.json``; ``sensing``: what the agent was shown in training
-    (:meth:`agents.sensing.Sensing.describe`; default: the exact state)."""
+    """The content of ``model.json``; ``policy``: the network's record
+    (:func:`agents.learning.algorithms.policy_record`); ``sensing``: what the agent was shown in training
+    (:meth:`agents.sensing.Sensing.describe`; default: the exact state); ``replay_buffer``: whether the
+    directory holds one."""
     params = interface.params
     shown = sensing if sensing is not None else {"observation_mode": "state", "estimator": None, "sensor": None}
     return {
         "format": MODEL_FORMAT,
         "format_version": MODEL_FORMAT_VERSION,
-        "algorithm": "PPO",
+        "algorithm": algorithm,
         "env_id": env_id,
         "interface": interface.describe(),
         "base_policy": base_policy,
         "observation_mode": shown["observation_mode"],
         "estimator": shown["estimator"],
         "sensor": shown["sensor"],
-        "policy": {"net_arch": list(net_arch), "log_std_init": log_std_init, "activation": "tanh"},
+        "policy": policy,
         "observation_space": space_to_dict(observation_space(params)),
         "policy_observation_space": space_to_dict(interface.feature_space),
         "action_space": space_to_dict(action_space()),
@@ -126,7 +138,7 @@ def model_metadata(
             "normalize_reward": normalize_reward,
             "file": NORMALIZATION_FILE if normalize_reward else None,
         },
-        "files": {"model": MODEL_FILE},
+        "files": {"model": MODEL_FILE, **({"replay_buffer": REPLAY_BUFFER_FILE} if replay_buffer else {})},
         "package_version": package_version(),
         "training": training,
     }
@@ -135,7 +147,8 @@ def model_metadata(
 def save_model_dir(
     path: Path, model: BaseAlgorithm, vecnormalize: VecNormalize | None, metadata: dict[str, Any]
 ) -> Path:
-    """Write ``model.zip``, ``normalization.json`` (if any) and ``model.json`` as the directory ``path``.
+    """Write ``model.zip``, ``normalization.json`` (if any), the replay buffer (if ``metadata`` lists one) and
+    ``model.json`` as the directory ``path``.
 
     The directory appears whole (:func:`agents.files.atomic_directory`): it is written into a
     temporary folder next to ``path`` and renamed onto it, so that a process killed during the save
@@ -146,6 +159,8 @@ def save_model_dir(
         model.save(tmp / MODEL_FILE)
         if vecnormalize is not None:
             _write_json(tmp / NORMALIZATION_FILE, normalization_stats(vecnormalize))
+        if "replay_buffer" in metadata["files"]:
+            save_replay_buffer(model.replay_buffer, tmp / REPLAY_BUFFER_FILE)  # type: ignore[attr-defined]
         _write_json(tmp / META_FILE, metadata)
     return path
 
@@ -247,7 +262,7 @@ def read_model_meta(model_dir: Path) -> dict[str, Any]:
         check_model_meta(meta)  # every field, before anything is built from one
     except ValueError as exc:
         raise UserError(f"{meta_path}: {exc}") from None
-    return meta
+    return {"algorithm": "PPO", **meta}  # files made before the other algorithms were PPO's
 
 
 VERSION_2_NAMES = {
@@ -398,29 +413,24 @@ def read_weights(zip_path: Path, member: str = "policy.pth") -> dict[str, Any]:
     return state
 
 
-def build_policy(meta: dict[str, Any], interface: AgentInterface) -> ActorCriticPolicy:
-    """The PPO policy network described by ``model.json`` (untrained weights)."""
-    from stable_baselines3.common.policies import ActorCriticPolicy
-
+def build_policy(meta: dict[str, Any], interface: AgentInterface) -> BasePolicy:
+    """The policy network described by ``model.json`` (untrained weights): the algorithm's MLP policy, built
+    with the keyword arguments training built it with (:func:`agents.learning.algorithms.network_kwargs`)."""
+    algorithm = str(meta.get("algorithm", "PPO"))
     policy = meta.get("policy")
     try:
-        check_policy("policy", policy)  # the sizes are bounded before a layer is made
+        check_policy("policy", policy, algorithm)  # the sizes are bounded before a layer is made
     except ValueError as exc:
         raise UserError(f"{META_FILE}: {exc}") from None
     assert isinstance(policy, dict)
-    arch = list(policy["net_arch"])
-    log_std_init = float(policy["log_std_init"])
-    return ActorCriticPolicy(
-        interface.feature_space,
-        interface.action_space,
-        lr_schedule=lambda _: 0.0,
-        net_arch={"pi": arch, "vf": arch},
-        log_std_init=log_std_init,
+    network: BasePolicy = policy_class(algorithm)(
+        interface.feature_space, interface.action_space, lr_schedule=lambda _: 0.0, **network_kwargs(algorithm, policy)
     )
+    return network
 
 
 def load_policy_network(model_dir: Path, meta: dict[str, Any], interface: AgentInterface,
-                        zip_path: Path | None = None) -> ActorCriticPolicy:  # fmt: skip
+                        zip_path: Path | None = None) -> BasePolicy:  # fmt: skip
     """The trained policy network of a model directory (its weights only; nothing unpickled)."""
     policy = build_policy(meta, interface)
     path = zip_path if zip_path is not None else model_dir / MODEL_FILE

@@ -13,12 +13,14 @@ The rules:
 * unknown keys are refused everywhere except inside ``training`` (the free-form record of how the model
   was made: only its ``kind``, ``timesteps``, ``seed`` and ``config`` are typed), and nesting is at most
   :data:`MAX_JSON_DEPTH` deep;
-* known values only: ``algorithm`` ``"PPO"``, ``env_id`` a registered env, ``scenario`` a registered
-  scenario, ``base_policy`` ``"none"`` or ``"yoyo_finish"``, ``policy.activation`` ``"tanh"`` (the only
-  activation the network builder makes), ``interface.kind`` ``"target_length"``, ``interface.features``
-  exactly the interface's 13 feature names in order, ``files.model`` exactly ``"model.zip"`` (the weights are
-  always read from the directory's own zip: no path redirection), ``normalization.file``
-  ``"normalization.json"`` or null;
+* known values only: ``algorithm`` one of ``agents.learning.algorithms.ALGOS`` (absent: ``"PPO"``, as
+  every file made before the other algorithms), ``env_id`` a registered env, ``scenario`` a registered
+  scenario, ``base_policy`` ``"none"`` or ``"yoyo_finish"``, ``policy`` the algorithm's keys only
+  (:data:`POLICY_KEYS_OF`) and its ``activation`` (``"tanh"`` for PPO and RecurrentPPO, ``"relu"`` for SAC,
+  TQC and CrossQ: what the network builder makes), ``interface.kind`` ``"target_length"``,
+  ``interface.features`` exactly the interface's 13 feature names in order, ``files.model`` exactly
+  ``"model.zip"`` (the weights are always read from the directory's own zip: no path redirection),
+  ``files.replay_buffer`` ``"replay_buffer.npz"``, ``normalization.file`` ``"normalization.json"`` or null;
 * ranges, one definition shared with :class:`agents.learning.config.TrainConfig`: ``policy.net_arch`` 1 to
   :data:`NET_ARCH_MAX_LAYERS` hidden layers of 1 to :data:`NET_ARCH_MAX_WIDTH` units (the shipped models:
   64, 64), ``policy.log_std_init`` in :data:`LOG_STD_INIT_RANGE`; the interface's numbers in
@@ -39,6 +41,8 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import MISSING, dataclass, fields
 from typing import Any, NoReturn
 
+from agents.learning.algorithms import ACTIVATIONS as ACTIVATION_MODULES
+from agents.learning.algorithms import ALGOS, activation_of
 from tether_env import (
     ENV_ID,
     ENV_ID_CAPTURE,
@@ -76,9 +80,10 @@ INTERFACE_RANGES: dict[str, tuple[float, float, bool]] = {
 
 ENV_IDS = (ENV_ID, ENV_ID_CAPTURE)
 BASE_POLICIES = ("none", "yoyo_finish")
-ACTIVATIONS = ("tanh",)
+ACTIVATIONS = tuple(ACTIVATION_MODULES)
 MODEL_FILE = "model.zip"
 NORMALIZATION_FILE = "normalization.json"
+REPLAY_BUFFER_FILE = "replay_buffer.npz"
 
 Check = Callable[[str, Any], object]
 """A check of one value at a path (``interface.cap_share``): raises ValueError; its result is unused."""
@@ -305,16 +310,37 @@ def check_interface(path: str, value: Any) -> None:
     obj(path, value, INTERFACE_KEYS)
 
 
+def _integers(low: int, high: int) -> Check:
+    return lambda path, value: integer(path, value, low, high)
+
+
 POLICY_KEYS = {
     "net_arch": Key(check_net_arch),
-    "log_std_init": Key(check_log_std_init),
+    "log_std_init": Key(check_log_std_init, required=False),
     "activation": Key(_one_of(ACTIVATIONS), required=False),
+    "lstm_hidden_size": Key(_integers(1, NET_ARCH_MAX_WIDTH), required=False),
+    "n_lstm_layers": Key(_integers(1, NET_ARCH_MAX_LAYERS), required=False),
+    "n_quantiles": Key(_integers(1, 1000), required=False),
+    "n_critics": Key(_integers(1, 16), required=False),
+}
+#: The policy record's keys by algorithm (all required but ``activation``, which is the algorithm's own).
+POLICY_KEYS_OF = {
+    "PPO": ("net_arch", "log_std_init", "activation"),
+    "RecurrentPPO": ("net_arch", "log_std_init", "activation", "lstm_hidden_size", "n_lstm_layers"),
+    "SAC": ("net_arch", "activation"),
+    "TQC": ("net_arch", "activation", "n_quantiles", "n_critics"),
+    "CrossQ": ("net_arch", "activation"),
 }
 
 
-def check_policy(path: str, value: Any) -> None:
-    """``value`` as the policy network record: ``net_arch``, ``log_std_init``, ``activation``."""
-    obj(path, value, POLICY_KEYS)
+def check_policy(path: str, value: Any, algorithm: str = "PPO") -> None:
+    """``value`` as the policy network record of ``algorithm``'s network: ``net_arch``, ``activation`` (the
+    algorithm's: tanh for PPO and RecurrentPPO, relu for the others), ``log_std_init`` (PPO, RecurrentPPO),
+    ``lstm_hidden_size`` and ``n_lstm_layers`` (RecurrentPPO), ``n_quantiles`` and ``n_critics`` (TQC)."""
+    names = POLICY_KEYS_OF[algorithm]
+    keys = {name: Key(key.check, required=name != "activation") for name, key in POLICY_KEYS.items() if name in names}
+    obj(path, value, keys)
+    choice(f"{path}.activation", value.get("activation", activation_of(algorithm)), (activation_of(algorithm),))
 
 
 def _fields_of(cls: Any) -> Check:
@@ -375,7 +401,11 @@ def _model_file(path: str, value: Any) -> None:
         )
 
 
-FILES_KEYS = {"model": Key(_model_file)}
+FILES_KEYS = {
+    "model": Key(_model_file),
+    # An off-policy checkpoint's replay buffer, beside the weights (agents.learning.replay_buffer).
+    "replay_buffer": Key(_one_of((REPLAY_BUFFER_FILE,)), required=False),
+}
 
 
 def _not_object(path: str, value: Any) -> NoReturn:
@@ -385,14 +415,15 @@ def _not_object(path: str, value: Any) -> NoReturn:
 MODEL_KEYS: dict[str, Key] = {
     "format": Key(_one_of(("tether-rl-model",))),
     "format_version": Key(lambda path, value: integer(path, value, 1, 3)),
-    "algorithm": Key(_one_of(("PPO",))),
+    # Absent in files made before the other algorithms: those are PPO.
+    "algorithm": Key(_one_of(ALGOS), required=False),
     "env_id": Key(_one_of(ENV_IDS), required=False),
     "interface": Key(check_interface),
     "base_policy": Key(_one_of(BASE_POLICIES)),
     "observation_mode": Key(_one_of(OBSERVATION_MODES), required=False),
     "estimator": Key(_optional(_one_of(ESTIMATORS)), required=False),
     "sensor": Key(_optional(_fields_of(SensorParams)), required=False),
-    "policy": Key(check_policy),
+    "policy": Key(lambda path, value: obj(path, value, POLICY_KEYS)),  # each algorithm's keys: check_model_meta
     # The env's observation space: check_compatible compares its shape, then its bounds, with the env's.
     "observation_space": Key(_box(sized=False)),
     "policy_observation_space": Key(_box(shape=(FEATURE_COUNT,)), required=False),
@@ -416,3 +447,4 @@ def check_model_meta(meta: Any) -> None:
     if depth > MAX_JSON_DEPTH:
         raise ValueError(f"nests {depth} levels deep; a model.json has at most {MAX_JSON_DEPTH}")
     obj("", meta, MODEL_KEYS)
+    check_policy("policy", meta["policy"], meta.get("algorithm", "PPO"))

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 import numpy.typing as npt
@@ -45,7 +45,7 @@ from tether_env import TetherParams, params_of
 from tether_env.envs.interface import AgentInterface
 
 if TYPE_CHECKING:
-    from stable_baselines3.common.policies import ActorCriticPolicy
+    from stable_baselines3.common.policies import BasePolicy
 
 MODELS_DIR = Path(__file__).resolve().parents[1] / "models"
 SHIPPED_MODELS = {
@@ -77,18 +77,29 @@ POLICY_NAMES = ("yoyo", "pump", "zero", *SHIPPED_MODELS, "yoyo_unlimited", "yoyo
 """Every policy name, the common ones first."""
 
 
-class LearnedPolicy(SB3Policy):
-    """A trained PPO policy network acting in the env's action units.
+class RecurrentState(NamedTuple):
+    """A recurrent policy's ``state`` between steps: its LSTM's hidden and cell states, each
+    ``(layers, n, units)``, and what a non-recurrent one would carry (the step limit's last command)."""
 
-    The network sees the interface's features of the observation; its output (the mean action when
-    ``deterministic``) goes through the interface's target-length command, and, for the
-    ``"yoyo_finish"`` hybrid, through the :class:`~agents.learning.hybrid.YoYoFinisher`.  The policy and its
-    finisher hold one interface: setting :attr:`interface` sets the finisher's.
+    lstm: tuple[npt.NDArray[np.float32], npt.NDArray[np.float32]]
+    carried: Any
+
+
+class LearnedPolicy(SB3Policy):
+    """A trained policy network acting in the env's action units.
+
+    The network (any algorithm's: :mod:`agents.learning.algorithms`) sees the interface's features of the
+    observation; its output (the mean action when ``deterministic``, squashed by tanh for the off-policy
+    actors) goes through the interface's target-length command, and, for the ``"yoyo_finish"`` hybrid,
+    through the :class:`~agents.learning.hybrid.YoYoFinisher`.  The policy and its finisher hold one
+    interface: setting :attr:`interface` sets the finisher's.  A recurrent network (RecurrentPPO's) carries
+    its LSTM states in SB3's ``state`` (a :class:`RecurrentState`), zeroed where ``episode_start`` says an
+    episode starts (and for all envs when ``state`` is None): pass the returned state back each step.
     """
 
     def __init__(
         self,
-        network: ActorCriticPolicy,
+        network: BasePolicy,
         interface: AgentInterface,
         base_policy: str = "none",
         name: str = "ppo",
@@ -98,6 +109,9 @@ class LearnedPolicy(SB3Policy):
         if base_policy not in ("none", "yoyo_finish"):
             raise ValueError(f"unknown base_policy {base_policy!r}; choose 'none' or 'yoyo_finish'")
         self.network = network
+        # What the network is, by what it has: an LSTM, an off-policy actor, or PPO's actor-critic.
+        self.recurrent = hasattr(network, "lstm_actor")
+        self.off_policy = hasattr(network, "actor")
         self.base_policy = base_policy
         self.finisher = YoYoFinisher(interface) if base_policy == "yoyo_finish" else None
         self.interface = interface
@@ -118,7 +132,13 @@ class LearnedPolicy(SB3Policy):
             self.finisher.interface = interface
 
     def act(self, observation: Observations, state: Any, episode_start: Starts, deterministic: bool) -> Acted:
-        output = self._network_output(self.interface.features(observation), deterministic)
+        features = self.interface.features(observation)
+        if self.recurrent:
+            lstm = state.lstm if isinstance(state, RecurrentState) else None
+            state = state.carried if isinstance(state, RecurrentState) else None
+            output, lstm = self._recurrent_output(features, deterministic, lstm, episode_start)
+        else:
+            output = self._network_output(features, deterministic)
         command = self.interface.command(output, observation)
         if self.interface.accel_step_limit > 0.0:
             # The state carries the last action per env (SB3's recurrent-state slot): the step limit's memory.
@@ -132,15 +152,20 @@ class LearnedPolicy(SB3Policy):
             command = self.finisher.combine(observation, command, episode_start)
         if self.interface.accel_step_limit > 0.0:
             state = command.copy()
+        if self.recurrent:
+            state = RecurrentState(lstm, state)
         return command.astype(np.float32), state
 
     def _network_output(self, features: npt.NDArray[np.float32], deterministic: bool) -> npt.NDArray[np.float64]:
         import torch
 
-        network = self.network
+        network: Any = self.network
         with torch.no_grad():
             obs = torch.as_tensor(features)
-            if deterministic:
+            if self.off_policy:
+                # SB3's predict without its overhead: the tanh-squashed actor (its mean when deterministic).
+                raw = network.actor(obs, deterministic=deterministic).numpy()
+            elif deterministic:
                 # The Gaussian's mean, clipped to the action space: SB3's deterministic predict, without its overhead.
                 features_t = network.extract_features(obs, network.pi_features_extractor)
                 assert isinstance(features_t, torch.Tensor)
@@ -148,6 +173,25 @@ class LearnedPolicy(SB3Policy):
             else:
                 raw = network.get_distribution(obs).sample().numpy()
         return np.clip(raw, -1.0, 1.0).astype(np.float64).reshape(-1, 1)
+
+    def _recurrent_output(self, features: npt.NDArray[np.float32], deterministic: bool, lstm: Any,
+                          episode_start: Starts) -> tuple[npt.NDArray[np.float64], Any]:  # fmt: skip
+        """The LSTM policy's action for one step of ``n`` envs, and its new LSTM states."""
+        import torch
+
+        network: Any = self.network
+        n = features.shape[0]
+        if lstm is None or lstm[0].shape[1] != n:
+            shape = network.lstm_hidden_state_shape  # (layers, 1, units)
+            lstm = (np.zeros((shape[0], n, shape[2]), np.float32), np.zeros((shape[0], n, shape[2]), np.float32))
+            episode_start = np.ones(n, dtype=np.bool_)
+        starts = np.zeros(n, np.float32) if episode_start is None else episode_start.astype(np.float32)
+        with torch.no_grad():
+            states = (torch.as_tensor(lstm[0]), torch.as_tensor(lstm[1]))
+            distribution, states = network.get_distribution(torch.as_tensor(features), states, torch.as_tensor(starts))
+            raw = distribution.get_actions(deterministic=deterministic).numpy()
+        lstm = (states[0].numpy(), states[1].numpy())
+        return np.clip(raw, -1.0, 1.0).astype(np.float64).reshape(-1, 1), lstm
 
 
 class BaselinePolicy(SB3Policy):

@@ -19,8 +19,11 @@ from tether_env import RewardConfig, TetherParams
 def test_shipped_yaml_sets_every_field_and_validates() -> None:
     import yaml
 
+    from agents.learning.algorithms import ALGO_KEYS
+
     data = yaml.safe_load(DEFAULT_CONFIG_PATH.read_text())
-    assert set(data) == {f.name for f in fields(TrainConfig)}, "ppo_default.yaml must list every field"
+    others = {key for key, users in ALGO_KEYS.items() if "PPO" not in users}
+    assert set(data) == {f.name for f in fields(TrainConfig)} - others, "ppo_default.yaml must list PPO's every key"
     config = default_config()
     assert config.params() == TetherParams(**config.env)
     assert isinstance(config.reward_config(), RewardConfig)

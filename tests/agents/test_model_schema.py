@@ -130,7 +130,7 @@ CASES = [
     ("files.model", "../other/model.zip", "files.model must be 'model.zip'"),
     ("files.model", "/etc/passwd", "files.model must be 'model.zip'"),
     ("base_policy", "bogus", "base_policy must be one of 'none', 'yoyo_finish', got 'bogus'"),
-    ("algorithm", "SAC", "algorithm must be 'PPO', got 'SAC'"),
+    ("algorithm", "DDPG", "algorithm must be one of 'PPO', 'SAC', 'TQC', 'CrossQ', 'RecurrentPPO', got 'DDPG'"),
     ("env_id", "Other-v0", "env_id must be one of"),
     ("normalization.normalize_reward", "yes", "normalization.normalize_reward must be true or false, got 'yes'"),
     ("normalization.file", "../stats.json", "normalization.file must be 'normalization.json'"),

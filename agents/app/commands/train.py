@@ -1,4 +1,5 @@
-"""``tether-rl train``: PPO with the shipped config, a user's config laid over it, or a resumed checkpoint."""
+"""``tether-rl train``: PPO (or ``--algo`` SAC, TQC, CrossQ, RecurrentPPO) with its shipped config, a user's
+config laid over it, or a resumed checkpoint."""
 
 from __future__ import annotations
 
@@ -29,12 +30,12 @@ SWEEP_ONLY = (("--address", "address"), ("--max-concurrent", "max_concurrent"),
 
 def _config(args: argparse.Namespace) -> tuple[Any, Path]:
     """The run's TrainConfig and run directory, from ``--config`` or ``--resume`` and the overrides."""
-    from agents.learning.config import DEFAULT_CONFIG_PATH, default_config, load_config
+    from agents.learning.config import DEFAULT_CONFIG_PATH, SHIPPED_CONFIGS, run_config
     from agents.learning.training import default_run_dir_for, resume_config
     from agents.learning.training.train import resume_target
 
     if args.resume is not None:
-        clashes = [flag for flag, value in (("--config", args.config), ("--seed", args.seed),
+        clashes = [flag for flag, value in (("--config", args.config), ("--algo", args.algo), ("--seed", args.seed),
                                             ("--n-envs", args.n_envs)) if value is not None]  # fmt: skip
         if clashes:
             raise UserError(
@@ -50,11 +51,12 @@ def _config(args: argparse.Namespace) -> tuple[Any, Path]:
             raise UserError(f"cannot tell which run {ckpt_dir} belongs to; pass --out DIR for the continued run")
     else:
         try:
-            config = default_config() if args.config is None else load_config(args.config, base=default_config())
+            config = run_config(args.config, args.algo)
         except ValueError as exc:
-            where = "" if args.config is not None else f" ({DEFAULT_CONFIG_PATH})"
+            shipped = DEFAULT_CONFIG_PATH.parent / SHIPPED_CONFIGS.get(args.algo or "PPO", DEFAULT_CONFIG_PATH.name)
+            where = "" if args.config is not None else f" ({shipped})"
             raise UserError(f"{exc}{where}") from None
-        out = args.out or Path("runs") / time.strftime("ppo-%Y%m%d-%H%M%S")
+        out = args.out or Path("runs") / time.strftime(f"{config.algo.lower()}-%Y%m%d-%H%M%S")
     changes = {
         key: value
         for key, value in (("total_timesteps", args.timesteps), ("seed", args.seed), ("n_envs", args.n_envs))
@@ -87,7 +89,7 @@ def cmd_train(args: argparse.Namespace) -> int:
     if given:
         raise UserError(f"{', '.join(given)} {'needs' if len(given) == 1 else 'need'} --seeds (a sweep on Ray Tune)")
     from agents.learning.training import check_run, train  # torch and SB3: after the checks of the options
-    from agents.learning.training.train import rollout_size, timesteps_trained
+    from agents.learning.training.train import rollout_size, rollout_words, timesteps_trained
 
     config, out = _config(args)
     check_output_dir(out)
@@ -98,11 +100,11 @@ def cmd_train(args: argparse.Namespace) -> int:
     rounding = (
         ""
         if reached == config.total_timesteps
-        else f" (asked {config.total_timesteps:,}; rounded up to whole rollouts of n_steps x n_envs = "
+        else f" (asked {config.total_timesteps:,}; rounded up to whole rollouts of {rollout_words(config)} = "
         f"{rollout_size(config):,})"
     )
     print(
-        f"training PPO to {reached:,} timesteps{rounding} on {config.n_envs} envs "
+        f"training {config.algo} to {reached:,} timesteps{rounding} on {config.n_envs} envs "
         f"(scenario {config.scenario!r}, seed {config.seed}) -> {out}",
         file=sys.stderr,
     )
@@ -188,26 +190,46 @@ def _done(resume_dir: Path) -> int:
     return int(read_model_meta(resume_dir)["training"]["timesteps"])
 
 
+def _algo(text: str) -> str:
+    """An argparse type: an algorithm name of any case, as TrainConfig spells it."""
+    from agents.learning.algorithms import canonical_algo
+
+    try:
+        return canonical_algo(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
 def register(sub: Any) -> None:
     """Add ``train`` to the ``tether-rl`` subparsers."""
-    from agents.learning.config import DEFAULT_CONFIG_PATH, TrainConfig  # its defaults are the shipped file's
+    from agents.learning.algorithms import ALGOS
+    from agents.learning.config import DEFAULT_CONFIG_PATH, SHIPPED_CONFIGS, TrainConfig  # defaults: the PPO file
 
     shipped = "the shipped config's"
     tr = sub.add_parser(
         "train",
-        help="train PPO (the defaults reproduce the shipped model)",
-        description="Train PPO on the batched tether env. With no options this trains with the shipped "
-        "config (agents/configs/ppo_default.yaml), which produced agents/models/ppo_default/. PPO trains "
-        "whole rollouts of n_steps x n_envs timesteps (16,384 with the shipped config): a run stops at the "
-        "first multiple of that at or above --timesteps.",
+        help="train PPO, SAC, TQC, CrossQ or RecurrentPPO (the defaults reproduce the shipped PPO model)",
+        description="Train on the batched tether env. With no options this trains PPO with the shipped "
+        "config (agents/configs/ppo_default.yaml), which produced agents/models/ppo_default/; --algo NAME "
+        "trains NAME with its own shipped config (agents/configs/sac.yaml, ...). A run trains whole rollouts: "
+        "n_steps x n_envs timesteps for PPO and RecurrentPPO (16,384 with the shipped config), train_freq x "
+        "n_envs for SAC, TQC and CrossQ: it stops at the first multiple of that at or above --timesteps.",
     )
     tr.add_argument(
         "--config", type=Path, default=None,
-        help=f"YAML config laid over the shipped defaults (default: the shipped {DEFAULT_CONFIG_PATH.name})",
+        help="YAML config laid over the shipped config of its algorithm (its algo key, or --algo; default: "
+        f"the shipped {DEFAULT_CONFIG_PATH.name})",
+    )  # fmt: skip
+    tr.add_argument(
+        "--algo", type=_algo, default=None, metavar="NAME",
+        help=f"the algorithm, one of {', '.join(ALGOS)} (any case; it overrides the config's algo key; "
+        f"default: the config's, PPO for the shipped one); without --config, its shipped config "
+        f"({', '.join(SHIPPED_CONFIGS.values())})",
     )  # fmt: skip
     tr.add_argument(
         "--timesteps", type=TIMESTEPS, default=None,
-        help="total timesteps, rounded up to whole rollouts of n_steps x n_envs (default: the config's; "
+        help="total timesteps, rounded up to whole rollouts (n_steps x n_envs; train_freq x n_envs off-policy) "
+        "(default: the config's; "
         f"{shipped} {TrainConfig.total_timesteps:,}; {TIMESTEPS.help})",
     )  # fmt: skip
     tr.add_argument(
@@ -218,7 +240,7 @@ def register(sub: Any) -> None:
         "--n-envs", type=N_ENVS, default=None,
         help=f"parallel sub-envs (default: the config's; {shipped} {TrainConfig.n_envs}; {N_ENVS.help})",
     )  # fmt: skip
-    tr.add_argument("--out", type=Path, default=None, help="run directory (default runs/ppo-<date>-<time>)")
+    tr.add_argument("--out", type=Path, default=None, help="run directory (default runs/<algo>-<date>-<time>)")
     tr.add_argument("--force", action="store_true", help="write into a non-empty --out that holds no run")
     tr.add_argument(
         "--resume", type=Path, default=None, metavar="CHECKPOINT",

@@ -17,9 +17,10 @@ from stable_baselines3.common.vec_env import VecNormalize
 
 from agents.evaluation import EvaluationResult, evaluate_policy
 from agents.files import atomic_write_text
+from agents.learning.algorithms import is_off_policy
 from agents.learning.model_dir import MODEL_FILE, model_metadata, save_model_dir
 from agents.learning.policies import LearnedPolicy
-from agents.learning.training.envs import make_interface
+from agents.learning.training.envs import make_interface, policy_record
 from agents.learning.training.record import RunRecord
 from agents.progress import progress_bar
 from tether_env import TetherParams
@@ -76,6 +77,11 @@ def trim_evaluations(run_dir: Path, timesteps: int) -> None:
         write_evaluations(run_dir, [r for r in read_evaluations(run_dir) if r["timesteps"] <= timesteps])
 
 
+RESUMABLE_KINDS = ("checkpoint", "interrupted")
+"""The saves a run resumes from: an off-policy algorithm's keep its replay buffer (the final and best models,
+which are for evaluating, do not)."""
+
+
 def save_model(run: RunRecord, path: Path, model: BaseAlgorithm, vecnorm: VecNormalize | None, kind: str) -> Path:
     """Save ``model`` as a model directory with the run's record (``kind``: checkpoint, best, final...)."""
     config = run.config
@@ -83,13 +89,14 @@ def save_model(run: RunRecord, path: Path, model: BaseAlgorithm, vecnorm: VecNor
         env_id=config.env_id,
         interface=make_interface(config),
         base_policy=config.base_policy,
-        net_arch=config.net_arch,
-        log_std_init=config.log_std_init,
+        policy=policy_record(config),
         reward=config.reward_config(),
         scenario=config.scenario,
         normalize_reward=config.normalize_reward,
         training=run.training_record(model.num_timesteps, kind),
         sensing=config.sensing().describe(),
+        algorithm=config.algo,
+        replay_buffer=is_off_policy(config.algo) and kind in RESUMABLE_KINDS,
     )
     return save_model_dir(path, model, vecnorm, meta)
 
@@ -119,7 +126,7 @@ class EvalCheckpointCallback(BaseCallback):
     def _on_training_start(self) -> None:
         n = self.num_timesteps
         if n == 0 and self.run.kickstart is not None and self.config.eval_every > 0:
-            self.evaluate()  # the kickstarted start, before any PPO update
+            self.evaluate()  # the kickstarted start, before any update
         if self.config.eval_every > 0:
             self.next_eval = (n // self.config.eval_every + 1) * self.config.eval_every
         if self.config.checkpoint_every > 0:
@@ -149,7 +156,9 @@ class EvalCheckpointCallback(BaseCallback):
 
     def evaluate(self) -> dict[str, Any]:
         config = self.config
-        policy = LearnedPolicy(self.model.policy, make_interface(config), base_policy=config.base_policy)  # type: ignore[arg-type]
+        # Acting mode (CrossQ's batch renormalization uses its running statistics); training sets its own.
+        self.model.policy.set_training_mode(False)
+        policy = LearnedPolicy(self.model.policy, make_interface(config), base_policy=config.base_policy)
         # Validation judges as the benchmark does: to the horizon, with no early end at a held capture.
         params = replace(config.params(), capture_hold_orbits=0.0)
         bar, update = progress_bar(self.progress, config.eval_episodes * params.max_episode_steps, "validation",

@@ -1,4 +1,5 @@
-"""The training env stack and the PPO model of a :class:`~agents.learning.config.TrainConfig`.
+"""The training env stack and the model (PPO, SAC, TQC, CrossQ, RecurrentPPO) of a
+:class:`~agents.learning.config.TrainConfig`.
 
 The stack, from the physics out: :class:`~tether_env.TetherLibrationVectorEnv` (``SAME_STEP``
 autoreset) -> the hybrid's :class:`~agents.learning.hybrid.HandoverObjective` (``base_policy:
@@ -15,10 +16,13 @@ orbit of its exact-sensing one at 1e-3 rad).  A ``kickstart`` teacher labels the
 
 from __future__ import annotations
 
+from typing import Any
+
 from gymnasium.vector import AutoresetMode, VectorEnv
-from stable_baselines3 import PPO
+from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
+from agents.learning import algorithms
 from agents.learning.config import TrainConfig
 from agents.learning.hybrid import HandoverObjective
 from agents.learning.sb3_adapter import SB3VecEnvAdapter
@@ -63,25 +67,44 @@ def wrap_normalization(venv: VecEnv, config: TrainConfig) -> VecEnv:
     )
 
 
-def make_model(config: TrainConfig, env: VecEnv, tensorboard_log: str | None) -> PPO:
-    """A fresh PPO model with the config's hyperparameters, on the CPU."""
-    arch = list(config.net_arch)
-    return PPO(
-        "MlpPolicy",
+def policy_record(config: TrainConfig) -> dict[str, Any]:
+    """The config's network, as ``model.json`` records it (:func:`agents.learning.algorithms.policy_record`)."""
+    return algorithms.policy_record(config.algo, config.net_arch, config.log_std_init, config.lstm_hidden_size,
+                                    config.n_lstm_layers)  # fmt: skip
+
+
+def make_model(config: TrainConfig, env: VecEnv, tensorboard_log: str | None) -> BaseAlgorithm:
+    """A fresh model of the config's algorithm with its hyperparameters, on the CPU."""
+    model: BaseAlgorithm = algorithms.algorithm_class(config.algo)(
+        algorithms.policy_name(config.algo),
         env,
-        learning_rate=config.learning_rate,
-        n_steps=config.n_steps,
-        batch_size=config.batch_size,
-        n_epochs=config.n_epochs,
-        gamma=config.gamma,
-        gae_lambda=config.gae_lambda,
-        clip_range=config.clip_range,
-        ent_coef=config.ent_coef,
-        vf_coef=config.vf_coef,
-        max_grad_norm=config.max_grad_norm,
-        policy_kwargs={"net_arch": {"pi": arch, "vf": arch}, "log_std_init": config.log_std_init},
+        **_hyperparameters(config),
+        policy_kwargs=algorithms.network_kwargs(config.algo, policy_record(config)),
         tensorboard_log=tensorboard_log,
         seed=config.seed,
         device="cpu",
         verbose=0,
     )
+    return model
+
+
+def _hyperparameters(config: TrainConfig) -> dict[str, Any]:
+    """The algorithm's own keyword arguments (besides the policy, env, seed and logging), from the config."""
+    shared = {"learning_rate": config.learning_rate, "batch_size": config.batch_size, "gamma": config.gamma,
+              "ent_coef": config.ent_coef}  # fmt: skip
+    if config.algo in algorithms.ON_POLICY:
+        return {**shared, "n_steps": config.n_steps, "n_epochs": config.n_epochs, "gae_lambda": config.gae_lambda,
+                "clip_range": config.clip_range, "vf_coef": config.vf_coef,
+                "max_grad_norm": config.max_grad_norm}  # fmt: skip
+    off_policy = {**shared, "buffer_size": config.buffer_size, "learning_starts": config.learning_starts,
+                  "train_freq": config.train_freq, "gradient_steps": config.gradient_steps,
+                  "target_entropy": config.target_entropy}  # fmt: skip
+    if "tau" in _keys_of(config.algo):
+        off_policy["tau"] = config.tau
+    if "top_quantiles_to_drop_per_net" in _keys_of(config.algo):
+        off_policy["top_quantiles_to_drop_per_net"] = config.top_quantiles_to_drop_per_net
+    return off_policy
+
+
+def _keys_of(algo: str) -> set[str]:
+    return {key for key, users in algorithms.ALGO_KEYS.items() if algo in users}

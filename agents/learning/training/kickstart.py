@@ -1,11 +1,17 @@
-"""Kickstarting: start PPO from a teacher's behaviour instead of from scratch.
+"""Kickstarting: start PPO or RecurrentPPO from a teacher's behaviour instead of from scratch.
 
-Before the first PPO update, :func:`kickstart` fits the policy network's mean action to a teacher's
+Before the first update, :func:`kickstart` fits the policy network's mean action to a teacher's
 action on the training env's own observations (behaviour cloning, with one round of DAgger: the second
 batch of states is visited by the fitted student and labelled by the teacher), and the value network to
 the discounted returns of those rollouts (in the normalized reward units PPO then learns in).  PPO then
 learns from the env's reward alone; the teacher is not consulted again.  The teacher is
 :class:`baselines.PumpPolicy`, the smooth pump law, which acts on the interface's action u.
+
+RecurrentPPO's policy and value sit behind LSTMs: they are fitted on sequences, each sub-env's rollout cut
+into :data:`SEQUENCE_STEPS`-step pieces that start from a zero LSTM state (back-propagation through those
+steps), with the state zeroed again where an episode starts inside a piece; its student acts with its LSTM
+state carried from step to step.  The off-policy algorithms learn from scratch (``TrainConfig`` refuses a
+kickstart for them: :data:`agents.learning.algorithms.KICKSTART_ALGOS`).
 """
 
 from __future__ import annotations
@@ -17,13 +23,17 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 import torch
-from stable_baselines3 import PPO
+from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.vec_env import VecEnv
 
 from baselines import PumpPolicy
 from tether_env.envs.interface import AgentInterface
 
 TEACHERS = ("none", "pump")
+SEQUENCE_STEPS = 64
+"""RecurrentPPO: the length of the sequences the LSTMs are fitted on (steps of one sub-env)."""
+FIT_BATCH = 4096
+"""Samples per step of the fits (RecurrentPPO: this many steps, in whole sequences)."""
 
 
 @dataclass
@@ -51,18 +61,21 @@ def _no_progress(_done: int) -> None:
 
 def _rollout(env: VecEnv, steps: int, act: Any, teacher: PumpPolicy, rng: np.random.Generator, noise: float,
              progress: Callable[[int], None]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
-    """Step ``env`` with ``act(features)`` plus Gaussian noise; returns features, teacher labels, rewards, dones."""
+    """Step ``env`` with ``act(features, label, starts)`` plus Gaussian noise (``starts``: which sub-envs start an
+    episode); returns features, teacher labels, rewards, dones, each ``(steps, n_envs, ...)``."""
     obs = np.asarray(env.reset())
     feats, labels, rewards, dones = [], [], [], []
+    starts = np.ones(env.num_envs, dtype=np.bool_)
     for _ in range(steps):
         label = teacher.output(obs[:, :6])  # the features start with the env's observation
-        action = np.clip(act(obs, label) + rng.normal(0.0, noise, size=label.shape), -1.0, 1.0)
+        action = np.clip(act(obs, label, starts) + rng.normal(0.0, noise, size=label.shape), -1.0, 1.0)
         feats.append(obs)
         labels.append(label)
         next_obs, reward, done, _ = env.step(action.astype(np.float32))
         obs = np.asarray(next_obs)
         rewards.append(reward)
         dones.append(done)
+        starts = np.asarray(done, dtype=np.bool_)
         progress(1)
     return np.array(feats), np.array(labels), np.array(rewards), np.array(dones)
 
@@ -78,14 +91,15 @@ def _returns(rewards: npt.NDArray[Any], dones: npt.NDArray[Any], gamma: float) -
 
 
 def _fit(module_params: list[torch.nn.Parameter], predict: Any, x: np.ndarray, y: np.ndarray,
-         epochs: int, seed: int, progress: Callable[[int], None]) -> float:  # fmt: skip
-    """Adam on the mean squared error of ``predict(x)`` against ``y``; returns the last epoch's error."""
+         epochs: int, seed: int, progress: Callable[[int], None], batch: int = FIT_BATCH) -> float:  # fmt: skip
+    """Adam on the mean squared error of ``predict(x)`` against ``y`` over minibatches of ``batch`` rows;
+    returns the last epoch's error."""
     optimizer = torch.optim.Adam(module_params, lr=1e-3)
     xt, yt = torch.as_tensor(x, dtype=torch.float32), torch.as_tensor(y, dtype=torch.float32)
     generator = torch.Generator().manual_seed(seed)
     loss = torch.tensor(0.0)
     for _ in range(epochs):
-        for idx in torch.randperm(len(xt), generator=generator).split(4096):
+        for idx in torch.randperm(len(xt), generator=generator).split(batch):
             loss = torch.mean((predict(xt[idx]) - yt[idx]) ** 2)
             optimizer.zero_grad()
             loss.backward()
@@ -94,8 +108,8 @@ def _fit(module_params: list[torch.nn.Parameter], predict: Any, x: np.ndarray, y
     return float(loss.detach())
 
 
-def kickstart(model: PPO, env: VecEnv, interface: AgentInterface, teacher_name: str, steps: int, epochs: int,
-              seed: int, progress: Callable[[int], None] | None = None) -> KickstartRecord:  # fmt: skip
+def kickstart(model: BaseAlgorithm, env: VecEnv, interface: AgentInterface, teacher_name: str, steps: int,
+              epochs: int, seed: int, progress: Callable[[int], None] | None = None) -> KickstartRecord:  # fmt: skip
     """Fit ``model``'s policy mean and value to the teacher on ``env`` (see the module docs); the teacher acts
     in the units of the student's ``interface``.  ``progress`` is called with 1 after each rollout step and
     each fit epoch, :func:`kickstart_work` times in all."""
@@ -103,37 +117,122 @@ def kickstart(model: PPO, env: VecEnv, interface: AgentInterface, teacher_name: 
         raise ValueError(f"unknown kickstart teacher {teacher_name!r}; choose one of {list(TEACHERS)}")
     teacher = PumpPolicy(interface.params, interface=interface)
     tick = progress if progress is not None else _no_progress
-    policy = model.policy
+    policy: Any = model.policy
     rng = np.random.default_rng(seed)
-    noise = float(np.exp(model.policy.log_std.detach().numpy()).mean())
+    noise = float(np.exp(policy.log_std.detach().numpy()).mean())
+    heads = _RecurrentHeads(policy, steps) if hasattr(policy, "lstm_actor") else _Heads(policy)
+    gamma = float(model.gamma)  # type: ignore[attr-defined]
 
-    def mean_action(x: torch.Tensor) -> torch.Tensor:
-        features = policy.extract_features(x, policy.pi_features_extractor)
-        assert isinstance(features, torch.Tensor)
-        return policy.action_net(policy.mlp_extractor.forward_actor(features))
+    def samples(parts: list[tuple[np.ndarray, np.ndarray, np.ndarray]]) -> tuple[np.ndarray, np.ndarray]:
+        pairs = [heads.samples(*part) for part in parts]
+        return np.concatenate([p[0] for p in pairs]), np.concatenate([p[1] for p in pairs])
 
-    def value(x: torch.Tensor) -> torch.Tensor:
-        features = policy.extract_features(x, policy.vf_features_extractor)
-        assert isinstance(features, torch.Tensor)
-        return policy.value_net(policy.mlp_extractor.forward_critic(features))
-
-    def student(obs: np.ndarray, _label: np.ndarray) -> np.ndarray:
-        with torch.no_grad():
-            return mean_action(torch.as_tensor(obs, dtype=torch.float32)).numpy()
-
-    actor = [*policy.mlp_extractor.policy_net.parameters(), *policy.action_net.parameters()]
-    critic = [*policy.mlp_extractor.value_net.parameters(), *policy.value_net.parameters()]
-    batches = [_rollout(env, steps, lambda _obs, label: label, teacher, rng, noise, tick)]
-    x, y = batches[0][0].reshape(-1, batches[0][0].shape[-1]), batches[0][1].reshape(-1, 1)
-    _fit(actor, mean_action, x, y, epochs, seed, tick)
-    batches.append(_rollout(env, steps, student, teacher, rng, noise, tick))  # DAgger: the student's states
-    feats = np.concatenate([b[0] for b in batches])
-    labels = np.concatenate([b[1] for b in batches])
-    x, y = feats.reshape(-1, feats.shape[-1]), labels.reshape(-1, 1)
-    policy_mse = _fit(actor, mean_action, x, y, epochs, seed + 1, tick)
+    batches = [_rollout(env, steps, lambda _obs, label, _starts: label, teacher, rng, noise, tick)]
+    x, y = samples([(batches[0][0], batches[0][1], batches[0][3])])
+    _fit(heads.actor, heads.mean_action, x, y, epochs, seed, tick, heads.batch)
+    batches.append(_rollout(env, steps, heads.student(), teacher, rng, noise, tick))  # DAgger: the student's states
+    x, y = samples([(b[0], b[1], b[3]) for b in batches])
+    policy_mse = _fit(heads.actor, heads.mean_action, x, y, epochs, seed + 1, tick, heads.batch)
     # Value targets: returns with at least about 1 / (1 - gamma) steps of rollout after them.
-    usable = max(1, steps - int(2.0 / (1.0 - model.gamma)))
-    vx = np.concatenate([b[0][:usable] for b in batches]).reshape(-1, feats.shape[-1])
-    vy = np.concatenate([_returns(b[2], b[3], model.gamma)[:usable] for b in batches]).reshape(-1, 1)
-    value_mse = _fit(critic, value, vx, vy, epochs, seed + 2, tick)
-    return KickstartRecord(teacher_name, len(x), policy_mse, value_mse)
+    usable = heads.usable(max(1, steps - int(2.0 / (1.0 - gamma))))
+    vx, vy = samples([(b[0][:usable], _returns(b[2], b[3], gamma)[:usable], b[3][:usable]) for b in batches])
+    value_mse = _fit(heads.critic, heads.value, vx, vy, epochs, seed + 2, tick, heads.batch)
+    return KickstartRecord(teacher_name, int(y.size), policy_mse, value_mse)
+
+
+class _Heads:
+    """PPO's policy mean and value heads, fitted on single steps."""
+
+    batch = FIT_BATCH
+
+    def __init__(self, policy: Any) -> None:
+        self.policy = policy
+        self.actor = [*policy.mlp_extractor.policy_net.parameters(), *policy.action_net.parameters()]
+        self.critic = [*policy.mlp_extractor.value_net.parameters(), *policy.value_net.parameters()]
+
+    def mean_action(self, x: torch.Tensor) -> torch.Tensor:
+        features = self.policy.extract_features(x, self.policy.pi_features_extractor)
+        return self.policy.action_net(self.policy.mlp_extractor.forward_actor(features))  # type: ignore[no-any-return]
+
+    def value(self, x: torch.Tensor) -> torch.Tensor:
+        features = self.policy.extract_features(x, self.policy.vf_features_extractor)
+        return self.policy.value_net(self.policy.mlp_extractor.forward_critic(features))  # type: ignore[no-any-return]
+
+    def student(self) -> Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]:
+        def act(obs: np.ndarray, _label: np.ndarray, _starts: np.ndarray) -> np.ndarray:
+            with torch.no_grad():
+                return self.mean_action(torch.as_tensor(obs, dtype=torch.float32)).numpy()
+
+        return act
+
+    def usable(self, steps: int) -> int:
+        return steps
+
+    def samples(self, feats: np.ndarray, targets: np.ndarray, _dones: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Rows of (features, target) from ``(steps, n_envs, ...)`` arrays."""
+        return feats.reshape(-1, feats.shape[-1]), targets.reshape(-1, 1)
+
+
+class _RecurrentHeads(_Heads):
+    """RecurrentPPO's policy mean and value, behind their LSTMs, fitted on sequences (see the module docs).
+
+    A sample is one sequence: its features with a last column that says where an episode starts."""
+
+    def __init__(self, policy: Any, steps: int) -> None:
+        self.policy = policy
+        self.length = min(SEQUENCE_STEPS, steps)
+        self.batch = max(1, FIT_BATCH // self.length)
+        self.actor = [*policy.lstm_actor.parameters(), *policy.mlp_extractor.policy_net.parameters(),
+                      *policy.action_net.parameters()]  # fmt: skip
+        critic_lstm = [] if policy.lstm_critic is None else list(policy.lstm_critic.parameters())
+        self.critic = [*critic_lstm, *policy.mlp_extractor.value_net.parameters(), *policy.value_net.parameters()]
+
+    def _unpack(self, x: torch.Tensor) -> tuple[torch.Tensor, tuple[torch.Tensor, torch.Tensor], torch.Tensor]:
+        """Sequence-major features, zero LSTM states and episode starts of a batch of sequences."""
+        layers, _, units = self.policy.lstm_hidden_state_shape
+        zeros = torch.zeros(layers, x.shape[0], units)
+        return x[..., :-1].reshape(-1, x.shape[-1] - 1), (zeros, zeros.clone()), x[..., -1].reshape(-1)
+
+    def mean_action(self, x: torch.Tensor) -> torch.Tensor:
+        obs, states, starts = self._unpack(x)
+        distribution, _ = self.policy.get_distribution(obs, states, starts)
+        return distribution.distribution.mean.reshape(x.shape[0], x.shape[1], -1)  # type: ignore[no-any-return]
+
+    def value(self, x: torch.Tensor) -> torch.Tensor:
+        obs, states, starts = self._unpack(x)
+        return self.policy.predict_values(obs, states, starts).reshape(x.shape[0], x.shape[1], -1)  # type: ignore[no-any-return]
+
+    def student(self) -> Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]:
+        state: list[tuple[torch.Tensor, torch.Tensor]] = []
+
+        def act(obs: np.ndarray, _label: np.ndarray, starts: np.ndarray) -> np.ndarray:
+            if not state:
+                layers, _, units = self.policy.lstm_hidden_state_shape
+                state.append((torch.zeros(layers, len(obs), units), torch.zeros(layers, len(obs), units)))
+            with torch.no_grad():
+                distribution, new = self.policy.get_distribution(torch.as_tensor(obs, dtype=torch.float32), state[0],
+                                                                 torch.as_tensor(starts, dtype=torch.float32))  # fmt: skip
+                state[0] = new
+                return distribution.distribution.mean.numpy()  # type: ignore[no-any-return]
+
+        return act
+
+    def usable(self, steps: int) -> int:
+        return max(self.length, steps // self.length * self.length)
+
+    def samples(self, feats: np.ndarray, targets: np.ndarray, dones: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Sequences of (features and starts, targets): each sub-env's steps cut into pieces of ``length``."""
+        pieces = len(feats) // self.length
+        usable = pieces * self.length
+        starts = np.zeros(dones.shape, dtype=np.float32)
+        starts[1:] = dones[:-1]  # an episode starts the step after one ended
+        x = np.concatenate([feats, starts[..., None]], axis=-1)[:usable]
+
+        def cut(a: np.ndarray) -> np.ndarray:
+            # (steps, envs, k) -> (envs * pieces, length, k): one sub-env's consecutive steps per sequence
+            return a.reshape(pieces, self.length, a.shape[1], -1).transpose(2, 0, 1, 3).reshape(-1, self.length,
+                                                                                               a.shape[-1])  # fmt: skip
+
+        xs = cut(x)
+        xs[:, 0, -1] = 0.0  # each piece starts from a zero state anyway
+        return xs, cut(targets.reshape(*targets.shape[:2], 1)[:usable])

@@ -1,6 +1,7 @@
-"""Train PPO on the batched tether env, keeping a run directory.
+"""Train on the batched tether env, keeping a run directory.
 
-:func:`train` runs Stable-Baselines3's PPO on the env stack of :mod:`agents.learning.training.envs`
+:func:`train` runs the config's algorithm (Stable-Baselines3's PPO or SAC, sb3-contrib's TQC, CrossQ or
+RecurrentPPO: :mod:`agents.learning.algorithms`) on the env stack of :mod:`agents.learning.training.envs`
 and keeps a run directory::
 
     RUN/
@@ -8,14 +9,15 @@ and keeps a run directory::
       config.yaml         the resolved TrainConfig (loadable with --config)
       evaluations.jsonl   one line per validation evaluation (also evaluations.csv)
       training_curve.png  the validation metrics against timesteps
-      tensorboard/PPO_1/  TensorBoard event files (SB3 losses, rollout stats, eval/*)
-      checkpoints/step_<timesteps>/   model directories (resumable)
+      tensorboard/PPO_1/  TensorBoard event files (SB3 losses, rollout stats, eval/*; SAC_1/ for SAC, ...)
+      checkpoints/step_<timesteps>/   model directories (resumable; with the replay buffer, off-policy)
       best_model/         the model directory with the best validation result
       model/              the final model directory
 
 A model directory is described in :mod:`agents.learning.model_dir`.  Ctrl-C saves a checkpoint, records
 the run as interrupted and returns; ``resume=CHECKPOINT`` continues the timestep count with the
-saved weights, optimizer state and reward statistics (nothing is unpickled).  ``resume=RUN`` continues
+saved weights, optimizer states, reward statistics and (off-policy) the learned entropy coefficient and
+the replay buffer (nothing is unpickled).  ``resume=RUN`` continues
 from the run directory's latest complete checkpoint (:func:`resume_target`).
 
 Every file of the run directory is written atomically (:mod:`agents.files`), and each model
@@ -29,6 +31,7 @@ checkpoint (it redoes them).
 from __future__ import annotations
 
 import math
+import zipfile
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -36,21 +39,24 @@ from types import SimpleNamespace
 
 import numpy as np
 import torch
-from stable_baselines3 import PPO
+from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
 from agents.errors import UserError
 from agents.files import atomic_write_text, remove_partial_writes
+from agents.learning.algorithms import OPTIMIZERS, is_off_policy
 from agents.learning.config import TrainConfig
 from agents.learning.model_dir import (
     META_FILE,
     MODEL_FILE,
+    REPLAY_BUFFER_FILE,
     read_model_meta,
     read_weights,
     resolve_model_dir,
     restore_normalization,
 )
+from agents.learning.replay_buffer import check_replay_buffer, restore_replay_buffer
 from agents.learning.training.callbacks import (
     EVAL_JSONL,
     EvalCheckpointCallback,
@@ -66,6 +72,7 @@ from agents.progress import progress_bar
 from agents.runinfo import command_line
 
 TRAINING_CURVE = "training_curve.png"
+TORCH_VARIABLES = "pytorch_variables.pth"
 CHECKPOINTS = "checkpoints"
 #: Config fields that may change when resuming (the rest fix the model and its env).
 RESUMABLE_CHANGES = frozenset({"total_timesteps", "eval_every", "checkpoint_every", "torch_threads", "eval_episodes"})
@@ -86,13 +93,19 @@ class TrainResult:
     checkpoint_dir: Path | None
     """Latest checkpoint (the Ctrl-C one when interrupted)."""
     best_model_dir: Path | None
-    model: PPO
+    model: BaseAlgorithm
     vecnormalize: VecNormalize | None
 
 
 def rollout_size(config: TrainConfig) -> int:
-    """Timesteps per PPO rollout, ``n_steps * n_envs``: a run trains whole rollouts."""
-    return config.n_steps * config.n_envs
+    """Timesteps between two updates, which a run trains whole: ``n_steps * n_envs`` (PPO, RecurrentPPO),
+    ``train_freq * n_envs`` (SAC, TQC, CrossQ)."""
+    return (config.train_freq if is_off_policy(config.algo) else config.n_steps) * config.n_envs
+
+
+def rollout_words(config: TrainConfig) -> str:
+    """How :func:`rollout_size` is made, in the config's words (``n_steps x n_envs``)."""
+    return f"{'train_freq' if is_off_policy(config.algo) else 'n_steps'} x n_envs"
 
 
 def timesteps_trained(config: TrainConfig, start: int = 0) -> int:
@@ -149,8 +162,8 @@ def resume_config(checkpoint: str | Path) -> tuple[TrainConfig, Path, int]:
     """The config, model directory and timesteps stored in a checkpoint (or model) directory.
 
     A run directory stands for its latest complete checkpoint (:func:`resume_target`).  Everything the
-    resumed run reads is checked here, before any output: the record, both weights files and, when
-    the run normalized rewards, ``normalization.json``.
+    resumed run reads is checked here, before any output: the record, the weights and optimizer files, when
+    the run normalized rewards ``normalization.json``, and an off-policy run's replay buffer.
     """
     model_dir = resolve_model_dir(resume_target(checkpoint)[0])
     meta = read_model_meta(model_dir)
@@ -163,8 +176,17 @@ def resume_config(checkpoint: str | Path) -> tuple[TrainConfig, Path, int]:
         config = TrainConfig.from_dict(training["config"])
     except ValueError as exc:
         raise UserError(f"{model_dir}: its stored config is invalid: {exc}") from None
-    for member in ("policy.pth", "policy.optimizer.pth"):
-        read_weights(model_dir / MODEL_FILE, member)  # a corrupt checkpoint fails here, before any output
+    if meta["algorithm"] != config.algo:
+        raise UserError(f"{model_dir}: its model.json says {meta['algorithm']}, its stored config {config.algo}")
+    for name in ("policy", *OPTIMIZERS[config.algo]):
+        read_weights(model_dir / MODEL_FILE, f"{name}.pth")  # a corrupt checkpoint fails here, before any output
+    if is_off_policy(config.algo):
+        if not (model_dir / REPLAY_BUFFER_FILE).exists():
+            raise UserError(
+                f"{model_dir} holds no replay buffer ({REPLAY_BUFFER_FILE}): a {config.algo} run resumes from a "
+                "checkpoint (RUN/checkpoints/step_N, or the run directory RUN), which keeps its buffer"
+            )
+        check_replay_buffer(model_dir / REPLAY_BUFFER_FILE)
     if config.normalize_reward:
         # The same reading as the resumed run's, into a stand-in for its VecNormalize.
         restore_normalization(SimpleNamespace(ret_rms=SimpleNamespace()), model_dir)  # type: ignore[arg-type]
@@ -206,19 +228,49 @@ def check_run(config: TrainConfig, out_dir: Path, resume: str | Path | None, for
 
 
 def _resumed_model(config: TrainConfig, env: object, resume_dir: Path, vecnorm: VecNormalize | None,
-                   tb_dir: str) -> PPO:  # fmt: skip
-    """A PPO model with the checkpoint's weights, optimizer state, timestep count and reward statistics."""
+                   tb_dir: str) -> BaseAlgorithm:  # fmt: skip
+    """A model with the checkpoint's weights, optimizer states, learned entropy coefficient (off-policy),
+    timestep count, reward statistics and replay buffer (off-policy)."""
     model = make_model(config, env, tb_dir)  # type: ignore[arg-type]
     zip_path = resume_dir / MODEL_FILE
-    model.policy.load_state_dict(read_weights(zip_path, "policy.pth"))
-    model.policy.optimizer.load_state_dict(read_weights(zip_path, "policy.optimizer.pth"))
+    # Every state dict the zip holds; SB3 checks they are exactly the model's (exact_match).
+    try:
+        model.set_parameters({name: read_weights(zip_path, f"{name}.pth") for name in saved_state_names(zip_path)},
+                             exact_match=True, device="cpu")  # fmt: skip
+    except (ValueError, RuntimeError) as exc:
+        raise UserError(
+            f"cannot resume from {resume_dir}: its weights do not fit this {config.algo} model ({exc})"
+        ) from None
+    _restore_torch_variables(model, zip_path)
     meta = read_model_meta(resume_dir)
     model.num_timesteps = int(meta["training"]["timesteps"])
     if vecnorm is not None:
         restore_normalization(vecnorm, resume_dir)
+    if is_off_policy(config.algo):
+        restore_replay_buffer(model.replay_buffer, resume_dir / REPLAY_BUFFER_FILE)  # type: ignore[attr-defined]
     # New initial conditions for the continued run, still a function of the seed.
     model.set_random_seed(int(np.random.SeedSequence([config.seed, model.num_timesteps]).generate_state(1)[0]))
     return model
+
+
+def saved_state_names(zip_path: Path) -> list[str]:
+    """The state dicts an SB3 zip holds (``policy``, ``policy.optimizer``, ``actor.optimizer``, ...)."""
+    with zipfile.ZipFile(zip_path) as archive:
+        members = archive.namelist()
+    return [m[: -len(".pth")] for m in members if m.endswith(".pth") and m != TORCH_VARIABLES]
+
+
+def _restore_torch_variables(model: BaseAlgorithm, zip_path: Path) -> None:
+    """The tensors SB3 saves outside the state dicts (the off-policy ``log_ent_coef``), copied in place."""
+    with zipfile.ZipFile(zip_path) as archive:
+        if TORCH_VARIABLES not in archive.namelist():
+            return
+    for name, value in read_weights(zip_path, TORCH_VARIABLES).items():
+        target = getattr(model, str(name), None)
+        if not isinstance(target, torch.Tensor) or target.shape != value.shape:
+            raise UserError(f"cannot resume from {zip_path}: its {name} does not fit this model")
+        with torch.no_grad():
+            target.copy_(value)
 
 
 def train(
@@ -230,7 +282,7 @@ def train(
     callbacks: Sequence[BaseCallback] = (),
     force: bool = False,
 ) -> TrainResult:
-    """Train PPO with ``config``, writing the run directory ``out_dir``.
+    """Train the config's algorithm with ``config``, writing the run directory ``out_dir``.
 
     ``resume``: a checkpoint (or model) directory, or its ``model.zip``: training continues to
     ``config.total_timesteps`` (the count is not reset).  The config may differ from the
@@ -281,7 +333,7 @@ def train(
     )
 
 
-def _kickstart(model: PPO, env: VecEnv, config: TrainConfig, progress: bool, run: RunRecord) -> dict[str, object]:
+def _kickstart(model: BaseAlgorithm, env: VecEnv, config: TrainConfig, progress: bool, run: RunRecord) -> dict[str, object]:
     """The kickstart (with its progress bar), as the run records it."""
     bar, update = progress_bar(progress, kickstart_work(config.kickstart_steps, config.kickstart_epochs), "kickstart",
                                unit="it", unit_scale=False)  # fmt: skip
@@ -294,15 +346,15 @@ def _kickstart(model: PPO, env: VecEnv, config: TrainConfig, progress: bool, run
     return {**record.to_dict(), "wall_time_s": round(run.elapsed(), 3)}
 
 
-def _learn(model: PPO, callbacks: CallbackList, config: TrainConfig, resume_dir: Path | None,
+def _learn(model: BaseAlgorithm, callbacks: CallbackList, config: TrainConfig, resume_dir: Path | None,
            bar: TrainingProgressCallback | None) -> bool:  # fmt: skip
-    """Run PPO to the config's timesteps; True if Ctrl-C stopped it."""
+    """Train to the config's timesteps; True if Ctrl-C stopped it."""
     try:
         model.learn(
             total_timesteps=config.total_timesteps - model.num_timesteps,
             callback=callbacks,
             reset_num_timesteps=resume_dir is None,
-            tb_log_name="PPO",
+            tb_log_name=config.algo,
             progress_bar=False,
         )
     except KeyboardInterrupt:
@@ -312,7 +364,7 @@ def _learn(model: PPO, callbacks: CallbackList, config: TrainConfig, resume_dir:
     return False
 
 
-def _close_run(run: RunRecord, cb: EvalCheckpointCallback, model: PPO, vecnorm: VecNormalize | None,
+def _close_run(run: RunRecord, cb: EvalCheckpointCallback, model: BaseAlgorithm, vecnorm: VecNormalize | None,
                interrupted: bool) -> tuple[Path | None, Path | None]:  # fmt: skip
     """Final evaluation and model (or the Ctrl-C checkpoint); returns (model dir, latest checkpoint)."""
     model_dir: Path | None = None
@@ -334,7 +386,7 @@ def _close_run(run: RunRecord, cb: EvalCheckpointCallback, model: PPO, vecnorm: 
     return model_dir, checkpoint
 
 
-def policy_params_snapshot(model: PPO) -> dict[str, np.ndarray]:
+def policy_params_snapshot(model: BaseAlgorithm) -> dict[str, np.ndarray]:
     """The policy's weights as numpy arrays (for reproducibility checks)."""
     return {k: v.detach().cpu().numpy().copy() for k, v in model.policy.state_dict().items()}
 
