@@ -78,8 +78,9 @@ def run_episode(policy: Any, *, params: TetherParams, scenario: str | Scenario, 
     rows = [(info["time"], env.state.phi, env.state.theta, env.state.length)]
     start = np.ones(1, dtype=np.bool_)
     done = False
+    memory: Any = None  # SB3's state, carried as in evaluation: an LSTM's, the step limit's last command
     while not done:
-        action, _ = policy.predict(obs.reshape(1, -1), episode_start=start, deterministic=True)
+        action, memory = policy.predict(obs.reshape(1, -1), state=memory, episode_start=start, deterministic=True)
         start[:] = False
         obs, _, terminated, truncated, info = env.step(np.asarray(action, dtype=np.float32).reshape(1))
         state = env.state

@@ -1,9 +1,9 @@
 """The checks of a training config's run settings, algorithm and hyperparameters, each a one-line ``ValueError``.
 
 :class:`~agents.learning.config.TrainConfig` calls them when it is built: :func:`check_run_settings` checks its
-sizes, seeds, kickstart, validation and checkpoints; :func:`check_algorithm` that the algorithm is one of :data:`~agents.learning.algorithms.ALGOS`, the keys of the other algorithms keep their
-defaults (:data:`~agents.learning.algorithms.ALGO_KEYS`), the kickstart is one the algorithm takes, and each
-hyperparameter it uses is in range.
+sizes, seeds, kickstart, validation and checkpoints; :func:`check_algorithm` that the keys of the other
+algorithms keep their defaults (:data:`~agents.learning.algorithms.ALGO_KEYS`), that the kickstart is one the
+algorithm takes, and that each hyperparameter it uses is in range.
 """
 
 from __future__ import annotations

@@ -21,8 +21,8 @@ Loading runs no pickle from the directory: the policy is rebuilt from ``model.js
 weights (``policy.pth``, and to resume the optimizers' ``*.optimizer.pth`` and the learned entropy
 coefficient's ``pytorch_variables.pth``) are read from the zip, with ``torch.load(weights_only=True)``; SB3's
 pickled entries of the zip and any ``*.pkl`` file are never opened, and the replay buffer is read with
-``numpy.load(allow_pickle=False)``.  Version 1 directories (the first round's, with ``vecnormalize.pkl``) load the same way
-when their options still exist; version 2 ones have their old key names translated
+``numpy.load(allow_pickle=False)``.  Version 1 directories (the first round's, with ``vecnormalize.pkl``) load
+the same way when their options still exist; version 2 ones have their old key names translated
 (:data:`VERSION_2_NAMES`: the interface's settings had their units in their names, the normalization
 record its own name; the training record's config keys are translated where it is read,
 ``agents.learning.config_values.RENAMED_KEYS``).

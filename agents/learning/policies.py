@@ -133,6 +133,7 @@ class LearnedPolicy(SB3Policy):
 
     def act(self, observation: Observations, state: Any, episode_start: Starts, deterministic: bool) -> Acted:
         features = self.interface.features(observation)
+        lstm: Any = None
         if self.recurrent:
             lstm = state.lstm if isinstance(state, RecurrentState) else None
             state = state.carried if isinstance(state, RecurrentState) else None

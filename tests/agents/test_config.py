@@ -168,3 +168,53 @@ def test_old_key_names_load_under_their_current_names(tmp_path: Path) -> None:
 def test_shipped_model_training_configs_load() -> None:
     for path in sorted((DEFAULT_CONFIG_PATH.parents[1] / "models").glob("*/training_config.yaml")):
         assert load_config(path).termination_penalty == 12.0, path
+
+
+ALGO_FILES = {"SAC": "sac.yaml", "TQC": "tqc.yaml", "CrossQ": "crossq.yaml", "RecurrentPPO": "recurrent_ppo.yaml"}
+
+
+@pytest.mark.parametrize("algo", sorted(ALGO_FILES))
+def test_each_algorithm_ships_a_config_from_scratch_with_its_budget(algo: str) -> None:
+    from agents.learning.config import SHIPPED_CONFIGS, run_config
+
+    path = DEFAULT_CONFIG_PATH.parent / ALGO_FILES[algo]
+    assert SHIPPED_CONFIGS[algo] == path.name
+    config = load_config(path, base=default_config())
+    assert config == default_config(algo) == run_config(None, algo) == run_config(None, algo.upper())
+    assert config.algo == algo and config.kickstart == "none" and config.base_policy == "none"
+    assert config.env_id == "TetherLibrationCapture-v0" and not config.reward  # the capture env's own reward
+    budget = f"Budget: {config.total_timesteps:,} env steps"
+    assert budget in path.read_text(), f"{path.name} states its budget ({budget})"
+
+
+def test_a_file_is_laid_over_the_shipped_config_of_its_algorithm(tmp_path: Path) -> None:
+    from agents.learning.config import run_config
+
+    path = tmp_path / "mine.yaml"
+    path.write_text("algo: tqc\nlearning_rate: 1.0e-3\n")
+    config = run_config(path)
+    assert config == default_config("TQC").replace(learning_rate=1e-3) and config.algo == "TQC"
+    # --algo replaces the file's algo key, and its shipped config is then the base.
+    assert run_config(path, "SAC") == default_config("SAC").replace(learning_rate=1e-3)
+    assert run_config(None) == run_config(None, "PPO") == default_config() == TrainConfig()
+    with pytest.raises(ValueError, match=r"^config file .*mine.yaml: unknown algo 'ddpg'"):
+        run_config(path, "ddpg")
+
+
+def test_configs_made_before_the_algo_key_are_ppo() -> None:
+    assert TrainConfig.from_dict({}).algo == "PPO"
+    stored = {k: v for k, v in TrainConfig().to_dict().items() if k != "algo"}
+    assert TrainConfig.from_dict(stored) == TrainConfig()
+
+
+@pytest.mark.parametrize(("value", "kept"), [("auto", "auto"), ("AUTO_0.1", "auto_0.1"), (0.05, 0.05), ("2e-3", 2e-3)])
+def test_entropy_coefficient_forms(value: object, kept: object) -> None:
+    config = default_config("SAC").replace(ent_coef=value)
+    assert config.ent_coef == kept
+    assert yaml_round_trip(config) == config
+
+
+def yaml_round_trip(config: TrainConfig) -> TrainConfig:
+    import yaml
+
+    return TrainConfig.from_dict(yaml.safe_load(config.to_yaml()))

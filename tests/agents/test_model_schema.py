@@ -49,6 +49,14 @@ def _set(path: str, value: Any) -> Edit:
     return edit
 
 
+def _both(first: Edit, second: Edit) -> Edit:
+    def edit(meta: dict[str, Any]) -> None:
+        first(meta)
+        second(meta)
+
+    return edit
+
+
 def _model_copy(tmp_path: Path, edit: Edit | None = None, name: str = "ppo_default") -> Path:
     model = tmp_path / "m"
     shutil.copytree(MODELS_DIR / name, model)
@@ -157,6 +165,19 @@ EDITS: list[tuple[str, Edit, str]] = [
     ("a format-2 name in a format-3 record", _old_step_limit_name,
      "interface.accel_step_limit_m_s2 is not a known key"),
     ("features out of order", _reversed_features, "interface.features must list the interface's 13 features"),
+    # each algorithm's own policy record
+    ("SAC with PPO's policy record", _set("algorithm", "SAC"),
+     "policy.log_std_init is not a known key of policy (unknown: ['log_std_init']; known: net_arch, activation)"),
+    ("SAC with tanh", _both(_set("algorithm", "SAC"), _set("policy", {"net_arch": [64], "activation": "tanh"})),
+     "policy.activation must be 'relu', got 'tanh'"),
+    ("TQC without its quantiles", _both(_set("algorithm", "TQC"), _set("policy", {"net_arch": [64]})),
+     "policy.n_quantiles is missing"),
+    ("RecurrentPPO with a huge LSTM", _both(_set("algorithm", "RecurrentPPO"), _set("policy", {
+        "net_arch": [64], "log_std_init": -2.0, "lstm_hidden_size": 10**6, "n_lstm_layers": 1})),
+     "policy.lstm_hidden_size must be an integer in [1, 4096], got 1000000"),
+    ("PPO with an LSTM", _set("policy.lstm_hidden_size", 64), "policy.lstm_hidden_size is not a known key of policy"),
+    ("a replay buffer elsewhere", _set("files.replay_buffer", "../buffer.npz"),
+     "files.replay_buffer must be 'replay_buffer.npz'"),
 ]
 
 
@@ -340,3 +361,10 @@ def test_every_shipped_model_json_passes_the_schema(name: str) -> None:
     meta = json.loads((MODELS_DIR / name / "model.json").read_text())
     check_model_meta(meta)
     assert json_depth(meta) <= MAX_JSON_DEPTH
+
+
+def test_a_model_json_without_an_algorithm_is_ppo(tmp_path: Path) -> None:
+    """Files made before the other algorithms have no ``algorithm``... or PPO's: both load as PPO."""
+    model = _model_copy(tmp_path, lambda meta: meta.pop("algorithm"))
+    policy = load_policy(model)
+    assert policy.meta["algorithm"] == "PPO" and not policy.recurrent and not policy.off_policy

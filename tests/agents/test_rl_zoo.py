@@ -1,4 +1,5 @@
-"""RL Baselines3 Zoo trains on exactly what `tether-rl train` trains on for the end-to-end problem."""
+"""RL Baselines3 Zoo trains on exactly what `tether-rl train` trains on for the end-to-end problem, with each
+algorithm's shipped settings."""
 
 from __future__ import annotations
 
@@ -15,13 +16,33 @@ from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 import tether_env
+from agents.learning.algorithms import network_kwargs, policy_name
 from agents.learning.config import default_config, load_config
 from agents.learning.sb3_adapter import SB3VecEnvAdapter
+from agents.learning.training.envs import algorithm_kwargs, policy_record
 from tether_env.envs.capture import TetherLibrationCaptureVectorEnv
 
 ROOT = Path(__file__).resolve().parents[2]
 ZOO_FILE = ROOT / "agents" / "configs" / "rl_zoo" / "ppo.yml"
 E2E_FILE = ROOT / "agents" / "configs" / "ppo_e2e.yaml"
+#: Each algorithm's RL Zoo file (rl_zoo3's algorithm name) and the shipped config it is the same run as.
+ZOO_RUNS = {
+    "PPO": ("ppo", E2E_FILE),
+    "SAC": ("sac", ROOT / "agents" / "configs" / "sac.yaml"),
+    "TQC": ("tqc", ROOT / "agents" / "configs" / "tqc.yaml"),
+    "CrossQ": ("crossq", ROOT / "agents" / "configs" / "crossq.yaml"),
+    "RecurrentPPO": ("ppo_lstm", ROOT / "agents" / "configs" / "recurrent_ppo.yaml"),
+}
+#: What rl_zoo3 reads itself (the rest goes to the algorithm's constructor).
+ZOO_OWN = {"n_envs", "n_timesteps", "policy", "normalize", "policy_kwargs"}
+#: Settings that make each smoke run a few hundred steps.
+ZOO_SMOKE = {
+    "ppo": ["n_envs:4", "n_steps:128", "batch_size:256"],
+    "ppo_lstm": ["n_envs:4", "n_steps:64", "batch_size:128"],
+    "sac": ["learning_starts:100", "buffer_size:2000", "batch_size:64"],
+    "tqc": ["learning_starts:100", "buffer_size:2000", "batch_size:64"],
+    "crossq": ["learning_starts:100", "buffer_size:2000", "batch_size:64"],
+}  # fmt: skip
 
 
 def test_zoo_hyperparameters_are_the_e2e_config() -> None:
@@ -37,6 +58,22 @@ def test_zoo_hyperparameters_are_the_e2e_config() -> None:
     kwargs = eval(zoo["policy_kwargs"])
     assert kwargs == {"net_arch": {"pi": list(config.net_arch), "vf": list(config.net_arch)},
                       "log_std_init": config.log_std_init}  # fmt: skip
+    assert not ({"env", "reward"} & {k for k, v in config.to_dict().items() if v})  # the capture env's own defaults
+
+
+@pytest.mark.parametrize("algo", list(ZOO_RUNS))
+def test_each_zoo_entry_is_its_shipped_config(algo: str) -> None:
+    """Every setting the algorithm is built with, and nothing else, with the value `tether-rl train` uses."""
+    name, shipped = ZOO_RUNS[algo]
+    zoo = yaml.safe_load((ZOO_FILE.parent / f"{name}.yml").read_text())[tether_env.ENV_ID_CAPTURE]
+    config = load_config(shipped, base=default_config())
+    assert config.algo == algo and config.env_id == tether_env.ENV_ID_CAPTURE and config.base_policy == "none"
+    assert zoo["n_timesteps"] == config.total_timesteps and zoo["n_envs"] == config.n_envs
+    assert zoo["policy"] == policy_name(algo)
+    assert {k: v for k, v in zoo.items() if k not in ZOO_OWN} == algorithm_kwargs(config)
+    assert eval(zoo["policy_kwargs"]) == network_kwargs(algo, policy_record(config))
+    assert eval(zoo["normalize"]) == {"norm_obs": False, "norm_reward": config.normalize_reward,
+                                      "clip_reward": config.clip_reward}  # fmt: skip
     assert not ({"env", "reward"} & {k for k, v in config.to_dict().items() if v})  # the capture env's own defaults
 
 
@@ -66,12 +103,15 @@ def test_zoo_env_stack_equals_the_batched_one() -> None:
     assert dones_seen >= n
 
 
-def test_rl_zoo_smoke_run(tmp_path: Path) -> None:
+@pytest.mark.parametrize("name", list(ZOO_SMOKE))
+def test_rl_zoo_smoke_run(tmp_path: Path, name: str) -> None:
+    """rl_zoo3 reads each file with its own conventions and trains a few hundred steps."""
     pytest.importorskip("rl_zoo3")
+    steps = "1024" if name == "ppo" else "300"
     command = [
-        sys.executable, "-m", "rl_zoo3.train", "--algo", "ppo", "--env", tether_env.ENV_ID_CAPTURE,
-        "--gym-packages", "tether_env", "-conf", str(ZOO_FILE), "-n", "1024", "--eval-freq", "-1",
-        "-f", str(tmp_path), "--seed", "0", "--hyperparams", "n_envs:4", "n_steps:128", "batch_size:256",
+        sys.executable, "-m", "rl_zoo3.train", "--algo", name, "--env", tether_env.ENV_ID_CAPTURE,
+        "--gym-packages", "tether_env", "-conf", str(ZOO_FILE.parent / f"{name}.yml"), "-n", steps,
+        "--eval-freq", "-1", "-f", str(tmp_path), "--seed", "0", "--hyperparams", *ZOO_SMOKE[name],
     ]  # fmt: skip
     proc = subprocess.run(command, capture_output=True, text=True, timeout=600, check=False)
     assert proc.returncode == 0, proc.stderr[-2000:]

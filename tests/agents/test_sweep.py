@@ -68,3 +68,27 @@ def test_sweep_trains_each_seed_resumes_and_reports(tmp_path: Path) -> None:
     assert low <= data["aggregate"]["capture_time_iqm_orbits"]["point"] <= high
     assert (out / "seeds.md").read_text().startswith("| seed |")
     assert (out / "learning_curves.png").stat().st_size > 10_000
+
+
+def test_sweep_of_an_off_policy_algorithm_trains_resumes_and_reports(tmp_path: Path) -> None:
+    """SAC through the seeds path: each seed's run (its checkpoints keep the replay buffer), an interrupted seed
+    continued by the sweep's own per-seed step, and the report of the validation-best models."""
+    from agents.learning.config import run_config
+    from agents.learning.model_dir import REPLAY_BUFFER_FILE
+    from agents.learning.sweep import train_seed
+
+    config = run_config(None, "SAC").replace(
+        total_timesteps=256, n_envs=2, eval_every=128, eval_episodes=2, checkpoint_every=128, net_arch=(16, 16),
+        batch_size=32, learning_starts=64, buffer_size=1024, env={"horizon_orbits": 0.2},
+    )  # fmt: skip
+    out = tmp_path / "sweep"
+    records = run_seeds(config, [0, 1], out, max_concurrent=2)
+    assert all(r["status"] == "completed" and r["config"]["algo"] == "SAC" for r in records.values())
+    assert (seed_dir(out, 1) / "checkpoints" / "step_0000000128" / REPLAY_BUFFER_FILE).is_file()
+    run_json = seed_dir(out, 1) / "run.json"
+    run_json.write_text(json.dumps({**json.loads(run_json.read_text()), "status": "interrupted"}))
+    record = train_seed(config.replace(total_timesteps=384), out, 1, "test")
+    assert record["status"] == "completed" and record["timesteps_done"] == 384
+    assert record["segments"][-1]["timesteps_start"] == 256
+    data = report_seeds(out, [0, 1], episodes=2, params=config.params())
+    assert [e["seed"] for e in data["seeds"]] == [0, 1]

@@ -88,6 +88,20 @@ def test_recorded_trajectory_is_the_env_episode() -> None:
     assert np.all(np.isfinite(trajectory.roll)) and np.all(trajectory.length > 0)
 
 
+def test_the_episode_carries_the_policys_state() -> None:
+    """SB3's ``state`` goes back to the policy each step, as in evaluation (an LSTM's memory, a step limit's)."""
+    seen: list[Any] = []
+
+    class Counting:
+        def predict(self, obs: Any, state: Any = None, episode_start: Any = None, deterministic: bool = True) -> Any:
+            seen.append(state)
+            return np.zeros((1, 1), dtype=np.float32), (0 if state is None else state + 1)
+
+    params = TetherParams(horizon_orbits=0.02)
+    trajectory = run_episode(Counting(), params=params, scenario="paper", seed=3)
+    assert seen == [None, *range(trajectory.steps - 1)]
+
+
 @pytest.mark.parametrize(
     ("extra", "fragment"),
     [

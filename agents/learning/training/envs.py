@@ -78,7 +78,7 @@ def make_model(config: TrainConfig, env: VecEnv, tensorboard_log: str | None) ->
     model: BaseAlgorithm = algorithms.algorithm_class(config.algo)(
         algorithms.policy_name(config.algo),
         env,
-        **_hyperparameters(config),
+        **algorithm_kwargs(config),
         policy_kwargs=algorithms.network_kwargs(config.algo, policy_record(config)),
         tensorboard_log=tensorboard_log,
         seed=config.seed,
@@ -88,7 +88,7 @@ def make_model(config: TrainConfig, env: VecEnv, tensorboard_log: str | None) ->
     return model
 
 
-def _hyperparameters(config: TrainConfig) -> dict[str, Any]:
+def algorithm_kwargs(config: TrainConfig) -> dict[str, Any]:
     """The algorithm's own keyword arguments (besides the policy, env, seed and logging), from the config."""
     shared = {"learning_rate": config.learning_rate, "batch_size": config.batch_size, "gamma": config.gamma,
               "ent_coef": config.ent_coef}  # fmt: skip

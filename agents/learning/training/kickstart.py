@@ -152,11 +152,11 @@ class _Heads:
 
     def mean_action(self, x: torch.Tensor) -> torch.Tensor:
         features = self.policy.extract_features(x, self.policy.pi_features_extractor)
-        return self.policy.action_net(self.policy.mlp_extractor.forward_actor(features))  # type: ignore[no-any-return]
+        return self.policy.action_net(self.policy.mlp_extractor.forward_actor(features))
 
     def value(self, x: torch.Tensor) -> torch.Tensor:
         features = self.policy.extract_features(x, self.policy.vf_features_extractor)
-        return self.policy.value_net(self.policy.mlp_extractor.forward_critic(features))  # type: ignore[no-any-return]
+        return self.policy.value_net(self.policy.mlp_extractor.forward_critic(features))
 
     def student(self) -> Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]:
         def act(obs: np.ndarray, _label: np.ndarray, _starts: np.ndarray) -> np.ndarray:
@@ -196,11 +196,11 @@ class _RecurrentHeads(_Heads):
     def mean_action(self, x: torch.Tensor) -> torch.Tensor:
         obs, states, starts = self._unpack(x)
         distribution, _ = self.policy.get_distribution(obs, states, starts)
-        return distribution.distribution.mean.reshape(x.shape[0], x.shape[1], -1)  # type: ignore[no-any-return]
+        return distribution.distribution.mean.reshape(x.shape[0], x.shape[1], -1)
 
     def value(self, x: torch.Tensor) -> torch.Tensor:
         obs, states, starts = self._unpack(x)
-        return self.policy.predict_values(obs, states, starts).reshape(x.shape[0], x.shape[1], -1)  # type: ignore[no-any-return]
+        return self.policy.predict_values(obs, states, starts).reshape(x.shape[0], x.shape[1], -1)
 
     def student(self) -> Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]:
         state: list[tuple[torch.Tensor, torch.Tensor]] = []
@@ -209,11 +209,10 @@ class _RecurrentHeads(_Heads):
             if not state:
                 layers, _, units = self.policy.lstm_hidden_state_shape
                 state.append((torch.zeros(layers, len(obs), units), torch.zeros(layers, len(obs), units)))
+            x, starts_t = torch.as_tensor(obs, dtype=torch.float32), torch.as_tensor(starts, dtype=torch.float32)
             with torch.no_grad():
-                distribution, new = self.policy.get_distribution(torch.as_tensor(obs, dtype=torch.float32), state[0],
-                                                                 torch.as_tensor(starts, dtype=torch.float32))  # fmt: skip
-                state[0] = new
-                return distribution.distribution.mean.numpy()  # type: ignore[no-any-return]
+                distribution, state[0] = self.policy.get_distribution(x, state[0], starts_t)
+                return distribution.distribution.mean.numpy()
 
         return act
 

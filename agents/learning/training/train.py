@@ -36,6 +36,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from types import SimpleNamespace
+from typing import Any
 
 import numpy as np
 import torch
@@ -234,9 +235,9 @@ def _resumed_model(config: TrainConfig, env: object, resume_dir: Path, vecnorm: 
     model = make_model(config, env, tb_dir)  # type: ignore[arg-type]
     zip_path = resume_dir / MODEL_FILE
     # Every state dict the zip holds; SB3 checks they are exactly the model's (exact_match).
+    states: Any = {name: read_weights(zip_path, f"{name}.pth") for name in saved_state_names(zip_path)}
     try:
-        model.set_parameters({name: read_weights(zip_path, f"{name}.pth") for name in saved_state_names(zip_path)},
-                             exact_match=True, device="cpu")  # fmt: skip
+        model.set_parameters(states, exact_match=True, device="cpu")
     except (ValueError, RuntimeError) as exc:
         raise UserError(
             f"cannot resume from {resume_dir}: its weights do not fit this {config.algo} model ({exc})"
@@ -333,7 +334,8 @@ def train(
     )
 
 
-def _kickstart(model: BaseAlgorithm, env: VecEnv, config: TrainConfig, progress: bool, run: RunRecord) -> dict[str, object]:
+def _kickstart(model: BaseAlgorithm, env: VecEnv, config: TrainConfig, progress: bool,
+               run: RunRecord) -> dict[str, object]:  # fmt: skip
     """The kickstart (with its progress bar), as the run records it."""
     bar, update = progress_bar(progress, kickstart_work(config.kickstart_steps, config.kickstart_epochs), "kickstart",
                                unit="it", unit_scale=False)  # fmt: skip

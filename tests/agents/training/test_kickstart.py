@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import torch
@@ -43,3 +44,24 @@ def test_validation_runs_right_after_the_kickstart(tmp_path: Path) -> None:
     rows = [json.loads(x) for x in (tmp_path / "run" / "evaluations.jsonl").read_text().splitlines()]
     assert [r["timesteps"] for r in rows] == [0, 1024, 2048]
     assert rows[0]["wall_time_s"] > 0
+
+
+def test_kickstarted_recurrent_policy_acts_like_its_teacher(tmp_path: Path) -> None:
+    """RecurrentPPO: the policy mean behind the LSTM, fitted on sequences, starts an episode as the teacher does."""
+    config = CONFIG.replace(algo="RecurrentPPO", total_timesteps=1024, eval_every=0, kickstart_steps=256,
+                            kickstart_epochs=150, lstm_hidden_size=32, net_arch=(32,))  # fmt: skip
+    result = train(config, tmp_path / "run", progress=False)
+    record = json.loads((tmp_path / "run" / "run.json").read_text())["kickstart"]
+    assert record["teacher"] == "pump" and record["samples"] == 2 * 256 * 8
+    params = TetherParams(horizon_orbits=0.3, capture_hold_orbits=0.25)
+    obs, _ = TetherLibrationVectorEnv(256, params=params).reset(seed=123)
+    interface = capture_interface(params)
+    teacher = PumpPolicy(params, interface=interface).output(obs)
+    network: Any = result.model.policy
+    layers, _, units = network.lstm_hidden_state_shape
+    zeros = (torch.zeros(layers, 256, units), torch.zeros(layers, 256, units))
+    with torch.no_grad():
+        distribution, _ = network.get_distribution(torch.as_tensor(interface.features(obs)), zeros, torch.ones(256))
+        student = distribution.distribution.mean.numpy()
+    assert np.mean((student - teacher) ** 2) < 0.2 * np.var(teacher)
+    assert load_policy(result.model_dir, params).recurrent  # type: ignore[arg-type, attr-defined]
