@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import torch
@@ -116,3 +117,24 @@ def test_kickstart_from_an_optimal_run_fits_its_actions(tmp_path: Path) -> None:
     assert record["teacher"] == "optimal" and record["samples"] == 2 * params.max_episode_steps
     policy = load_policy(result.model_dir, params)
     assert policy.interface.kind == "reel_command" and policy.interface.cap_share == 0.9  # type: ignore[attr-defined]
+
+
+def test_kickstarted_recurrent_policy_acts_like_its_teacher(tmp_path: Path) -> None:
+    """RecurrentPPO: the policy mean behind the LSTM, fitted on sequences, starts an episode as the teacher does."""
+    config = CONFIG.replace(algo="RecurrentPPO", total_timesteps=1024, eval_every=0, kickstart_steps=256,
+                            kickstart_epochs=150, lstm_hidden_size=32, net_arch=(32,))  # fmt: skip
+    result = train(config, tmp_path / "run", progress=False)
+    record = json.loads((tmp_path / "run" / "run.json").read_text())["kickstart"]
+    assert record["teacher"] == "pump" and record["samples"] == 2 * 256 * 8
+    params = TetherParams(horizon_orbits=0.3, capture_hold_orbits=0.25)
+    obs, _ = TetherLibrationVectorEnv(256, params=params).reset(seed=123)
+    interface = capture_interface(params)
+    teacher = PumpPolicy(params, interface=interface).output(obs)
+    network: Any = result.model.policy
+    layers, _, units = network.lstm_hidden_state_shape
+    zeros = (torch.zeros(layers, 256, units), torch.zeros(layers, 256, units))
+    with torch.no_grad():
+        distribution, _ = network.get_distribution(torch.as_tensor(interface.features(obs)), zeros, torch.ones(256))
+        student = distribution.distribution.mean.numpy()
+    assert np.mean((student - teacher) ** 2) < 0.2 * np.var(teacher)
+    assert load_policy(result.model_dir, params).recurrent  # type: ignore[arg-type, attr-defined]
