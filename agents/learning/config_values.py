@@ -107,21 +107,25 @@ def coerce(name: str, value: Any) -> Any:
 
 
 def auto_or_float(name: str, value: Any) -> float | str:
-    """``value`` as a float, or as the text ``"auto"`` / ``"auto_<number>"`` (ValueError, naming ``name``)."""
+    """``value`` as a finite float, or as the text ``"auto"`` (``ent_coef`` also ``"auto_<number > 0>"``)
+    (ValueError, naming ``name``)."""
+    form = "'auto' or 'auto_<initial value > 0>'" if name == "ent_coef" else "'auto'"
+    refusal = ValueError(f"{name} must be a finite number or {form}, got {value!r}")
     if isinstance(value, str) and value.strip().lower().startswith("auto"):
         text = value.strip().lower()
         if text == "auto":
             return text
-        form = "'auto' or 'auto_<initial value > 0>'" if name == "ent_coef" else "'auto'"
         if name == "ent_coef" and text.startswith("auto_"):
             try:
-                initial = as_float(name, text[len("auto_") :])
+                if as_float(name, text[len("auto_") :]) > 0:
+                    return text
             except ValueError:
-                initial = 0.0
-            if initial > 0:
-                return text
-        raise ValueError(f"{name} must be a number or {form}, got {value!r}")
-    return as_float(name, value)
+                pass
+        raise refusal
+    try:
+        return as_float(name, value)
+    except ValueError:
+        raise refusal from None
 
 
 def build_params(cls: Any, overrides: Mapping[str, Any], label: str, base: Any = None) -> Any:

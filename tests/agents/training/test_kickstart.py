@@ -47,21 +47,30 @@ def test_validation_runs_right_after_the_kickstart(tmp_path: Path) -> None:
 
 
 def test_kickstarted_recurrent_policy_acts_like_its_teacher(tmp_path: Path) -> None:
-    """RecurrentPPO: the policy mean behind the LSTM, fitted on sequences, starts an episode as the teacher does."""
+    """RecurrentPPO: the policy mean behind the LSTM, fitted on sequences, follows the teacher along the teacher's
+    own episodes, its LSTM state carried from step to step."""
+    from agents.learning.training.envs import make_interface, make_training_env
+
     config = CONFIG.replace(algo="RecurrentPPO", total_timesteps=1024, eval_every=0, kickstart_steps=256,
                             kickstart_epochs=150, lstm_hidden_size=32, net_arch=(32,))  # fmt: skip
     result = train(config, tmp_path / "run", progress=False)
     record = json.loads((tmp_path / "run" / "run.json").read_text())["kickstart"]
     assert record["teacher"] == "pump" and record["samples"] == 2 * 256 * 8
-    params = TetherParams(horizon_orbits=0.3, capture_hold_orbits=0.25)
-    obs, _ = TetherLibrationVectorEnv(256, params=params).reset(seed=123)
-    interface = capture_interface(params)
-    teacher = PumpPolicy(params, interface=interface).output(obs)
+    env = make_training_env(config)
+    teacher = PumpPolicy(config.params(), interface=make_interface(config))
     network: Any = result.model.policy
     layers, _, units = network.lstm_hidden_state_shape
-    zeros = (torch.zeros(layers, 256, units), torch.zeros(layers, 256, units))
-    with torch.no_grad():
-        distribution, _ = network.get_distribution(torch.as_tensor(interface.features(obs)), zeros, torch.ones(256))
-        student = distribution.distribution.mean.numpy()
-    assert np.mean((student - teacher) ** 2) < 0.2 * np.var(teacher)
-    assert load_policy(result.model_dir, params).recurrent  # type: ignore[arg-type, attr-defined]
+    state = (torch.zeros(layers, 8, units), torch.zeros(layers, 8, units))
+    obs, starts = env.reset(), torch.ones(8)
+    errors, labels = [], []
+    for _ in range(200):
+        label = teacher.output(obs[:, :6])
+        with torch.no_grad():
+            distribution, state = network.get_distribution(torch.as_tensor(obs), state, starts)
+        errors.append((distribution.distribution.mean.numpy() - label) ** 2)
+        labels.append(label)
+        obs, _, done, _ = env.step(label.astype(np.float32))
+        starts = torch.as_tensor(done, dtype=torch.float32)
+    # The fit explains most of the teacher's action (one RecurrentPPO rollout has run since).
+    assert np.mean(errors) < 0.2 * np.var(labels)
+    assert load_policy(result.model_dir, config.params()).recurrent  # type: ignore[arg-type, attr-defined]
