@@ -112,7 +112,7 @@ CASES = [
     ("policy.log_std_init", float("nan"), "policy.log_std_init must be a finite number in [-10, 2], got nan"),
     ("policy.activation", "relu", "policy.activation must be 'tanh', got 'relu'"),
     # agent interface: known kind and features, ranges
-    ("interface.kind", "other", "interface.kind must be 'target_length', got 'other'"),
+    ("interface.kind", "other", "interface.kind must be one of 'target_length', 'reel_command', got 'other'"),
     ("interface.features", ["bogus"], "interface.features[0] must be a feature name"),
     (
         "interface.tracking_rate",
@@ -231,7 +231,7 @@ def test_interface_faults_are_blamed_on_model_json_by_field() -> None:
     meta["interface"]["kind"] = "other"
     with pytest.raises(UserError) as info:
         interface_of(meta, TetherParams())
-    assert str(info.value) == "model.json: interface.kind must be 'target_length', got 'other'"
+    assert str(info.value) == "model.json: interface.kind must be one of 'target_length', 'reel_command', got 'other'"
     meta["interface"]["kind"] = "target_length"
     meta["interface"]["cap_share"] = "most"
     with pytest.raises(UserError) as info:
@@ -316,7 +316,7 @@ CLI_CASES = [
     ("policy.log_std_init", "nan", "policy.log_std_init must be a finite number"),
     ("interface.tracking_rate", 1e300, "interface.tracking_rate must be a finite number in (0, 0.1]"),
     ("files.model", "../x.zip", "files.model must be 'model.zip'"),
-    ("interface.kind", "other", "interface.kind must be 'target_length'"),
+    ("interface.kind", "other", "interface.kind must be one of 'target_length', 'reel_command'"),
 ]
 
 
