@@ -103,7 +103,12 @@ def test_zoo_env_stack_equals_the_batched_one() -> None:
     assert dones_seen >= n
 
 
-@pytest.mark.parametrize("name", list(ZOO_SMOKE))
+#: The default suite smoke-runs PPO's and SAC's files (one per kind of algorithm); the rest are slow-marked, since
+#: each run costs some 12 s of CPU and the entries are pinned to their configs above anyway.
+SMOKE_RUNS = [name if name in ("ppo", "sac") else pytest.param(name, marks=pytest.mark.slow) for name in ZOO_SMOKE]
+
+
+@pytest.mark.parametrize("name", SMOKE_RUNS)
 def test_rl_zoo_smoke_run(tmp_path: Path, name: str) -> None:
     """rl_zoo3 reads each file with its own conventions and trains a few hundred steps."""
     pytest.importorskip("rl_zoo3")
@@ -111,7 +116,8 @@ def test_rl_zoo_smoke_run(tmp_path: Path, name: str) -> None:
     command = [
         sys.executable, "-m", "rl_zoo3.train", "--algo", name, "--env", tether_env.ENV_ID_CAPTURE,
         "--gym-packages", "tether_env", "-conf", str(ZOO_FILE.parent / f"{name}.yml"), "-n", steps,
-        "--eval-freq", "-1", "-f", str(tmp_path), "--seed", "0", "--hyperparams", *ZOO_SMOKE[name],
+        "--eval-freq", "-1", "-f", str(tmp_path), "--seed", "0", "--num-threads", "1",  # (torch's own threads contend)
+        "--hyperparams", *ZOO_SMOKE[name],
     ]  # fmt: skip
     proc = subprocess.run(command, capture_output=True, text=True, timeout=600, check=False)
     assert proc.returncode == 0, proc.stderr[-2000:]
