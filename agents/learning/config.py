@@ -25,7 +25,7 @@ from agents.learning.config_checks import KICKSTART_TEACHERS as KICKSTART_TEACHE
 from agents.learning.config_checks import MAX_N_ENVS as MAX_N_ENVS
 from agents.learning.config_checks import MAX_SEED as MAX_SEED
 from agents.learning.config_checks import MAX_TIMESTEPS as MAX_TIMESTEPS
-from agents.learning.config_checks import check_algorithm, check_run_settings
+from agents.learning.config_checks import check_algorithm, check_interface, check_run_settings
 from agents.learning.config_values import TABLES, build_params, check, coerce, renamed_keys
 from agents.sensing import Sensing
 from tether_env import (
@@ -41,7 +41,6 @@ from tether_env import (
     get_scenario,
 )
 from tether_env.envs.capture import CAPTURE_REWARD, capture_params
-from tether_env.envs.interface import KINDS as INTERFACE_KINDS
 from tether_env.task.models import tether_model_of
 
 ENV_IDS = (ENV_ID, ENV_ID_CAPTURE)
@@ -269,7 +268,7 @@ class TrainConfig:
         )
         check(self.termination_penalty >= 0, f"termination_penalty must be >= 0, got {self.termination_penalty}")
         check_algorithm(self)
-        self._check_interface()
+        check_interface(self)
         # Build the env objects once: their own validation reports bad overrides.
         params = self.params()
         check(
@@ -284,25 +283,6 @@ class TrainConfig:
             raise ValueError(f"env: {exc}") from None
 
     # -- derived objects -----------------------------------------------------------------------
-
-    def _check_interface(self) -> None:
-        """The interface's kind and cap, and the kickstart teachers each kind can use."""
-        check(self.interface_kind in INTERFACE_KINDS,
-              f"unknown interface_kind {self.interface_kind!r}; choose one of {list(INTERFACE_KINDS)}")  # fmt: skip
-        check(0.0 < self.cap_share <= 1.0, f"cap_share must be in (0, 1], got {self.cap_share}")
-        check(
-            not (self.kickstart == "pump" and self.interface_kind != "target_length"),
-            "kickstart 'pump' acts on a target length: it needs interface_kind 'target_length'",
-        )
-        check(0.0 < self.target_range <= 1000.0, f"target_range must be in (0, 1000] m, got {self.target_range}")
-        check(
-            not (self.kickstart == "optimal" and self.algo == "RecurrentPPO"),
-            "kickstart 'optimal' fits PPO's policy: RecurrentPPO's is fitted on sequences, from the pump only",
-        )
-        check(
-            (self.kickstart == "optimal") == bool(self.kickstart_reference),
-            "kickstart_reference is the optimal teacher's run: set it with kickstart 'optimal', and only then",
-        )
 
     def params(self) -> TetherParams:
         """The environment parameters: the env id's defaults with ``env`` overrides."""

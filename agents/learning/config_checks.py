@@ -20,6 +20,7 @@ from agents.learning.model_schema import (
     check_log_std_init,
     check_net_arch,
 )
+from tether_env.envs.interface import KINDS as INTERFACE_KINDS
 
 if TYPE_CHECKING:
     from agents.learning.config import TrainConfig
@@ -170,4 +171,24 @@ def _check_off_policy(config: TrainConfig) -> None:
         0 <= config.top_quantiles_to_drop_per_net < TQC_N_QUANTILES,
         f"top_quantiles_to_drop_per_net must be in [0, {TQC_N_QUANTILES - 1}] (of {TQC_N_QUANTILES} quantiles "
         f"per critic), got {config.top_quantiles_to_drop_per_net}",
+    )
+
+
+def check_interface(config: TrainConfig) -> None:
+    """The interface's kind and cap, and the kickstart teachers each kind can use."""
+    check(config.interface_kind in INTERFACE_KINDS,
+          f"unknown interface_kind {config.interface_kind!r}; choose one of {list(INTERFACE_KINDS)}")  # fmt: skip
+    check(0.0 < config.cap_share <= 1.0, f"cap_share must be in (0, 1], got {config.cap_share}")
+    check(
+        not (config.kickstart == "pump" and config.interface_kind != "target_length"),
+        "kickstart 'pump' acts on a target length: it needs interface_kind 'target_length'",
+    )
+    check(0.0 < config.target_range <= 1000.0, f"target_range must be in (0, 1000] m, got {config.target_range}")
+    check(
+        not (config.kickstart == "optimal" and config.algo == "RecurrentPPO"),
+        "kickstart 'optimal' fits PPO's policy: RecurrentPPO's is fitted on sequences, from the pump only",
+    )
+    check(
+        (config.kickstart == "optimal") == bool(config.kickstart_reference),
+        "kickstart_reference is the optimal teacher's run: set it with kickstart 'optimal', and only then",
     )

@@ -1,27 +1,25 @@
 """What ``model.json`` may hold: each field's type, range and allowed values, checked before anything is built.
 
-:func:`check_model_meta` walks a parsed ``model.json`` (format version 3, or an older file after
-its translation to version 3's names) against the table below and raises ``ValueError`` with one line that
-names the field, e.g.
-``interface.tracking_rate must be a finite number in (0, 0.1], got 1e+300``.  Nothing is allocated
-from the file's numbers before they pass, so a hostile or broken ``model.json`` cannot ask for a huge network.
+:func:`check_model_meta` walks a parsed ``model.json`` (format version 3, or an older file after its translation
+to version 3's names) against the table below and raises ``ValueError`` with one line that names the field, e.g.
+``interface.tracking_rate must be a finite number in (0, 0.1], got 1e+300``.  Nothing is allocated from the
+file's numbers before they pass, so a hostile or broken ``model.json`` cannot ask for a huge network.
 
 The rules:
 
-* types are exact: integers are JSON integers (not ``64.9``, ``64.0`` or ``"64"``), booleans are
-  ``true``/``false``, numbers are finite (no ``NaN``/``Infinity``); a number field takes an integer too;
-* unknown keys are refused everywhere except inside ``training`` (the free-form record of how the model
-  was made: only its ``kind``, ``timesteps``, ``seed`` and ``config`` are typed), and nesting is at most
-  :data:`MAX_JSON_DEPTH` deep;
-* known values only: ``algorithm`` one of ``agents.learning.algorithms.ALGOS`` (absent: ``"PPO"``, as
-  every file made before the other algorithms), ``env_id`` a registered env, ``scenario`` a registered
-  scenario, ``base_policy`` ``"none"`` or ``"yoyo_finish"``, ``policy`` the algorithm's keys only
-  (:data:`POLICY_KEYS_OF`) and its ``activation`` (``"tanh"`` for PPO and RecurrentPPO, ``"relu"`` for SAC,
-  TQC and CrossQ: what the network builder makes), ``interface.kind`` ``"target_length"`` or
-  ``"reel_command"``,
-  ``interface.features`` exactly the interface's 13 feature names in order, ``files.model`` exactly
-  ``"model.zip"`` (the weights are always read from the directory's own zip: no path redirection),
-  ``files.replay_buffer`` ``"replay_buffer.npz"``, ``normalization.file`` ``"normalization.json"`` or null;
+* types are exact: integers are JSON integers (not ``64.9``, ``64.0`` or ``"64"``), booleans are ``true``/``false``,
+  numbers are finite (no ``NaN``/``Infinity``); a number field takes an integer too;
+* unknown keys are refused everywhere except inside ``training`` (the free-form record of how the model was made:
+  only its ``kind``, ``timesteps``, ``seed`` and ``config`` are typed), and nesting is at most :data:`MAX_JSON_DEPTH`
+  deep;
+* known values only: ``algorithm`` one of ``agents.learning.algorithms.ALGOS`` (absent: ``"PPO"``, as every file made
+  before the other algorithms), ``env_id`` a registered env, ``scenario`` a registered scenario, ``base_policy``
+  ``"none"`` or ``"yoyo_finish"``, ``policy`` the algorithm's keys only (:data:`POLICY_KEYS_OF`) and its
+  ``activation`` (``"tanh"`` for PPO and RecurrentPPO, ``"relu"`` for SAC, TQC and CrossQ: what the network builder
+  makes), ``interface.kind`` ``"target_length"`` or ``"reel_command"``, ``interface.features`` exactly the interface's
+  13 feature names in order, ``files.model`` exactly ``"model.zip"`` (the weights are always read from the directory's
+  own zip: no path redirection), ``files.replay_buffer`` ``"replay_buffer.npz"``, ``normalization.file``
+  ``"normalization.json"`` or null;
 * ranges, one definition shared with :class:`agents.learning.config.TrainConfig`: ``policy.net_arch`` 1 to
   :data:`NET_ARCH_MAX_LAYERS` hidden layers of 1 to :data:`NET_ARCH_MAX_WIDTH` units (the shipped models:
   64, 64), ``policy.log_std_init`` in :data:`LOG_STD_INIT_RANGE`; the interface's numbers in
@@ -44,15 +42,7 @@ from typing import Any, NoReturn
 
 from agents.learning.algorithms import ACTIVATIONS as ACTIVATION_MODULES
 from agents.learning.algorithms import ALGOS, activation_of
-from tether_env import (
-    ENV_ID,
-    ENV_ID_CAPTURE,
-    ESTIMATORS,
-    OBSERVATION_MODES,
-    SCENARIOS,
-    SensorParams,
-    TetherParams,
-)
+from tether_env import ENV_ID, ENV_ID_CAPTURE, ESTIMATORS, OBSERVATION_MODES, SCENARIOS, SensorParams, TetherParams
 from tether_env.envs.interface import FEATURE_COUNT, FEATURE_NAMES, TARGET_SHAPES
 from tether_env.envs.interface import KINDS as INTERFACE_KINDS
 
@@ -62,18 +52,16 @@ MAX_JSON_DEPTH = 32
 NET_ARCH_MAX_LAYERS = 8
 #: Most units per hidden layer (the shipped models have 64; 4096 x 4096 float32 is 64 MiB a layer).
 NET_ARCH_MAX_WIDTH = 4096
-#: Closed range of the initial log standard deviation of the Gaussian policy: std 4.5e-5 to 7.4 for
-#: actions in [-1, 1] (the shipped runs use -2 and -3).
+#: Closed range of the Gaussian policy's initial log std: std 4.5e-5 to 7.4 on [-1, 1] (shipped: -2, -3).
 LOG_STD_INIT_RANGE = (-10.0, 2.0)
 #: Largest timestep count of a training record (a million times the shipped 2M-step runs' length).
 MAX_RECORDED_TIMESTEPS = 10**12
-#: The agent interface's numbers: (low, high, low is open).  ``target_range``: u = +-1 asks for the
-#: nominal length +- this, at most the 1000-m nominal length itself; ``tracking_rate``: at most
-#: 0.1 rad/s, a 10-s time constant, the control interval (the default 4.6e-3 rad/s asks for the deployment
-#: limit at a 100-m error; far faster rates only saturate the command, and episodes end at the length
-#: stops); ``cap_share``: a share of the static tension; ``accel_step_limit``: m/s^2, 0 for none, at most
-#: 1 m/s^2 (ten times the 0.1 m/s^2 brake, beyond which a limit limits nothing); ``stop_margin``: m, within
-#: the 1-km span of the stops.
+#: The agent interface's numbers: (low, high, low is open).  ``target_range``: u = +-1 asks for the nominal length +-
+#: this, at most the 1000-m nominal length itself; ``tracking_rate``: at most 0.1 rad/s, a 10-s time constant, the
+#: control interval (the default 4.6e-3 rad/s asks for the deployment limit at a 100-m error; far faster rates only
+#: saturate the command, and episodes end at the length stops); ``cap_share``: a share of the static tension;
+#: ``accel_step_limit``: m/s^2, 0 for none, at most 1 m/s^2 (ten times the 0.1 m/s^2 brake, beyond which a limit limits
+#: nothing); ``stop_margin``: m, within the 1-km span of the stops.
 INTERFACE_RANGES: dict[str, tuple[float, float, bool]] = {
     "target_range": (0.0, 1000.0, True),
     "tracking_rate": (0.0, 0.1, True),
