@@ -28,7 +28,9 @@ can be met at ``c`` and held.  :mod:`baselines.optimal.solver` searches ``c``.
 from __future__ import annotations
 
 import math
+import os
 import shutil
+import tempfile
 import time
 from dataclasses import dataclass
 from typing import Any
@@ -90,8 +92,13 @@ def max_capture_node(params: TetherParams, options: OptimalParams) -> int:
 
 
 #: CasADi's options that compile a function (and, through ``der_options``, every derivative CasADi builds
-#: of it) to C with the system compiler.
-JIT_OPTIONS: dict[str, Any] = {"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O1"], "verbose": False}}
+#: of it) to C with the system compiler.  The generated C and the shared objects go to the system's temporary
+#: directory (CasADi's default is the current one, where a killed run would leave them).
+JIT_OPTIONS: dict[str, Any] = {
+    "jit": True,
+    "compiler": "shell",
+    "jit_options": {"flags": ["-O1"], "verbose": False, "directory": os.path.join(tempfile.gettempdir(), "")},
+}
 JIT_COMPILER = "gcc"
 """The compiler CasADi's ``shell`` compiler calls."""
 _INTERVALS: dict[tuple[TetherParams, int, int, float, bool], Any] = {}

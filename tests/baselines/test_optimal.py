@@ -205,13 +205,17 @@ def test_float32_actions_of_the_flyable_reference_capture_and_stay_captured(flya
     assert truncated and all(captured[solution.capture_step :])
 
 
-def test_compiled_interval_equals_the_symbolic_one():
-    """The C-compiled interval function (and its Jacobian) gives CasADi's symbolic values to round-off."""
+def test_compiled_interval_equals_the_symbolic_one(tmp_path, monkeypatch):
+    """The C-compiled interval function (and its Jacobian) gives CasADi's symbolic values to round-off, and
+    the compiler leaves nothing in the current directory."""
     from baselines.optimal.problem import compiled_interval
 
     ca = import_casadi()
+    monkeypatch.chdir(tmp_path)
     options = OptimalParams(decision_steps=1, tension_share=0.1)
     compiled = compiled_interval(PARAMS, options)
+    compiled.jacobian()
+    assert list(tmp_path.iterdir()) == []
     symbolic = compiled_interval(PARAMS, OptimalParams(decision_steps=1, tension_share=0.1, jit=False))
     assert compiled is compiled_interval(PARAMS, options)  # built once per process
     z = StateScale.of(PARAMS).to_scaled([0.05, 1e-5, 0.15, -2e-4, 980.0, 0.3])
