@@ -11,7 +11,7 @@ from typing import Any
 import pytest
 
 import agents.app.optimal.limit as limit
-from agents.app.optimal.reference import compare_with_optimal
+from agents.app.optimal.reference import compare_with_optimal, optimal_note
 from agents.evaluation import evaluate_policy
 from baselines import YoYoPolicy
 from tether_env import TetherParams
@@ -52,11 +52,21 @@ def test_the_shipped_record_checks_states_by_digest(law_records: list[Any]) -> N
         compare_with_optimal({"yoyo": law_records}, moved)
 
 
-def test_a_partial_run_is_not_shipped(law_records: list[Any]) -> None:
+def test_a_partial_run_is_shipped_only_when_asked_and_then_says_so(law_records: list[Any]) -> None:
     run = fake_run(law_records, 2.0)
+    assert limit.capture_times(run)["partial"] is False
     run["partial"] = True
+    run["episodes"] = [run["episodes"][2], run["episodes"][0]]  # an unfinished run solves out of order
     with pytest.raises(ValueError, match="partial"):
         limit.capture_times(run)
+    record = limit.capture_times(run, partial=True)
+    assert record["partial"] is True and [e["index"] for e in record["episodes"]] == [0, 2]
+    out = compare_with_optimal({"yoyo": law_records}, record)
+    assert out["policies"]["yoyo"]["episodes"] == 2 and out["policies"]["yoyo"]["benchmark_episodes"] == 3
+    assert "it is unfinished" in optimal_note(out) and "1 episodes without an optimum" in optimal_note(out)
+    run["episodes"].append(run["episodes"][0])
+    with pytest.raises(ValueError, match="each once"):
+        limit.capture_times(run, partial=True)
 
 
 def test_the_shipped_record_applies_only_to_its_own_benchmark(
@@ -89,5 +99,8 @@ def test_the_package_file_if_present_covers_the_default_benchmark() -> None:
     if record is None:
         pytest.skip("no limit shipped in this tree")
     assert record["seed"] == 10_000 and record["scenario"] == "paper"
-    assert [e["index"] for e in record["episodes"]] == list(range(1000))
+    indices = [e["index"] for e in record["episodes"]]
+    assert indices == sorted(set(indices)) and set(indices) <= set(range(1000))
+    assert record["partial"] or indices == list(range(1000))
+    assert all(e["optimal_capture_time_orbits"] > 0 for e in record["episodes"] if e["success"])
     assert limit.shipped_limit_for(10_000, "paper", asdict(TetherParams())) is record

@@ -4,7 +4,8 @@
 episodes (seed 10,000), the minimum capture time that ``tether-rl optimal`` found under the env's limits (the
 limit: no margins beyond the solver's tolerances), the env's replay of it, and a digest of the initial state
 that the benchmark checks its own episode against.  :func:`capture_times` makes that file from the
-``results.json`` of the run; ``scripts/studies/ship_limit.py`` writes it.  ``tether-rl benchmark`` reads it
+``results.json`` of the run (of an unfinished run too, marked partial: the column then covers its
+episodes); ``scripts/studies/ship_limit.py`` writes it.  ``tether-rl benchmark`` reads it
 by default (:func:`shipped_limit_for`) whenever its seed, scenario and env are the file's.
 """
 
@@ -29,16 +30,21 @@ def state_digest(initial_state: Mapping[str, float]) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
-def capture_times(results: dict[str, Any]) -> dict[str, Any]:
-    """The shipped record of a complete ``tether-rl optimal`` run: its provenance and, per episode, the
-    optimal capture time (None: not solved) and the initial state's digest.  ValueError for a partial run."""
-    if results.get("partial", True):
-        raise ValueError("the optimal run is partial: ship only a finished run")
-    episodes = results["episodes"]
-    if [e["index"] for e in episodes] != list(range(len(episodes))):
-        raise ValueError("the optimal run's episodes are not 0..n-1")
+def capture_times(results: dict[str, Any], partial: bool = False) -> dict[str, Any]:
+    """The shipped record of a ``tether-rl optimal`` run: its provenance and, per episode, the optimal capture
+    time (None: not solved) and the initial state's digest.  ValueError for an unfinished run unless
+    ``partial`` (the record then says so, and holds the episodes solved so far: the "x optimal" column covers
+    those, and says on how many)."""
+    unfinished = bool(results.get("partial", True))
+    if unfinished and not partial:
+        raise ValueError("the optimal run is partial: ship a finished run, or pass partial=True (--partial)")
+    episodes = sorted(results["episodes"], key=lambda e: e["index"])
+    indices = [e["index"] for e in episodes]
+    if len(set(indices)) != len(indices) or (not unfinished and indices != list(range(len(episodes)))):
+        raise ValueError("the optimal run's episodes are not 0..n-1 (each once)")
     return {
         "format": FORMAT,
+        "partial": unfinished,
         "what": "minimum-time capture under the env's limits (tether-rl optimal --reference limit)",
         "seed": results["seed"],
         "scenario": results["scenario"],

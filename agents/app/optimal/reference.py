@@ -223,6 +223,7 @@ def compare_with_optimal(episodes_by_policy: dict[str, list[Any]], reference: di
         "reference": reference.get("what", "a tether-rl optimal run"),
         "reference_episodes": len(optimum),
         "reference_unsolved": sum(not e["success"] for e in optimum.values()),
+        "reference_partial": bool(reference.get("partial", False)),
         "policies": {},
     }
     for name, records in episodes_by_policy.items():
@@ -263,7 +264,9 @@ def optimal_note(comparison: dict[str, Any]) -> str:
         f"x optimal: the median over episodes of capture time / optimal capture time "
         f"({comparison.get('reference', 'tether-rl optimal')}), "
         f"on the {n} of {m} benchmark episodes that have a solved optimum (the optimal run has "
-        f"{comparison['reference_episodes']} episodes, {comparison['reference_unsolved']} unsolved)"
+        f"{comparison['reference_episodes']} episodes, {comparison['reference_unsolved']} unsolved"
+        + ("; it is unfinished" if comparison.get("reference_partial") else "")
+        + ")"
     )
     if n < m:
         text += f"; **not in this column: {m - n} episodes without an optimum**"
