@@ -271,7 +271,7 @@ def plot_learning_curves(runs: Sequence[Path], path: Path, yoyo_val: dict[str, A
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4))
     t = wall.mean(axis=0)
     for ax, values, label in ((ax1, success, "validation success"), (ax2, median, "median capture (orbits)")):
-        mean, low, high = _band(values)
+        mean, low, high = bootstrap_band(values)
         ax.plot(t, mean, color="C0", label=f"mean of {len(rows)} seeds")
         ax.fill_between(t, low, high, color="C0", alpha=0.25, label="95 % bootstrap band")
         for seed_values in values:
@@ -289,7 +289,7 @@ def plot_learning_curves(runs: Sequence[Path], path: Path, yoyo_val: dict[str, A
     return save_figure(fig, path)
 
 
-def _band(values: np.ndarray, reps: int = 2000) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def bootstrap_band(values: np.ndarray, reps: int = 2000) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Mean over seeds (rows) and a 95 % percentile bootstrap band, per column (NaN ignored)."""
     rng = np.random.default_rng(0)
     picks = rng.integers(0, values.shape[0], size=(reps, values.shape[0]))

@@ -5,7 +5,8 @@ own run directory ``DIR/seed_<s>/`` (the same layout as a single ``tether-rl tra
 per seed with one CPU each, as many at a time as there are CPUs (``max_concurrent``).  An interrupted sweep
 resumes when the same command runs again: a seed whose run completed is not trained again, an interrupted one
 continues from its latest checkpoint, one that never started starts.  Ray's own records go to
-``DIR/ray/``.  :mod:`agents.learning.seeds_report` then reads the run directories.
+``DIR/ray/``.  :mod:`agents.learning.seeds_report` then reads the run directories.  :func:`run_trials` trains
+any grid of (config, seed) runs the same way, on Ray or one after another in this process.
 """
 
 from __future__ import annotations
@@ -89,6 +90,15 @@ def train_seed(config: TrainConfig, out_dir: Path, seed: int, command: str) -> d
     return json.loads((plan.run_dir / "run.json").read_text())
 
 
+@dataclass(frozen=True)
+class Trial:
+    """One training run of a grid: ``config`` with ``seed``, in ``seed_dir(out_dir, seed)``."""
+
+    config: TrainConfig
+    out_dir: Path
+    seed: int
+
+
 def run_seeds(
     config: TrainConfig,
     seeds: Sequence[int],
@@ -100,53 +110,74 @@ def run_seeds(
     say: Callable[[str], None] = lambda _: None,
 ) -> dict[int, dict[str, Any]]:
     """Train ``config`` once per seed on Ray Tune (see the module docs); returns each seed's run record."""
+    out_dir = Path(out_dir).resolve()
+    plans = [plan_seed(out_dir, s) for s in seeds]
+    say("seeds: " + ", ".join(f"{p.seed} {p.action}" for p in plans))
+    trials = [Trial(config, out_dir, p.seed) for p in plans if p.action != "done"]
+    run_trials(trials, out_dir / "ray", address=address, max_concurrent=max_concurrent, command=command)
+    return {p.seed: json.loads((p.run_dir / "run.json").read_text()) for p in plans}
+
+
+def run_trials(
+    trials: Sequence[Trial],
+    ray_dir: Path,
+    *,
+    address: str | None = None,
+    max_concurrent: int | None = None,
+    command: str = "",
+    in_process: bool = False,
+) -> None:
+    """Train (or resume) each trial: as one Ray Tune trial of one CPU each, as many at a time as
+    ``max_concurrent`` (default: the cluster's CPUs), Ray's records in ``ray_dir``; or, ``in_process``, one
+    after another in this process without Ray (the same run directories and resume rules; Ctrl-C checkpoints
+    the run it stops and raises KeyboardInterrupt).  A trial whose run completed is skipped."""
+    pending = [t for t in trials if plan_seed(t.out_dir, t.seed).action != "done"]
+    if not pending:
+        return
+    if in_process:
+        for t in pending:
+            if train_seed(t.config, t.out_dir, t.seed, command)["status"] != "completed":
+                raise KeyboardInterrupt  # train() caught the Ctrl-C and saved a checkpoint: stop the grid here
+        return
     try:
         import ray
         from ray import tune
     except ImportError:
-        raise UserError("--seeds needs Ray Tune: install the 'sweep' extra, pip install -e '.[sweep]'") from None
-    out_dir = Path(out_dir).resolve()
-    plans = [plan_seed(out_dir, s) for s in seeds]
-    say("seeds: " + ", ".join(f"{p.seed} {p.action}" for p in plans))
-    pending = [p.seed for p in plans if p.action != "done"]
-    if pending:
-        # Ray starts its workers at niceness 15, which hands the CPU to anything else on the machine and
-        # makes a seed's wall time (its time to goal) a measure of the other load; run them at normal priority.
-        os.environ.setdefault("RAY_worker_niceness", "0")
-        init_kwargs: dict[str, Any] = {"address": address} if address else {"include_dashboard": False}
-        ray.init(log_to_driver=False, ignore_reinit_error=True, **init_kwargs)
-        try:
-            cpus = int(ray.cluster_resources().get("CPU", 1))
-            trainable = tune.with_resources(_trial, {"cpu": 1})
-            tuner = tune.Tuner(
-                trainable,
-                param_space={
-                    "seed": tune.grid_search(pending),
-                    "config": config.to_dict(),
-                    "out_dir": str(out_dir),
-                    "command": command,
-                },
-                tune_config=tune.TuneConfig(max_concurrent_trials=max_concurrent or cpus),
-                run_config=tune.RunConfig(name="sweep", storage_path=str(out_dir / "ray"), verbose=0),
-            )
-            errors = [str(e) for e in tuner.fit().errors]
-            if errors:
-                raise UserError(f"{len(errors)} seed run(s) failed; first: {errors[0].splitlines()[-1]}")
-        finally:
-            ray.shutdown()
-    return {p.seed: json.loads((p.run_dir / "run.json").read_text()) for p in plans}
+        raise UserError("training on Ray needs Ray Tune: install the 'sweep' extra, pip install -e '.[sweep]'") from None
+    # Ray starts its workers at niceness 15, which hands the CPU to anything else on the machine and
+    # makes a seed's wall time (its time to goal) a measure of the other load; run them at normal priority.
+    os.environ.setdefault("RAY_worker_niceness", "0")
+    init_kwargs: dict[str, Any] = {"address": address} if address else {"include_dashboard": False}
+    ray.init(log_to_driver=False, ignore_reinit_error=True, **init_kwargs)
+    try:
+        cpus = int(ray.cluster_resources().get("CPU", 1))
+        trainable = tune.with_resources(_trial, {"cpu": 1})
+        jobs = [{"config": t.config.to_dict(), "out_dir": str(Path(t.out_dir).resolve()), "seed": t.seed}
+                for t in pending]  # fmt: skip
+        tuner = tune.Tuner(
+            trainable,
+            param_space={"job": tune.grid_search(jobs), "command": command},
+            tune_config=tune.TuneConfig(max_concurrent_trials=max_concurrent or cpus),
+            run_config=tune.RunConfig(name="sweep", storage_path=str(Path(ray_dir).resolve()), verbose=0),
+        )
+        errors = [str(e) for e in tuner.fit().errors]
+        if errors:
+            raise UserError(f"{len(errors)} seed run(s) failed; first: {errors[0].splitlines()[-1]}")
+    finally:
+        ray.shutdown()
 
 
 def _trial(space: dict[str, Any]) -> dict[str, Any]:
-    """One Ray Tune trial: one seed, trained in this worker process."""
+    """One Ray Tune trial: one seed of one config, trained in this worker process."""
     import torch
 
-    config = TrainConfig.from_dict(space["config"])
+    job = space["job"]
+    config = TrainConfig.from_dict(job["config"])
     torch.set_num_threads(config.torch_threads)
-    record = train_seed(config, Path(space["out_dir"]), int(space["seed"]), space["command"])
+    record = train_seed(config, Path(job["out_dir"]), int(job["seed"]), space["command"])
     best = record.get("best_eval") or {}
     return {
-        "seed": int(space["seed"]),
+        "seed": int(job["seed"]),
         "timesteps": int(record["timesteps_done"]),
         "wall_time_s": float(record["wall_time_s"]),
         "success_rate": float(best.get("success_rate", 0.0)),

@@ -9,12 +9,12 @@ from __future__ import annotations
 
 from typing import Any
 
-from agents.app.commands import benchmark, evaluate, optimal, reproduce, robustness, simulate, train
+from agents.app.commands import algorithms, benchmark, evaluate, optimal, reproduce, robustness, simulate, train
 
 
 def add_commands(sub: Any) -> None:
     """Register every subcommand on the main parser's subparsers."""
-    for module in (simulate, reproduce, train, evaluate, benchmark, robustness, optimal):
+    for module in (simulate, reproduce, train, algorithms, evaluate, benchmark, robustness, optimal):
         module.register(sub)
     for parser in sub.choices.values():
         parser.set_defaults(argv=None)  # main() fills in the command line it parsed

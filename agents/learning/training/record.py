@@ -1,4 +1,7 @@
-"""The run directory's record, ``run.json``: config, seed, versions, commit, command, timesteps, wall time."""
+"""The run directory's record, ``run.json``: config, seed, versions, commit, command, timesteps, wall and CPU time.
+
+The CPU time is this process's (``time.process_time``: every thread of it, the numba kernels and torch's
+included) from the segment's start; a segment killed before its last record keeps what it last recorded."""
 
 from __future__ import annotations
 
@@ -21,6 +24,7 @@ class RunRecord:
         self.dir = run_dir
         self.config = config
         self.start = time.perf_counter()
+        self.cpu_start = time.process_time()
         self.segment: dict[str, Any] = {
             "started_at": now_iso(),
             "finished_at": None,
@@ -29,6 +33,7 @@ class RunRecord:
             "timesteps_start": 0,
             "timesteps_end": 0,
             "wall_time_s": 0.0,
+            "cpu_time_s": 0.0,
             "status": "running",
         }
         previous = self._read()
@@ -60,6 +65,7 @@ class RunRecord:
     def record(self, timesteps: int, status: str | None = None) -> dict[str, Any]:
         self.segment["timesteps_end"] = int(timesteps)
         self.segment["wall_time_s"] = round(self.elapsed(), 3)
+        self.segment["cpu_time_s"] = round(time.process_time() - self.cpu_start, 3)
         if status is not None:
             self.segment["status"] = status
             if status != "running":
@@ -71,6 +77,8 @@ class RunRecord:
             "timesteps_done": int(timesteps),
             "total_timesteps": self.config.total_timesteps,
             "wall_time_s": round(sum(float(s.get("wall_time_s", 0.0)) for s in segments), 3),
+            # Segments recorded before CPU time was kept have none: the total is then of the others.
+            "cpu_time_s": round(sum(float(s.get("cpu_time_s", 0.0)) for s in segments), 3),
             "package_version": package_version(),
             "git_commit": self.commit["commit"],
             "git_dirty": self.commit["dirty"],
