@@ -143,7 +143,9 @@ def run_trials(
         import ray
         from ray import tune
     except ImportError:
-        raise UserError("training on Ray needs Ray Tune: install the 'sweep' extra, pip install -e '.[sweep]'") from None
+        raise UserError(
+            "training on Ray needs Ray Tune: install the 'sweep' extra, pip install -e '.[sweep]'"
+        ) from None
     # Ray starts its workers at niceness 15, which hands the CPU to anything else on the machine and
     # makes a seed's wall time (its time to goal) a measure of the other load; run them at normal priority.
     os.environ.setdefault("RAY_worker_niceness", "0")

@@ -159,6 +159,17 @@ def training_records(models: list[str]) -> str:
     return _table(header, ["---", "---", "---:", "---:", "---:", "---", "---:", "---:", "---:"], rows)
 
 
+def algorithms_from_scratch() -> str:
+    """The table of `tether-rl algorithms` from docs/data/algorithms/results.json, by the function that wrote the
+    run's table.md; a marked note while no full run is published."""
+    path = DATA / "algorithms" / "results.json"
+    if str(ROOT) not in sys.path:
+        sys.path.insert(0, str(ROOT))  # mkdocs loads this hook by path: the project may not be importable yet
+    from agents.app.algorithms.table import NOT_RUN, results_markdown
+
+    return results_markdown(json.loads(path.read_text())) if path.is_file() else NOT_RUN
+
+
 RENDERERS: dict[str, Callable[[], str]] = {
     "benchmark_rigid": lambda: benchmark_full("rigid"),
     "benchmark_rigid_headline": lambda: benchmark_headline("rigid"),
@@ -171,6 +182,7 @@ RENDERERS: dict[str, Callable[[], str]] = {
     "seeds_rigid_aggregates": lambda: seeds_aggregates(["ppo_default", "ppo_e2e"]),
     "seeds_elastic": lambda: seeds_table(["ppo_elastic"]),
     "seeds_elastic_aggregates": lambda: seeds_aggregates(["ppo_elastic"]),
+    "algorithms_from_scratch": algorithms_from_scratch,
     "training_records": lambda: training_records(["ppo_default", "ppo_e2e", "ppo_elastic", "ppo_measured"]),
 }
 
