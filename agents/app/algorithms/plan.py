@@ -15,13 +15,12 @@ import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import yaml
 
 from agents.errors import UserError
 from agents.files import atomic_write_json
-from agents.learning.algorithms import ALGOS, canonical_algo, is_off_policy
+from agents.learning.algorithms import canonical_algo, is_off_policy
 from agents.learning.config import DEFAULT_CONFIG_PATH, MAX_TIMESTEPS, TrainConfig, load_config
 from agents.learning.sweep import Trial, plan_seed, run_trials
 
@@ -207,16 +206,4 @@ def train_all(out_dir: Path, configs: Mapping[str, TrainConfig], seeds: Sequence
                in_process=in_process)  # fmt: skip
 
 
-def run_summary(run_dir: Path) -> dict[str, Any]:
-    """A completed run's record, as the results list it: timesteps, wall and CPU time, best validation."""
-    record = json.loads((Path(run_dir) / "run.json").read_text())
-    return {
-        "timesteps": int(record["timesteps_done"]),
-        "wall_time_s": float(record["wall_time_s"]),
-        "cpu_time_s": float(record.get("cpu_time_s", math.nan)),
-        "best_eval": record.get("best_eval"),
-        "git_commit": record.get("git_commit"),
-    }
-
-
-__all__ = ["ALGOS", "Budget", "algorithm_configs", "budget_of", "check_plan", "run_configs", "train_all"]
+__all__ = ["Budget", "algorithm_configs", "budget_of", "check_plan", "run_configs", "train_all", "write_plan"]

@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from agents.app.algorithms.curves import plot_learning_curves
-from agents.app.algorithms.plan import Budget, algo_dir, run_summary
+from agents.app.algorithms.plan import Budget, algo_dir
 from agents.app.algorithms.table import results_markdown
 from agents.evaluation import EpisodeRecord, EvaluationResult, evaluate_policy
 from agents.files import atomic_write_text, dumps
@@ -107,6 +107,18 @@ def _yoyo_entry(result: EvaluationResult, horizon_orbits: float) -> dict[str, An
         "capture_time_iqm_orbits": float(metrics.aggregate_iqm(np.array([captures]))),
         "tension_violations": summary["tension_violations"],
         "tension_violations_per_episode": summary["tension_violations"] / len(result.episodes),
+    }
+
+
+def run_summary(run_dir: Path) -> dict[str, Any]:
+    """A completed run's record, as the results list it: timesteps, wall and CPU time, best validation."""
+    record = json.loads((Path(run_dir) / "run.json").read_text())
+    return {
+        "timesteps": int(record["timesteps_done"]),
+        "wall_time_s": float(record["wall_time_s"]),
+        "cpu_time_s": float(record.get("cpu_time_s", math.nan)),
+        "best_eval": record.get("best_eval"),
+        "git_commit": record.get("git_commit"),
     }
 
 
