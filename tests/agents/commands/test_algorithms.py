@@ -150,5 +150,5 @@ def test_a_rerun_with_another_budget_or_two_configs_of_one_algorithm_is_refused(
     args = _args(out, configs)
     args[args.index("--timesteps") + 1] = "1024"
     one_line_error(cli(*args), "config differs in ['total_timesteps']", "same options to continue it")
-    one_line_error(cli(*_args(out, [*configs, configs[1]])), "two PPO configs")
+    one_line_error(cli(*_args(out, [*configs, "--config", configs[1]])), "two PPO configs")
     assert (out / "results.json").read_text() == results
