@@ -129,8 +129,10 @@ def run_trials(
 ) -> None:
     """Train (or resume) each trial: as one Ray Tune trial of one CPU each, as many at a time as
     ``max_concurrent`` (default: the cluster's CPUs), Ray's records in ``ray_dir``; or, ``in_process``, one
-    after another in this process without Ray (the same run directories and resume rules; Ctrl-C checkpoints
-    the run it stops and raises KeyboardInterrupt).  A trial whose run completed is skipped."""
+    after another in this process without Ray (the same run directories and resume rules).  A trial whose run
+    completed is skipped.  Ctrl-C raises KeyboardInterrupt once the runs have stopped: in this process after
+    the run it stopped saved a checkpoint; on Ray when Tune has stopped its trials (each resumes from its latest
+    periodic checkpoint)."""
     pending = [t for t in trials if plan_seed(t.out_dir, t.seed).action != "done"]
     if not pending:
         return
@@ -165,6 +167,8 @@ def run_trials(
         errors = [str(e) for e in tuner.fit().errors]
         if errors:
             raise UserError(f"{len(errors)} seed run(s) failed; first: {errors[0].splitlines()[-1]}")
+        if any(plan_seed(t.out_dir, t.seed).action != "done" for t in pending):
+            raise KeyboardInterrupt  # Tune stops its trials at a Ctrl-C and returns as if it had finished
     finally:
         ray.shutdown()
 
