@@ -19,6 +19,7 @@ from typing import ClassVar, Generic, TypeVar
 
 from agents.learning.config import MAX_N_ENVS, MAX_SEED, MAX_TIMESTEPS
 from agents.values import as_float, as_nonnegative_int, as_positive_int
+from tether_env import DEFAULT_MAX_EPISODE_STEPS
 from tether_env.sensing.sensors import MAX_HISTORY
 
 Number = TypeVar("Number", int, float)
@@ -88,10 +89,12 @@ class FloatRange(_UpperBound[float]):
 SEED = IntRange(0, MAX_SEED, "the range of numpy seeds")
 
 MAX_EPISODES = 100_000
-"""Episodes of one evaluation: each runs up to 776 control steps (in batches of 1,000 sub-envs, 370 MB) and
-keeps a record (0.74 kB in results.json); 1,000 episodes of the yo-yo law took 30 s of CPU time (measured),
-so 100,000 take about 50 minutes per policy and 74 MB of results."""
-EPISODES = IntRange(1, MAX_EPISODES, "each episode runs up to 776 control steps and keeps a record")
+"""Episodes of one evaluation: each runs up to the default horizon's 7,741 control steps (in batches of 1,000
+sub-envs, 370 MB) and keeps a record (0.74 kB in results.json); 1,000 episodes of the yo-yo law took 30 s of
+CPU time (measured), so 100,000 take about 50 minutes per policy and 74 MB of results."""
+EPISODES = IntRange(
+    1, MAX_EPISODES, f"each episode runs up to {DEFAULT_MAX_EPISODE_STEPS:,} control steps and keeps a record"
+)
 
 DECISION_COST_EPISODES = IntRange(0, MAX_EPISODES, "every decision of each is timed in one env")
 
