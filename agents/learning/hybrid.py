@@ -19,6 +19,7 @@ the env enforces its limits as always.
 
 from __future__ import annotations
 
+import functools
 import math
 from typing import Any
 
@@ -27,7 +28,7 @@ import numpy.typing as npt
 from gymnasium.vector import AutoresetMode, VectorEnv, VectorWrapper
 
 from baselines import LawParams, YoYoParams, YoYoPolicy, new_memory, record_commands, yoyo_batch
-from tether_env import RewardConfig, TetherParams, observation_to_state, params_of
+from tether_env import RewardConfig, TetherParams, params_of
 from tether_env.envs.interface import AgentInterface
 from tether_env.jit import njit
 from tether_env.physics.rigid_integrator import tension_jit
@@ -45,13 +46,14 @@ from tether_env.task.kernel import (
     KernelParams,
     StepBuffers,
     kernel_params,
-    log_excess_batch,
+    log_excess,
     step_buffers,
 )
 from tether_env.task.models import task_kernels, tether_model_of
 from tether_env.task.rigid import step_batch
 
 
+@functools.cache
 def handover_threshold() -> float:
     """Roll equivalent amplitude at which control passes to the yo-yo law (rad): the ``phi_m`` of the law
     the hybrid uses (default :class:`~baselines.YoYoParams`)."""
@@ -61,12 +63,26 @@ def handover_threshold() -> float:
 def handover_due(observation: npt.ArrayLike, params: TetherParams) -> npt.NDArray[np.bool_]:
     """Per observation row: True where the roll metric is at or below the yo-yo law's barrier,
     ``phi_dot^2 + 4 omega^2 phi^2 <= 4 omega^2 phi_m^2`` (the law then stops pumping roll)."""
-    state = observation_to_state(np.asarray(observation, dtype=np.float32).reshape(-1, 6), params)
-    w2 = params.orbit_rate**2
+    obs = np.ascontiguousarray(observation, dtype=np.float32).reshape(-1, 6)
+    omega = params.orbit_rate
+    w2 = omega**2
     phi_m = handover_threshold()
-    # Written as the law's kernel writes it, so that both agree to the last bit at the barrier.
-    e_roll = state.phi_dot * state.phi_dot + 4.0 * w2 * state.phi * state.phi
-    return np.asarray(e_roll <= 4.0 * w2 * phi_m * phi_m)
+    due = np.empty(obs.shape[0], dtype=np.bool_)
+    _handover_due_batch(obs, omega, w2, 4.0 * w2 * phi_m * phi_m, due)
+    return due
+
+
+@njit
+def _handover_due_batch(
+    obs: npt.NDArray[np.float32], omega: float, w2: float, barrier: float, due: npt.NDArray[np.bool_]
+) -> None:
+    """:func:`handover_due` of each row into ``due``: the roll of the observation scaled back as
+    ``observation_to_state`` scales it, the metric written as the law's kernel writes it, so that both agree
+    to the last bit at the barrier."""
+    for i in range(obs.shape[0]):
+        phi = np.float64(obs[i, 2]) * OBS_ANGLE_SCALE
+        phi_dot = np.float64(obs[i, 3]) * 2.0 * omega * OBS_ANGLE_SCALE
+        due[i] = phi_dot * phi_dot + 4.0 * w2 * phi * phi <= barrier
 
 
 class YoYoFinisher:
@@ -263,7 +279,7 @@ class HandoverObjective(VectorWrapper):
     ``objective`` is a :class:`~tether_env.RewardConfig` with ``objective="capture_time"``: the env's
     capture-time objective (its ``roll_cost``, ``pitch_cost``, ``length_cost`` and ``termination_penalty``),
     charged in orbits from the env's step records with the env kernel's own log excess
-    (:func:`tether_env.task.kernel.log_excess_batch`: bound the capture bound, capped as the env caps it):
+    (:func:`tether_env.task.kernel.log_excess`: bound the capture bound, capped as the env caps it):
     ``-dt`` per control step (dt = :attr:`KernelParams.step_orbits`, one control interval in orbits; while
     the agent acts the roll is above the barrier, outside the capture bounds) less ``dt * roll_cost *
     l(A_roll)`` and the pitch and length charges; at the hand-over, minus the law's simulated time from
@@ -293,15 +309,12 @@ class HandoverObjective(VectorWrapper):
         self.objective = objective
         kernel = kernel_params(self.params, objective)
         self._dt = kernel.step_orbits
-        self._charges = [
-            (weight, key, bound, cap)
-            for weight, key, bound, cap in (
-                (objective.roll_cost, "roll_amplitude", kernel.capture_roll, kernel.roll_log_cap),
-                (objective.pitch_cost, "pitch_amplitude", kernel.capture_pitch, kernel.pitch_log_cap),
-                (objective.length_cost, "length_error", kernel.capture_length, kernel.length_log_cap),
-            )
-            if weight > 0.0
-        ]
+        # The log-amplitude charges on roll, pitch and length: weights, bounds, caps.
+        self._charges = (
+            np.array([objective.roll_cost, objective.pitch_cost, objective.length_cost]),
+            np.array([kernel.capture_roll, kernel.capture_pitch, kernel.capture_length]),
+            np.array([kernel.roll_log_cap, kernel.pitch_log_cap, kernel.length_log_cap]),
+        )
         self._law = YoYoPolicy(self.params)
         self._follow = bool(self._law.kernel_params.reel.enabled)
         self._obs: npt.NDArray[np.float32] | None = None
@@ -339,34 +352,37 @@ class HandoverObjective(VectorWrapper):
         dones = terminated | truncated
         step_info = info["final_info"] if dones.any() else info
         dt = self._dt
-        reward = np.full(self.num_envs, -dt)
-        for weight, key, bound, cap in self._charges:
-            reward -= dt * weight * log_excess_batch(np.abs(np.asarray(step_info[key], dtype=np.float64)), bound, cap)
-        # The env pays -(1 + steps left) at a termination: this step and every remaining one.
-        lost = -env_reward[terminated]
-        reward[terminated] = -dt * self._discounted(lost) - self.objective.termination_penalty
+        reward = np.empty(self.num_envs)
+        amplitudes = tuple(np.ascontiguousarray(step_info[key], dtype=np.float64) for key in _CHARGED)
+        _agent_rewards(amplitudes, dt, self._charges, reward)
+        if terminated.any():  # the env pays -(1 + steps left) at a termination: this step and every remaining one
+            lost = -env_reward[terminated]
+            reward[terminated] = -dt * self._discounted(lost) - self.objective.termination_penalty
         handover = ~dones & handover_due(obs, self.params)
         tail = np.zeros(self.num_envs)
         if handover.any():
             tail, finish_reward = self._finish(obs, handover, memory)
             reward += finish_reward
         ended = dones | handover
-        final_obs = np.full(self.num_envs, None, dtype=object)
-        for i in np.flatnonzero(ended):
-            final_obs[i] = info["final_obs"][i] if dones[i] else obs[i].copy()
+        any_ended = bool(ended.any())
+        if any_ended:
+            final_obs = np.full(self.num_envs, None, dtype=object)
+            for i in np.flatnonzero(ended):
+                final_obs[i] = info["final_obs"][i] if dones[i] else obs[i].copy()
         if handover.any():
             obs, info = self.env.reset(options={"reset_mask": handover})
-        if ended.any():
+        if any_ended:
             obs, info = self._redraw(obs, info, ended)
             if self._follow:
                 self._law.reset(ended)
-        self._obs = np.asarray(obs, dtype=np.float32).copy()
+        if self._follow:
+            self._obs = np.asarray(obs, dtype=np.float32).copy()
         info = {
             **{k: v for k, v in info.items() if k not in ("final_obs", "_final_obs", "final_info", "_final_info")},
             "handover": handover,
             "tail_reward": tail,
         }
-        if ended.any():
+        if any_ended:
             info.update(final_obs=final_obs, _final_obs=ended, final_info=step_info, _final_info=ended)
         return obs, reward, terminated | handover, truncated, info
 
@@ -394,3 +410,25 @@ class HandoverObjective(VectorWrapper):
         tail[idx] = -tail_steps * self._dt - penalty
         reward[idx] = -self._dt * self.gamma * self._discounted(tail_steps) - penalty
         return tail, reward
+
+
+_CHARGED = ("roll_amplitude", "pitch_amplitude", "length_error")
+"""The info entries the objective charges, in the order of its charges."""
+
+
+@njit
+def _agent_rewards(
+    amplitudes: tuple[npt.NDArray[np.float64], ...],
+    dt: float,
+    charges: tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.float64]],
+    reward: npt.NDArray[np.float64],
+) -> None:
+    """Each row's reward for a step the agent flew: ``-dt`` less ``dt * weight * log_excess(|value|)`` for each
+    charge with a weight, in the order roll, pitch, length (the env kernel's log excess)."""
+    weights, bounds, caps = charges
+    for i in range(reward.shape[0]):
+        r = -dt
+        for j in range(3):
+            if weights[j] > 0.0:
+                r -= dt * weights[j] * log_excess(abs(amplitudes[j][i]), bounds[j], caps[j])
+        reward[i] = r

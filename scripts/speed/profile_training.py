@@ -4,8 +4,9 @@ Trains a config (default: the shipped one; ``--config agents/configs/ppo_e2e.yam
 a few PPO iterations with timers around SB3's ``collect_rollouts`` and ``train`` and, inside the rollout,
 around the env's ``step`` and the policy's forward pass.  Prints each share of the wall time and env steps
 per second; these are shares measured in one process, so machine noise affects them less than absolute times.
+``--cpu-time`` times with this process's CPU time instead of wall time (on a machine busy with other work).
 
-    python scripts/speed/profile_training.py [--config FILE] [--iterations 6] [--n-envs N]
+    python scripts/speed/profile_training.py [--config FILE] [--iterations 6] [--n-envs N] [--cpu-time]
 """
 
 from __future__ import annotations
@@ -23,13 +24,16 @@ from agents.learning.config import default_config, load_config
 from agents.learning.training import make_model, make_training_env
 
 
+CLOCK = time.perf_counter
+
+
 def timed(store: dict[str, float], key: str, func: Any) -> Any:
     def wrapper(*args: Any, **kwargs: Any) -> Any:
-        start = time.perf_counter()
+        start = CLOCK()
         try:
             return func(*args, **kwargs)
         finally:
-            store[key] += time.perf_counter() - start
+            store[key] += CLOCK() - start
 
     return wrapper
 
@@ -39,7 +43,10 @@ def main() -> None:
     parser.add_argument("--config", type=Path, default=None, help="YAML config (default: the shipped one)")
     parser.add_argument("--iterations", type=int, default=6, help="PPO iterations (rollout + update) to time")
     parser.add_argument("--n-envs", type=int, default=None, help="parallel envs (default: the config's)")
+    parser.add_argument("--cpu-time", action="store_true", help="time with CPU time instead of wall time")
     args = parser.parse_args()
+    global CLOCK
+    CLOCK = time.process_time if args.cpu_time else time.perf_counter
     config = default_config() if args.config is None else load_config(args.config, base=default_config())
     if args.n_envs is not None:
         config = config.replace(n_envs=args.n_envs, batch_size=min(config.batch_size, config.n_steps * args.n_envs))
@@ -55,15 +62,15 @@ def main() -> None:
         steps = config.n_steps * config.n_envs
         model.learn(total_timesteps=steps)  # warm-up: numba compilation, first allocations
         times.clear()
-        start = time.perf_counter()
+        start = CLOCK()
         model.learn(total_timesteps=args.iterations * steps, reset_num_timesteps=False)
-        wall = time.perf_counter() - start
+        wall = CLOCK() - start
     rollout = times.pop("rollout")
     env_time = times["env step (all wrappers, the interface, the objective)"]
     policy_time = times["policy inference in the rollout"]
     print(f"config: {args.config or 'shipped'}; {config.n_envs} envs x {config.n_steps} steps per rollout, "
           f"{args.iterations} iterations, {args.iterations * steps:,} env steps in {wall:.1f} s "
-          f"({args.iterations * steps / wall:,.0f} env steps/s)")  # fmt: skip
+          f"({args.iterations * steps / wall:,.0f} env steps/s, {'CPU' if args.cpu_time else 'wall'} time)")  # fmt: skip
     rows = [
         ("env step (all wrappers, the interface, the objective)", env_time),
         ("policy inference in the rollout", policy_time),

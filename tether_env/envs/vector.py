@@ -23,13 +23,13 @@ from tether_env.sensing.sensors import (
     measured_observation_space,
     sensor_entropy,
 )
+from tether_env.envs.vector_kernels import INFO_COLUMNS, info_block, step_bookkeeping
 from tether_env.task.kernel import (
-    EVENT_CAPTURED,
     EVENT_DIVERGED,
     TERMINATION_NAMES,
     observe_batch,
-    safety_cost,
-    termination_cost,
+    safety_margin,
+    termination_cost_terms,
 )
 from tether_env.task.models import (
     draw_initial_state,
@@ -143,7 +143,18 @@ class TetherLibrationVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np
         self._steps = np.zeros(n, dtype=np.int64)
         self._held = np.zeros(n, dtype=np.int64)
         self._hold_steps = self.params.capture_hold_steps
+        scale, penalty = termination_cost_terms(self._task, self.reward_config)
+        self._limits = (self._hold_steps, self.max_episode_steps, self.params.control_interval, scale, penalty)
+        """What :func:`~tether_env.envs.vector_kernels.step_bookkeeping` needs besides the buffers."""
+        self._safety_margin = safety_margin(self.params, self.reward_config)
         self._time = np.zeros(n)
+        self._clock = (self._steps, self._time, self._held)
+        """The arrays :func:`~tether_env.envs.vector_kernels.step_bookkeeping` updates in place (never rebound)."""
+        flags = np.zeros(n, dtype=np.bool_)
+        self._bookkeeping_kernel = specialize(step_bookkeeping, mask, self._buf, self._clock, self._limits, flags,
+                                              flags, np.zeros(n))  # fmt: skip
+        self._info_kernel = specialize(info_block, self._buf, self._time, self._safety_margin,
+                                       np.zeros((len(INFO_COLUMNS), n)))  # fmt: skip
         self._prev_done = np.zeros(n, dtype=np.bool_)
         self._all = np.ones(n, dtype=np.bool_)
         self._sensor = Sensor(self.sensor, n) if self.sensor is not None else None
@@ -206,23 +217,14 @@ class TetherLibrationVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np
         if not self._has_reset:
             raise RuntimeError("call reset() before step()")
         act = check_action(actions, self.num_envs)
-        b = self._buf
         resetting = self._prev_done.copy()
         stepping = ~resetting
         self._step_kernel(self._state, act, stepping, self._kernel, self._buffers)
         self._measure(stepping)
-        self._steps[stepping] += 1
-        terminated = (b.integration.event != 0) & stepping
-        elapsed = b.integration.elapsed[stepping]
-        self._time[stepping] += np.where(terminated[stepping], elapsed, self.params.control_interval)
-        steps_left = self.max_episode_steps - self._steps
-        reward = np.where(terminated, -termination_cost(self._task, self.reward_config, steps_left), -b.cost)
-        if self._hold_steps:
-            self._held = np.where(stepping, np.where(b.captured & ~terminated, self._held + 1, 0), self._held)
-            held = stepping & ~terminated & (self._held >= self._hold_steps)
-            b.integration.event[held] = EVENT_CAPTURED
-            terminated = terminated | held
-        truncated = stepping & ~terminated & (self._steps >= self.max_episode_steps)
+        n = self.num_envs
+        terminated, truncated, reward = np.empty(n, dtype=np.bool_), np.empty(n, dtype=np.bool_), np.empty(n)
+        # Step counts, times, held captures, flags and rewards (a held capture ends as "captured").
+        self._bookkeeping_kernel(stepping, self._buf, self._clock, self._limits, terminated, truncated, reward)
 
         if resetting.any():
             self._start_episodes(resetting)
@@ -231,7 +233,7 @@ class TetherLibrationVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np
         done = terminated | truncated
         if self.autoreset_mode is AutoresetMode.SAME_STEP:
             if not done.any():
-                return self._observation(), reward.astype(np.float64), terminated, truncated, self._info()
+                return self._observation(), reward, terminated, truncated, self._info()
             step_info = self._info()
             final_obs = np.full(self.num_envs, None, dtype=object)
             last = self._observation()
@@ -243,9 +245,9 @@ class TetherLibrationVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np
             info["_final_obs"] = done.copy()
             info["final_info"] = step_info
             info["_final_info"] = done.copy()
-            return self._observation(), reward.astype(np.float64), terminated, truncated, info
+            return self._observation(), reward, terminated, truncated, info
         self._prev_done = done
-        return self._observation(), reward.astype(np.float64), terminated, truncated, self._info()
+        return self._observation(), reward, terminated, truncated, self._info()
 
     # -- helpers -------------------------------------------------------------------------------
 
@@ -344,19 +346,12 @@ class TetherLibrationVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np
 
     def _info(self) -> dict[str, Any]:
         b = self._buf
-        info: dict[str, Any] = {
-            "tension": b.integration.min_tension.copy(),
-            "length_accel": b.length_accel.copy(),
-            "time": self._time.copy(),
-            "roll_energy": b.roll_energy.copy(),
-            "pitch_energy": b.pitch_energy.copy(),
-            "roll_amplitude": b.roll_amplitude.copy(),
-            "pitch_amplitude": b.pitch_amplitude.copy(),
-            "length_error": b.length_error.copy(),
-            "captured": b.captured.copy(),
-            "termination_reason": _REASONS[b.integration.event],
-            "cost": safety_cost(b.integration.min_tension, self.params, self.reward_config),
-        }
+        block = np.empty((len(INFO_COLUMNS), self.num_envs))
+        self._info_kernel(b, self._time, self._safety_margin, block)  # the float entries, copied in one call
+        info: dict[str, Any] = dict(zip(INFO_COLUMNS[:8], block[:8]))
+        info["captured"] = b.captured.copy()
+        info["termination_reason"] = _REASONS[b.integration.event]
+        info["cost"] = block[8]
         for key, values in self._model_info.items():
             info[key] = values.copy()
         mask = np.ones(self.num_envs, dtype=np.bool_)

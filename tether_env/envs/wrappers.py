@@ -17,7 +17,9 @@ import numpy.typing as npt
 from gymnasium.vector import VectorEnv, VectorWrapper
 from gymnasium.vector.utils import batch_space
 
-from tether_env.envs.interface import AgentInterface
+from tether_env.envs.interface import FEATURE_COUNT, AgentInterface
+from tether_env.envs.interface_kernels import commands_batch, features_batch, interface_kernel_params
+from tether_env.jit import specialize
 from tether_env.params import params_of
 from tether_env.task.spaces import check_action
 
@@ -78,36 +80,55 @@ class VectorAgentInterface(VectorWrapper):
         self._resetting = np.zeros(self.num_envs, dtype=np.bool_)
         """Sub-envs whose next step is a NEXT_STEP autoreset (its action ignored)."""
         self._next_step = str(getattr(env, "metadata", {}).get("autoreset_mode", "")).endswith("NEXT_STEP")
+        self._kernel_params = interface_kernel_params(self.interface)
+        n = self.num_envs
+        # The compiled entry points for the argument types the wrapper passes (see tether_env.jit.specialize).
+        rows32, column = np.zeros((n, 6), dtype=np.float32), np.zeros((n, 1))
+        self._commands_kernel = specialize(commands_batch, column, rows32, column, self._kernel_params, column)
+        self._features_kernel = specialize(features_batch, rows32, self._kernel_params, np.zeros((n, 13), np.float32))
 
     def reset(
         self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None
     ) -> tuple[npt.NDArray[np.float32], dict[str, Any]]:
         obs, info = self.env.reset(seed=seed, options=options)  # type: ignore[arg-type]
-        self._last_obs = np.asarray(obs, dtype=np.float32)
+        self._last_obs = np.ascontiguousarray(obs, dtype=np.float32)
         mask = None if options is None else options.get("reset_mask")
         if mask is None:
             self._previous[:] = 0.0
             self._resetting[:] = False
         else:
             self._previous[np.asarray(mask, dtype=np.bool_)] = 0.0
-        return self.interface.features(obs), info
+        return self._features(obs), info
 
     def step(self, actions: Any) -> tuple[npt.NDArray[np.float32], Any, Any, Any, dict[str, Any]]:
         if self._last_obs is None:
             raise RuntimeError("call reset() before step()")
         output = check_action(actions, self.num_envs).reshape(self.num_envs, 1)
-        limited = self.interface.limit_step(self.interface.command(output, self._last_obs), self._previous,
-                                            self._last_obs)  # fmt: skip
+        limited = np.empty((self.num_envs, 1))
+        self._commands_kernel(output, self._last_obs, self._previous, self._kernel_params, limited)
         commands = limited.astype(np.float32)
         obs, rewards, terminated, truncated, info = self.env.step(commands)
-        self._last_obs = np.asarray(obs, dtype=np.float32)
+        self._last_obs = np.ascontiguousarray(obs, dtype=np.float32)
         ended = np.asarray(terminated, dtype=np.bool_) | np.asarray(truncated, dtype=np.bool_)
         self._previous = np.where((ended | self._resetting).reshape(-1, 1), 0.0, limited)
         self._resetting = ended if self._next_step else np.zeros(self.num_envs, dtype=np.bool_)
         info = {**info, "command": commands[:, 0].astype(np.float64), "_command": np.ones(self.num_envs, bool)}
         if "final_obs" in info:
             final = np.full(self.num_envs, None, dtype=object)
-            for i in np.flatnonzero(info["_final_obs"]):
-                final[i] = self.interface.features(info["final_obs"][i])
+            rows = np.flatnonzero(info["_final_obs"])
+            if rows.size:
+                features = self._features(np.stack([info["final_obs"][i] for i in rows]))
+                for k, i in enumerate(rows):
+                    final[i] = features[k]
             info["final_obs"] = final
-        return self.interface.features(obs), rewards, terminated, truncated, info
+        return self._features(obs), rewards, terminated, truncated, info
+
+    def _features(self, obs: Any) -> npt.NDArray[np.float32]:
+        """The interface's features of a batch of observations (compiled; ``AgentInterface.features``'s numbers)."""
+        batch = np.ascontiguousarray(obs).reshape(-1, 6)
+        out = np.empty((batch.shape[0], FEATURE_COUNT), dtype=np.float32)
+        if batch.dtype == np.float32:
+            self._features_kernel(batch, self._kernel_params, out)
+        else:  # an estimator's float64 state, say: numpy's conversion, then the compiled dispatch
+            features_batch(np.asarray(batch, dtype=np.float64), self._kernel_params, out)
+        return out

@@ -126,11 +126,26 @@ def kernel_params(params: TetherParams, reward: RewardConfig, length_column: int
     )
 
 
+def safety_margin(params: TetherParams, reward: RewardConfig) -> float:
+    """The tension (per unit mass, N/kg) below which :func:`safety_cost` charges: the
+    :attr:`RewardConfig.safety_tension_share` of the tension at rest, 3 omega^2 L_nom."""
+    return reward.safety_tension_share * 3.0 * params.orbit_rate**2 * params.nominal_length
+
+
 def safety_cost(min_tension: npt.ArrayLike, params: TetherParams, reward: RewardConfig) -> npt.NDArray[np.float64]:
     """``info["cost"]``: the shortfall of the step's lowest tension below the safety margin, over the margin
     (see :attr:`RewardConfig.safety_tension_share`); 0 while comfortably taut, 1 at slack, more below."""
-    margin = reward.safety_tension_share * 3.0 * params.orbit_rate**2 * params.nominal_length
+    margin = safety_margin(params, reward)
     return np.maximum(0.0, margin - np.asarray(min_tension, dtype=np.float64)) / margin
+
+
+def termination_cost_terms(p: KernelParams, reward: RewardConfig) -> tuple[float, float]:
+    """(scale, penalty) of :func:`termination_cost` = scale * (1 + steps left) + penalty (1 and 0 unless the
+    objective is "capture_time", whose scale is the largest step cost)."""
+    if not p.capture_time:
+        return 1.0, 0.0
+    largest = 1.0 + p.roll_cost * p.roll_log_cap + p.pitch_cost * p.pitch_log_cap + p.length_cost * p.length_log_cap
+    return p.step_orbits * largest, reward.termination_penalty
 
 
 def termination_cost(p: KernelParams, reward: RewardConfig, steps_left: npt.ArrayLike) -> npt.NDArray[np.float64]:
@@ -140,8 +155,8 @@ def termination_cost(p: KernelParams, reward: RewardConfig, steps_left: npt.Arra
     steps = 1.0 + np.asarray(steps_left, dtype=np.float64)
     if not p.capture_time:
         return steps
-    largest = 1.0 + p.roll_cost * p.roll_log_cap + p.pitch_cost * p.pitch_log_cap + p.length_cost * p.length_log_cap
-    return p.step_orbits * largest * steps + reward.termination_penalty
+    scale, penalty = termination_cost_terms(p, reward)
+    return scale * steps + penalty
 
 
 class StepBuffers(NamedTuple):

@@ -53,6 +53,9 @@ def observation_to_state(obs: npt.ArrayLike, params: TetherParams) -> TetherStat
     )
 
 
+_FLOAT_DTYPES = (np.dtype(np.float32), np.dtype(np.float64))
+
+
 def check_action(action: Any, batch: int | None = None) -> npt.NDArray[np.float64]:
     """Validate an action (or batch of actions) and return it as a private float64 copy.
 
@@ -61,7 +64,10 @@ def check_action(action: Any, batch: int | None = None) -> npt.NDArray[np.float6
     value, a wrong shape or a non-finite value; out-of-range values are
     clipped later.
     """
-    arr = as_real_array(action, "action")
+    if type(action) is np.ndarray and action.dtype in _FLOAT_DTYPES:
+        arr = action  # already real numbers: as_real_array's checks pass, its float64 copy is made below
+    else:
+        arr = as_real_array(action, "action")
     if batch is None:
         if arr.shape not in ((1,), ()):
             raise ValueError(f"action must have shape (1,), got shape {arr.shape}")
@@ -70,6 +76,7 @@ def check_action(action: Any, batch: int | None = None) -> npt.NDArray[np.float6
         raise ValueError(f"actions must have shape ({batch}, 1), got shape {arr.shape}")
     else:
         arr = arr.reshape(batch)
-    if not np.all(np.isfinite(arr)):
+    out = np.array(arr, dtype=np.float64, order="C")  # a private copy: the kernel clips in place
+    if not np.isfinite(out).all():
         raise ValueError(f"action must be finite (no NaN or inf), got {action!r}")
-    return np.array(arr, dtype=np.float64)  # a private copy: the kernel clips in place
+    return out

@@ -3,7 +3,8 @@
 The stack, from the physics out: :class:`~tether_env.TetherLibrationVectorEnv` (``SAME_STEP``
 autoreset) -> the hybrid's :class:`~agents.learning.hybrid.HandoverObjective` (``base_policy:
 yoyo_finish``) -> :class:`~tether_env.envs.wrappers.VectorAgentInterface` (features in, target-length
-output out) -> :class:`~agents.learning.sb3_adapter.SB3VecEnvAdapter` -> SB3's ``VecNormalize`` (rewards).
+output out) -> :class:`~agents.learning.sb3_adapter.SB3VecEnvAdapter` (with SB3's info entries only) -> SB3's
+``VecNormalize`` (rewards).
 ``env_id: TetherLibrationCapture-v0`` replaces the first three by its own vector env, which has the interface
 and its own learning signal.  With ``observation_mode: measured`` the env gives measured angles and
 :func:`tether_env.EstimatedState` (the config's ``estimator``) sits right on it, so the objective,
@@ -46,7 +47,7 @@ def make_training_env(config: TrainConfig) -> VecEnv:
             config.n_envs, params=config.params(), scenario=config.scenario, reward=config.reward_config(),
             autoreset_mode=AutoresetMode.SAME_STEP,
         )  # fmt: skip
-        return wrap_normalization(SB3VecEnvAdapter(capture), config)
+        return wrap_normalization(SB3VecEnvAdapter(capture, infos="sb3"), config)
     interface = make_interface(config)
     venv: VectorEnv
     venv, _ = config.sensing().vector_env(
@@ -54,7 +55,7 @@ def make_training_env(config: TrainConfig) -> VecEnv:
     )
     if config.base_policy == "yoyo_finish":
         venv = HandoverObjective(venv, interface, config.gamma, config.handover_objective())
-    return wrap_normalization(SB3VecEnvAdapter(VectorAgentInterface(venv, interface)), config)
+    return wrap_normalization(SB3VecEnvAdapter(VectorAgentInterface(venv, interface), infos="sb3"), config)
 
 
 def wrap_normalization(venv: VecEnv, config: TrainConfig) -> VecEnv:

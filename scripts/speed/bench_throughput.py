@@ -1,0 +1,246 @@
+"""PPO training throughput of this tree against a git ref (default ``main``), side by side, and their identity.
+
+The OLD setting is the code at ``--ref`` (exported once with ``git archive`` to a cache folder, numba compiling
+its own kernels there on first use), the NEW one this working tree.  Each runs in a worker process of its own
+(the two code bases cannot share one interpreter: they are the same packages); the script drives both, one
+at a time, alternating their trials, so that machine noise falls on both alike.  Per shipped config
+(``agents/configs/ppo_default.yaml``, the hybrid; ``agents/configs/ppo_e2e.yaml``, end to end) it prints the
+env steps per second of each (SB3 ``learn()`` of whole rollouts, env and PPO update together, the config's
+``n_envs``, one torch thread) and the ratio NEW / OLD of the medians.  ``--env-only`` times the env stack
+alone too (random actions, no policy).  ``--check`` trains each config for ``--check-rollouts`` rollouts from
+its seed in both trees and compares the policy's weights and the reward-normalization statistics bit for bit.
+
+    python scripts/speed/bench_throughput.py [--ref main] [--trials 5] [--iterations 1] [--env-only] [--check] [--pin]
+"""
+
+from __future__ import annotations
+
+import timing  # noqa: F401  (first: keeps numpy and numba single-threaded)
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+ROOT = Path(__file__).resolve().parents[2]
+CONFIGS = {"ppo_default": "agents/configs/ppo_default.yaml", "ppo_e2e": "agents/configs/ppo_e2e.yaml"}
+REPLY = "@@bench "
+
+
+# -- worker side: runs in the tree given by PYTHONPATH -------------------------------------------------------
+
+
+class Worker:
+    """One config's model and env stack, in the code base this process imports."""
+
+    def __init__(self, config_path: str) -> None:
+        import torch
+
+        from agents.learning.config import default_config, load_config
+
+        self.config = load_config(Path(config_path), base=default_config())
+        torch.set_num_threads(self.config.torch_threads)
+        self.rollout = self.config.n_steps * self.config.n_envs
+        self.model: Any = None
+        self.env: Any = None
+
+    def _make_model(self) -> Any:
+        from agents.learning.training import make_model, make_training_env
+
+        return make_model(self.config, make_training_env(self.config), tensorboard_log=None)
+
+    def learn_rate(self, iterations: int) -> list[float]:
+        if self.model is None:
+            self.model = self._make_model()
+            self.model.learn(total_timesteps=self.rollout, progress_bar=False)  # warm-up
+        steps = iterations * self.rollout
+        return _rates(steps, lambda: self.model.learn(total_timesteps=steps, reset_num_timesteps=False,
+                                                      progress_bar=False))  # fmt: skip
+
+    def env_rate(self, steps: int) -> list[float]:
+        import numpy as np
+
+        from agents.learning.training import make_training_env
+
+        if self.env is None:
+            self.env = make_training_env(self.config)
+            self.env.seed(self.config.seed)
+            self.env.reset()
+            self.actions = np.random.default_rng(0).uniform(-1, 1, (steps, self.config.n_envs, 1)).astype(np.float32)
+            for action in self.actions[:200]:
+                self.env.step(action)
+
+        def run() -> None:
+            for action in self.actions[:steps]:
+                self.env.step(action)
+
+        return _rates(steps * self.config.n_envs, run)
+
+    def weights(self, rollouts: int, out: str) -> dict[str, Any]:
+        import numpy as np
+
+        model = self._make_model()
+        model.learn(total_timesteps=rollouts * self.rollout, progress_bar=False)
+        arrays = {f"policy/{k}": v.detach().cpu().numpy() for k, v in model.policy.state_dict().items()}
+        env = model.get_env()
+        if hasattr(env, "ret_rms"):
+            arrays.update({"ret_rms/mean": np.asarray(env.ret_rms.mean), "ret_rms/var": np.asarray(env.ret_rms.var)})
+        np.savez(out, **arrays)
+        return {"path": out, "timesteps": int(model.num_timesteps)}
+
+
+def _rates(steps: int, run: Any) -> list[float]:
+    """Env steps per second of wall time and per second of this process's CPU time, of ``run()``."""
+    wall, cpu = time.perf_counter(), time.process_time()
+    run()
+    return [steps / (time.perf_counter() - wall), steps / (time.process_time() - cpu)]
+
+
+def worker_main(pin: bool) -> None:
+    if pin:
+        timing.pin_to_one_core()
+    workers: dict[str, Worker] = {}
+    for line in sys.stdin:
+        request = json.loads(line)
+        op, config = request["op"], request["config"]
+        worker = workers.setdefault(config, Worker(config))
+        if op == "learn":
+            reply: Any = worker.learn_rate(request["iterations"])
+        elif op == "env":
+            reply = worker.env_rate(request["steps"])
+        else:
+            reply = worker.weights(request["rollouts"], request["out"])
+        print(REPLY + json.dumps(reply), flush=True)
+
+
+# -- driver side -------------------------------------------------------------------------------------------
+
+
+def export_ref(ref: str, cache: Path) -> Path:
+    """The tree of git ``ref`` in ``cache``/<commit> (exported once; numba's cache lives there too)."""
+    commit = subprocess.run(["git", "rev-parse", ref], cwd=ROOT, check=True, capture_output=True, text=True)
+    tree = cache / commit.stdout.strip()
+    if not (tree / "agents").is_dir():
+        tree.mkdir(parents=True, exist_ok=True)
+        archive = subprocess.run(["git", "archive", commit.stdout.strip()], cwd=ROOT, check=True, capture_output=True)
+        subprocess.run(["tar", "-x", "-C", str(tree)], input=archive.stdout, check=True)
+    return tree
+
+
+class Remote:
+    """A worker process on one code base, asked one thing at a time."""
+
+    def __init__(self, tree: Path, pin: bool) -> None:
+        env = {**os.environ, "PYTHONPATH": str(tree)}
+        command = [sys.executable, __file__, "--worker", *(["--pin"] if pin else [])]
+        self.proc = subprocess.Popen(command, cwd=tree, env=env, text=True,
+                                     stdin=subprocess.PIPE, stdout=subprocess.PIPE)  # fmt: skip
+
+    def ask(self, **request: Any) -> Any:
+        assert self.proc.stdin is not None and self.proc.stdout is not None
+        self.proc.stdin.write(json.dumps(request) + "\n")
+        self.proc.stdin.flush()
+        for line in self.proc.stdout:
+            if line.startswith(REPLY):
+                return json.loads(line[len(REPLY) :])
+        raise RuntimeError(f"the worker exited (code {self.proc.wait()})")
+
+    def close(self) -> None:
+        if self.proc.stdin is not None:
+            self.proc.stdin.close()
+        self.proc.wait()
+
+
+def side_by_side(remotes: dict[str, Remote], trials: int, **request: Any) -> dict[str, list[list[float]]]:
+    """Alternating trials (the order rotating), after one untimed warm-up of each: per code base, the
+    trials' [wall, CPU] rates."""
+    for remote in remotes.values():
+        remote.ask(**request)
+    rates: dict[str, list[list[float]]] = {name: [] for name in remotes}
+    names = list(remotes)
+    for t in range(trials):
+        for name in names[t % 2 :] + names[: t % 2]:
+            rates[name].append(remotes[name].ask(**request))
+    return rates
+
+
+def report(label: str, rates: dict[str, list[list[float]]]) -> None:
+    """Medians of the wall-time and CPU-time rates of each code base, and their ratios new / old."""
+    for k, clock in enumerate(("wall", "CPU")):
+        medians = {}
+        for name, trials in rates.items():
+            values = [trial[k] for trial in trials]
+            medians[name] = statistics.median(values)
+            runs = ", ".join(f"{v:,.0f}" for v in values)
+            print(f"  {label} {name}: median {medians[name]:>8,.0f} env steps per {clock} second  (trials: {runs})")
+        print(f"  {label} ratio new / old ({clock} time): {medians['new'] / medians['old']:.2f}")
+
+
+def check(remotes: dict[str, Remote], config: str, rollouts: int) -> bool:
+    import numpy as np
+
+    with tempfile.TemporaryDirectory() as tmp:
+        files = {name: r.ask(op="weights", config=config, rollouts=rollouts, out=f"{tmp}/{name}.npz")
+                 for name, r in remotes.items()}  # fmt: skip
+        old, new = (np.load(files[name]["path"]) for name in ("old", "new"))
+        same = sorted(old.files) == sorted(new.files)
+        worst = 0.0
+        for key in old.files:
+            if key in new.files:
+                same &= bool(np.array_equal(old[key], new[key]))
+                worst = max(worst, float(np.max(np.abs(old[key] - new[key]))))
+    verdict = "bit-identical" if same else f"DIFFERENT (largest difference {worst:.3g})"
+    print(f"  {config}: weights and normalization after {rollouts} rollouts "
+          f"({files['new']['timesteps']:,} steps): {verdict}")  # fmt: skip
+    return same
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
+    parser.add_argument("--ref", default="main", help="git ref of the OLD code (default: main)")
+    parser.add_argument("--cache", type=Path, default=Path(tempfile.gettempdir()) / "tether-rl-bench-ref",
+                        help="folder of the exported refs")  # fmt: skip
+    parser.add_argument("--configs", nargs="+", default=list(CONFIGS), choices=list(CONFIGS))
+    parser.add_argument("--trials", type=int, default=5, help="timed trials of each code base per config")
+    parser.add_argument("--iterations", type=int, default=1, help="PPO iterations (rollout + update) per trial")
+    parser.add_argument("--env-only", action="store_true", help="also time the env stack alone")
+    parser.add_argument("--env-steps", type=int, default=1000, help="batched steps per env-only trial")
+    parser.add_argument("--check", action="store_true", help="compare trained weights instead of timing")
+    parser.add_argument("--check-rollouts", type=int, default=2, help="rollouts of the --check training")
+    parser.add_argument("--pin", action="store_true", help="pin both workers to one CPU (on a quiet machine)")
+    args = parser.parse_args()
+    if args.worker:
+        worker_main(args.pin)
+        return
+    old_tree = export_ref(args.ref, args.cache)
+    remotes = {"old": Remote(old_tree, args.pin), "new": Remote(ROOT, args.pin)}
+    pinned = "both workers pinned to one CPU" if args.pin else "not pinned"
+    print(f"old: {args.ref} ({old_tree.name[:10]}), new: this tree ({ROOT}); {pinned}")
+    try:
+        ok = True
+        for name in args.configs:
+            config = str(ROOT / CONFIGS[name])
+            print(f"{name}:")
+            if args.check:
+                ok &= check(remotes, config, args.check_rollouts)
+                continue
+            if args.env_only:
+                report("env stack alone,", side_by_side(remotes, args.trials, op="env", config=config,
+                                                       steps=args.env_steps))  # fmt: skip
+            report(f"training ({args.iterations} PPO it.),",
+                   side_by_side(remotes, args.trials, op="learn", config=config, iterations=args.iterations))  # fmt: skip
+    finally:
+        for remote in remotes.values():
+            remote.close()
+    sys.exit(0 if ok else 1)
+
+
+if __name__ == "__main__":
+    main()
