@@ -20,11 +20,13 @@ from dataclasses import replace
 
 from gymnasium.vector import AutoresetMode, VectorEnv
 from stable_baselines3 import PPO
-from stable_baselines3.common.vec_env import VecEnv, VecNormalize
+from stable_baselines3.common.vec_env import VecEnv
 
 from agents.learning.config import TrainConfig
 from agents.learning.hybrid import HandoverObjective
 from agents.learning.sb3_adapter import SB3VecEnvAdapter
+from agents.learning.training.reward_normalization import RewardNormalize
+from agents.learning.training.rollout_policy import RolloutPolicy
 from tether_env import ENV_ID_CAPTURE
 from tether_env.envs.capture import TetherLibrationCaptureVectorEnv, capture_interface
 from tether_env.envs.interface import AgentInterface
@@ -59,19 +61,22 @@ def make_training_env(config: TrainConfig) -> VecEnv:
 
 
 def wrap_normalization(venv: VecEnv, config: TrainConfig) -> VecEnv:
-    """SB3's VecNormalize on the rewards as the config asks (or ``venv`` itself)."""
+    """SB3's VecNormalize on the rewards as the config asks (or ``venv`` itself), as
+    :class:`~agents.learning.training.reward_normalization.RewardNormalize` (the same numbers, a leaner step)."""
     if not config.normalize_reward:
         return venv
-    return VecNormalize(
+    return RewardNormalize(
         venv, norm_obs=False, norm_reward=True, gamma=config.gamma, clip_obs=10.0, clip_reward=config.clip_reward
     )
 
 
 def make_model(config: TrainConfig, env: VecEnv, tensorboard_log: str | None) -> PPO:
-    """A fresh PPO model with the config's hyperparameters, on the CPU."""
+    """A fresh PPO model with the config's hyperparameters, on the CPU: SB3's MlpPolicy, as
+    :class:`~agents.learning.training.rollout_policy.RolloutPolicy` (the same network and numbers, a leaner
+    rollout forward pass)."""
     arch = list(config.net_arch)
     return PPO(
-        "MlpPolicy",
+        RolloutPolicy,
         env,
         learning_rate=config.learning_rate,
         n_steps=config.n_steps,
