@@ -88,7 +88,9 @@ def make_model(config: TrainConfig, env: VecEnv, tensorboard_log: str | None) ->
         ent_coef=config.ent_coef,
         vf_coef=config.vf_coef,
         max_grad_norm=config.max_grad_norm,
-        policy_kwargs={"net_arch": {"pi": arch, "vf": arch}, "log_std_init": config.log_std_init},
+        # SB3's Adam settings (eps 1e-5), with the multi-tensor update: the same numbers in fewer calls.
+        policy_kwargs={"net_arch": {"pi": arch, "vf": arch}, "log_std_init": config.log_std_init,
+                       "optimizer_kwargs": {"eps": 1e-5, "foreach": True}},  # fmt: skip
         tensorboard_log=tensorboard_log,
         seed=config.seed,
         device="cpu",

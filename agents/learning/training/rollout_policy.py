@@ -68,6 +68,12 @@ class RolloutPolicy(ActorCriticPolicy):
     def forward(self, obs: th.Tensor, deterministic: bool = False) -> tuple[th.Tensor, th.Tensor, th.Tensor]:
         if not self._lean:
             return super().forward(obs, deterministic)
+        if th.is_grad_enabled():
+            return self._lean_forward(obs, deterministic)
+        with th.inference_mode():  # the rollouts' no_grad, with less bookkeeping per operation
+            return self._lean_forward(obs, deterministic)
+
+    def _lean_forward(self, obs: th.Tensor, deterministic: bool) -> tuple[th.Tensor, th.Tensor, th.Tensor]:
         features = obs.float().flatten(1)  # preprocess_obs of a non-image Box, then FlattenExtractor
         latent_pi = _mlp(self.mlp_extractor.policy_net, features)
         latent_vf = _mlp(self.mlp_extractor.value_net, features)
