@@ -7,8 +7,11 @@ at a time, alternating their trials, so that machine noise falls on both alike. 
 (``agents/configs/ppo_default.yaml``, the hybrid; ``agents/configs/ppo_e2e.yaml``, end to end) it prints the
 env steps per second of each (SB3 ``learn()`` of whole rollouts, env and PPO update together, the config's
 ``n_envs``, one torch thread) and the ratio NEW / OLD of the medians.  ``--env-only`` times the env stack
-alone too (random actions, no policy).  ``--check`` trains each config for ``--check-rollouts`` rollouts from
-its seed in both trees and compares the policy's weights and the reward-normalization statistics bit for bit.
+alone too (random actions, no policy).  The model is kickstarted first, as ``tether-rl train`` does (the
+config's ``kickstart``; ``--no-kickstart``: PPO from a fresh policy).  Each figure is given per second of wall
+time and per second of the worker's CPU time (the steadier one on a machine busy with other work).
+``--check`` trains each config (the kickstart, then ``--check-rollouts`` rollouts) from its seed in both trees
+and compares the policy's weights and the reward-normalization statistics bit for bit.
 
     python scripts/speed/bench_throughput.py [--ref main] [--trials 5] [--iterations 1] [--env-only] [--check] [--pin]
 """
@@ -39,7 +42,7 @@ REPLY = "@@bench "
 class Worker:
     """One config's model and env stack, in the code base this process imports."""
 
-    def __init__(self, config_path: str) -> None:
+    def __init__(self, config_path: str, kickstart: bool) -> None:
         import torch
 
         from agents.learning.config import default_config, load_config
@@ -47,13 +50,24 @@ class Worker:
         self.config = load_config(Path(config_path), base=default_config())
         torch.set_num_threads(self.config.torch_threads)
         self.rollout = self.config.n_steps * self.config.n_envs
+        self.kickstart = kickstart
         self.model: Any = None
         self.env: Any = None
 
     def _make_model(self) -> Any:
+        """A fresh model on a fresh env stack, kickstarted as ``tether-rl train`` does (unless ``--no-kickstart``)."""
         from agents.learning.training import make_model, make_training_env
 
-        return make_model(self.config, make_training_env(self.config), tensorboard_log=None)
+        env = make_training_env(self.config)
+        model = make_model(self.config, env, tensorboard_log=None)
+        if self.kickstart and self.config.kickstart != "none":
+            from agents.learning.training.envs import make_interface
+            from agents.learning.training.kickstart import kickstart
+
+            c = self.config
+            kickstart(model, env, make_interface(c), c.kickstart, c.kickstart_steps, c.kickstart_epochs, c.seed,
+                      reference=c.kickstart_reference or None)  # fmt: skip
+        return model
 
     def learn_rate(self, iterations: int) -> list[float]:
         if self.model is None:
@@ -109,7 +123,7 @@ def worker_main(pin: bool) -> None:
     for line in sys.stdin:
         request = json.loads(line)
         op, config = request["op"], request["config"]
-        worker = workers.setdefault(config, Worker(config))
+        worker = workers.setdefault(config, Worker(config, request["kickstart"]))
         if op == "learn":
             reply: Any = worker.learn_rate(request["iterations"])
         elif op == "env":
@@ -182,11 +196,11 @@ def report(label: str, rates: dict[str, list[list[float]]]) -> None:
         print(f"  {label} ratio new / old ({clock} time): {medians['new'] / medians['old']:.2f}")
 
 
-def check(remotes: dict[str, Remote], config: str, rollouts: int) -> bool:
+def check(remotes: dict[str, Remote], common: dict[str, Any], rollouts: int) -> bool:
     import numpy as np
 
     with tempfile.TemporaryDirectory() as tmp:
-        files = {name: r.ask(op="weights", config=config, rollouts=rollouts, out=f"{tmp}/{name}.npz")
+        files = {name: r.ask(op="weights", rollouts=rollouts, out=f"{tmp}/{name}.npz", **common)
                  for name, r in remotes.items()}  # fmt: skip
         old, new = (np.load(files[name]["path"]) for name in ("old", "new"))
         same = sorted(old.files) == sorted(new.files)
@@ -196,7 +210,8 @@ def check(remotes: dict[str, Remote], config: str, rollouts: int) -> bool:
                 same &= bool(np.array_equal(old[key], new[key]))
                 worst = max(worst, float(np.max(np.abs(old[key] - new[key]))))
     verdict = "bit-identical" if same else f"DIFFERENT (largest difference {worst:.3g})"
-    print(f"  {config}: weights and normalization after {rollouts} rollouts "
+    start = "the kickstart and " if common["kickstart"] else ""
+    print(f"  weights and reward normalization after {start}{rollouts} PPO rollouts "
           f"({files['new']['timesteps']:,} steps): {verdict}")  # fmt: skip
     return same
 
@@ -215,6 +230,8 @@ def main() -> None:
     parser.add_argument("--check", action="store_true", help="compare trained weights instead of timing")
     parser.add_argument("--check-rollouts", type=int, default=2, help="rollouts of the --check training")
     parser.add_argument("--pin", action="store_true", help="pin both workers to one CPU (on a quiet machine)")
+    parser.add_argument("--no-kickstart", action="store_true",
+                        help="time PPO from a fresh policy (default: after the config's kickstart, as training does)")
     args = parser.parse_args()
     if args.worker:
         worker_main(args.pin)
@@ -228,14 +245,14 @@ def main() -> None:
         for name in args.configs:
             config = str(ROOT / CONFIGS[name])
             print(f"{name}:")
+            common = {"config": config, "kickstart": not args.no_kickstart}
             if args.check:
-                ok &= check(remotes, config, args.check_rollouts)
+                ok &= check(remotes, common, args.check_rollouts)
                 continue
             if args.env_only:
-                report("env stack alone,", side_by_side(remotes, args.trials, op="env", config=config,
-                                                       steps=args.env_steps))  # fmt: skip
+                report("env stack alone,", side_by_side(remotes, args.trials, op="env", steps=args.env_steps, **common))
             report(f"training ({args.iterations} PPO it.),",
-                   side_by_side(remotes, args.trials, op="learn", config=config, iterations=args.iterations))  # fmt: skip
+                   side_by_side(remotes, args.trials, op="learn", iterations=args.iterations, **common))
     finally:
         for remote in remotes.values():
             remote.close()

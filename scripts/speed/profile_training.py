@@ -6,7 +6,9 @@ around the env's ``step`` and the policy's forward pass.  Prints each share of t
 per second; these are shares measured in one process, so machine noise affects them less than absolute times.
 ``--cpu-time`` times with this process's CPU time instead of wall time (on a machine busy with other work).
 
-    python scripts/speed/profile_training.py [--config FILE] [--iterations 6] [--n-envs N] [--cpu-time]
+``--kickstart`` kickstarts the policy first (the config's teacher), as ``tether-rl train`` does.
+
+    python scripts/speed/profile_training.py [--config FILE] [--iterations 6] [--n-envs N] [--cpu-time] [--kickstart]
 """
 
 from __future__ import annotations
@@ -22,6 +24,8 @@ import torch
 
 from agents.learning.config import default_config, load_config
 from agents.learning.training import make_model, make_training_env
+from agents.learning.training.envs import make_interface
+from agents.learning.training.kickstart import kickstart
 
 
 CLOCK = time.perf_counter
@@ -44,6 +48,7 @@ def main() -> None:
     parser.add_argument("--iterations", type=int, default=6, help="PPO iterations (rollout + update) to time")
     parser.add_argument("--n-envs", type=int, default=None, help="parallel envs (default: the config's)")
     parser.add_argument("--cpu-time", action="store_true", help="time with CPU time instead of wall time")
+    parser.add_argument("--kickstart", action="store_true", help="kickstart the policy first, as training does")
     args = parser.parse_args()
     global CLOCK
     CLOCK = time.process_time if args.cpu_time else time.perf_counter
@@ -54,6 +59,9 @@ def main() -> None:
     env = make_training_env(config)
     with tempfile.TemporaryDirectory() as tmp:
         model = make_model(config, env, str(Path(tmp) / "tb"))
+        if args.kickstart and config.kickstart != "none":  # realistic episodes (hand-overs) from the start
+            kickstart(model, env, make_interface(config), config.kickstart, config.kickstart_steps,
+                      config.kickstart_epochs, config.seed, reference=config.kickstart_reference or None)  # fmt: skip
         times: dict[str, float] = defaultdict(float)
         env.step_wait = timed(times, "env step (all wrappers, the interface, the objective)", env.step_wait)  # type: ignore[method-assign]
         model.policy.forward = timed(times, "policy inference in the rollout", model.policy.forward)  # type: ignore[method-assign]
