@@ -1,7 +1,8 @@
 # Shipped PPO configuration: `tether-rl train` with no options trains with this file,
 # and it is the one that produced agents/models/ppo_default/. Every key is a field of
 # agents.learning.config.TrainConfig (see its docstrings); these values are TrainConfig's defaults
-# (tests/agents/test_config.py pins the two equal).
+# (tests/agents/test_config.py pins the two equal). It lists every key PPO uses; the keys only other
+# algorithms use (RecurrentPPO's LSTM, the off-policy replay buffer) are in their files (sac.yaml, ...).
 # A file given with `--config` is laid over this one: keys it leaves out keep these values.
 
 # -- run
@@ -15,6 +16,7 @@ roll_cost: 3.0             # "yoyo_finish" only: per-step charge on the log roll
 termination_penalty: 12.0  # "yoyo_finish" only: extra cost (orbits) of an episode ended early
 accel_step_limit: 0.0      # m/s^2 per control step of the agent's reel commands (0: none; for the elastic tether)
 interface_kind: target_length  # the agent asks for a tether length ("reel_command": the env's reel command)
+target_range: 200.0        # m: the target-length output +-1 asks for L_nom +- this
 cap_share: 0.75            # share of the static tension a deployment command may use
 torch_threads: 1
 kickstart: pump            # start from the smooth pump law (behaviour cloning), then PPO ("none": from scratch)
@@ -23,6 +25,7 @@ kickstart_steps: 4096
 kickstart_epochs: 20
 
 # -- PPO (Stable-Baselines3)
+algo: PPO                  # or SAC, TQC, CrossQ, RecurrentPPO: their shipped files are sac.yaml, ...
 n_steps: 512
 batch_size: 2048
 n_epochs: 5

@@ -1,24 +1,25 @@
 """What ``model.json`` may hold: each field's type, range and allowed values, checked before anything is built.
 
-:func:`check_model_meta` walks a parsed ``model.json`` (format version 3, or an older file after
-its translation to version 3's names) against the table below and raises ``ValueError`` with one line that
-names the field, e.g.
-``interface.tracking_rate must be a finite number in (0, 0.1], got 1e+300``.  Nothing is allocated
-from the file's numbers before they pass, so a hostile or broken ``model.json`` cannot ask for a huge network.
+:func:`check_model_meta` walks a parsed ``model.json`` (format version 3, or an older file after its translation
+to version 3's names) against the table below and raises ``ValueError`` with one line that names the field, e.g.
+``interface.tracking_rate must be a finite number in (0, 0.1], got 1e+300``.  Nothing is allocated from the
+file's numbers before they pass, so a hostile or broken ``model.json`` cannot ask for a huge network.
 
 The rules:
 
-* types are exact: integers are JSON integers (not ``64.9``, ``64.0`` or ``"64"``), booleans are
-  ``true``/``false``, numbers are finite (no ``NaN``/``Infinity``); a number field takes an integer too;
-* unknown keys are refused everywhere except inside ``training`` (the free-form record of how the model
-  was made: only its ``kind``, ``timesteps``, ``seed`` and ``config`` are typed), and nesting is at most
-  :data:`MAX_JSON_DEPTH` deep;
-* known values only: ``algorithm`` ``"PPO"``, ``env_id`` a registered env, ``scenario`` a registered
-  scenario, ``base_policy`` ``"none"`` or ``"yoyo_finish"``, ``policy.activation`` ``"tanh"`` (the only
-  activation the network builder makes), ``interface.kind`` ``"target_length"`` or ``"reel_command"``,
-  ``interface.features`` exactly the interface's 13 feature names in order, ``files.model`` exactly
-  ``"model.zip"`` (the weights are always read from the directory's own zip: no path redirection),
-  ``normalization.file`` ``"normalization.json"`` or null;
+* types are exact: integers are JSON integers (not ``64.9``, ``64.0`` or ``"64"``), booleans are ``true``/``false``,
+  numbers are finite (no ``NaN``/``Infinity``); a number field takes an integer too;
+* unknown keys are refused everywhere except inside ``training`` (the free-form record of how the model was made:
+  only its ``kind``, ``timesteps``, ``seed`` and ``config`` are typed), and nesting is at most :data:`MAX_JSON_DEPTH`
+  deep;
+* known values only: ``algorithm`` one of ``agents.learning.algorithms.ALGOS`` (absent: ``"PPO"``, as every file made
+  before the other algorithms), ``env_id`` a registered env, ``scenario`` a registered scenario, ``base_policy``
+  ``"none"`` or ``"yoyo_finish"``, ``policy`` the algorithm's keys only (:data:`POLICY_KEYS_OF`) and its
+  ``activation`` (``"tanh"`` for PPO and RecurrentPPO, ``"relu"`` for SAC, TQC and CrossQ: what the network builder
+  makes), ``interface.kind`` ``"target_length"`` or ``"reel_command"``, ``interface.features`` exactly the interface's
+  13 feature names in order, ``files.model`` exactly ``"model.zip"`` (the weights are always read from the directory's
+  own zip: no path redirection), ``files.replay_buffer`` ``"replay_buffer.npz"``, ``normalization.file``
+  ``"normalization.json"`` or null;
 * ranges, one definition shared with :class:`agents.learning.config.TrainConfig`: ``policy.net_arch`` 1 to
   :data:`NET_ARCH_MAX_LAYERS` hidden layers of 1 to :data:`NET_ARCH_MAX_WIDTH` units (the shipped models:
   64, 64), ``policy.log_std_init`` in :data:`LOG_STD_INIT_RANGE`; the interface's numbers in
@@ -39,15 +40,9 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import MISSING, dataclass, fields
 from typing import Any, NoReturn
 
-from tether_env import (
-    ENV_ID,
-    ENV_ID_CAPTURE,
-    ESTIMATORS,
-    OBSERVATION_MODES,
-    SCENARIOS,
-    SensorParams,
-    TetherParams,
-)
+from agents.learning.algorithms import ACTIVATIONS as ACTIVATION_MODULES
+from agents.learning.algorithms import ALGOS, activation_of
+from tether_env import ENV_ID, ENV_ID_CAPTURE, ESTIMATORS, OBSERVATION_MODES, SCENARIOS, SensorParams, TetherParams
 from tether_env.envs.interface import FEATURE_COUNT, FEATURE_NAMES, TARGET_SHAPES
 from tether_env.envs.interface import KINDS as INTERFACE_KINDS
 
@@ -57,29 +52,30 @@ MAX_JSON_DEPTH = 32
 NET_ARCH_MAX_LAYERS = 8
 #: Most units per hidden layer (the shipped models have 64; 4096 x 4096 float32 is 64 MiB a layer).
 NET_ARCH_MAX_WIDTH = 4096
-#: Closed range of the initial log standard deviation of the Gaussian policy: std 4.5e-5 to 7.4 for
-#: actions in [-1, 1] (the shipped runs use -2 and -3).
+#: Closed range of the Gaussian policy's initial log std: std 4.5e-5 to 7.4 on [-1, 1] (shipped: -2, -3).
 LOG_STD_INIT_RANGE = (-10.0, 2.0)
 #: Largest timestep count of a training record (a million times the shipped 2M-step runs' length).
 MAX_RECORDED_TIMESTEPS = 10**12
-#: The agent interface's numbers: (low, high, low is open).  ``target_range``: u = +-1 asks for the
-#: nominal length +- this, at most the 1000-m nominal length itself; ``tracking_rate``: at most
-#: 0.1 rad/s, a 10-s time constant, the control interval (the default 4.6e-3 rad/s asks for the deployment
-#: limit at a 100-m error; far faster rates only saturate the command, and episodes end at the length
-#: stops); ``cap_share``: a share of the static tension; ``accel_step_limit``: m/s^2, 0 for none, at most
-#: 1 m/s^2 (ten times the 0.1 m/s^2 brake, beyond which a limit limits nothing).
+#: The agent interface's numbers: (low, high, low is open).  ``target_range``: u = +-1 asks for the nominal length +-
+#: this, at most the 1000-m nominal length itself; ``tracking_rate``: at most 0.1 rad/s, a 10-s time constant, the
+#: control interval (the default 4.6e-3 rad/s asks for the deployment limit at a 100-m error; far faster rates only
+#: saturate the command, and episodes end at the length stops); ``cap_share``: a share of the static tension;
+#: ``accel_step_limit``: m/s^2, 0 for none, at most 1 m/s^2 (ten times the 0.1 m/s^2 brake, beyond which a limit limits
+#: nothing); ``stop_margin``: m, within the 1-km span of the stops.
 INTERFACE_RANGES: dict[str, tuple[float, float, bool]] = {
     "target_range": (0.0, 1000.0, True),
     "tracking_rate": (0.0, 0.1, True),
     "cap_share": (0.0, 1.0, True),
     "accel_step_limit": (0.0, 1.0, False),
+    "stop_margin": (0.0, 1000.0, False),
 }
 
 ENV_IDS = (ENV_ID, ENV_ID_CAPTURE)
 BASE_POLICIES = ("none", "yoyo_finish")
-ACTIVATIONS = ("tanh",)
+ACTIVATIONS = tuple(ACTIVATION_MODULES)
 MODEL_FILE = "model.zip"
 NORMALIZATION_FILE = "normalization.json"
+REPLAY_BUFFER_FILE = "replay_buffer.npz"
 
 Check = Callable[[str, Any], object]
 """A check of one value at a path (``interface.cap_share``): raises ValueError; its result is unused."""
@@ -294,6 +290,7 @@ INTERFACE_KEYS = {
     "cap_share": Key(_interface_number("cap_share")),
     "target_shape": Key(_one_of(TARGET_SHAPES), required=False),
     "accel_step_limit": Key(_interface_number("accel_step_limit"), required=False),
+    "stop_margin": Key(_interface_number("stop_margin"), required=False),
     "features": Key(_features, required=False),
 }
 
@@ -306,16 +303,37 @@ def check_interface(path: str, value: Any) -> None:
     obj(path, value, INTERFACE_KEYS)
 
 
+def _integers(low: int, high: int) -> Check:
+    return lambda path, value: integer(path, value, low, high)
+
+
 POLICY_KEYS = {
     "net_arch": Key(check_net_arch),
-    "log_std_init": Key(check_log_std_init),
+    "log_std_init": Key(check_log_std_init, required=False),
     "activation": Key(_one_of(ACTIVATIONS), required=False),
+    "lstm_hidden_size": Key(_integers(1, NET_ARCH_MAX_WIDTH), required=False),
+    "n_lstm_layers": Key(_integers(1, NET_ARCH_MAX_LAYERS), required=False),
+    "n_quantiles": Key(_integers(1, 1000), required=False),
+    "n_critics": Key(_integers(1, 16), required=False),
+}
+#: The policy record's keys by algorithm (all required but ``activation``, which is the algorithm's own).
+POLICY_KEYS_OF = {
+    "PPO": ("net_arch", "log_std_init", "activation"),
+    "RecurrentPPO": ("net_arch", "log_std_init", "activation", "lstm_hidden_size", "n_lstm_layers"),
+    "SAC": ("net_arch", "activation"),
+    "TQC": ("net_arch", "activation", "n_quantiles", "n_critics"),
+    "CrossQ": ("net_arch", "activation"),
 }
 
 
-def check_policy(path: str, value: Any) -> None:
-    """``value`` as the policy network record: ``net_arch``, ``log_std_init``, ``activation``."""
-    obj(path, value, POLICY_KEYS)
+def check_policy(path: str, value: Any, algorithm: str = "PPO") -> None:
+    """``value`` as the policy network record of ``algorithm``'s network: ``net_arch``, ``activation`` (the
+    algorithm's: tanh for PPO and RecurrentPPO, relu for the others), ``log_std_init`` (PPO, RecurrentPPO),
+    ``lstm_hidden_size`` and ``n_lstm_layers`` (RecurrentPPO), ``n_quantiles`` and ``n_critics`` (TQC)."""
+    names = POLICY_KEYS_OF[algorithm]
+    keys = {name: Key(key.check, required=name != "activation") for name, key in POLICY_KEYS.items() if name in names}
+    obj(path, value, keys)
+    choice(f"{path}.activation", value.get("activation", activation_of(algorithm)), (activation_of(algorithm),))
 
 
 def _fields_of(cls: Any) -> Check:
@@ -376,7 +394,11 @@ def _model_file(path: str, value: Any) -> None:
         )
 
 
-FILES_KEYS = {"model": Key(_model_file)}
+FILES_KEYS = {
+    "model": Key(_model_file),
+    # An off-policy checkpoint's replay buffer, beside the weights (agents.learning.replay_buffer).
+    "replay_buffer": Key(_one_of((REPLAY_BUFFER_FILE,)), required=False),
+}
 
 
 def _not_object(path: str, value: Any) -> NoReturn:
@@ -386,14 +408,15 @@ def _not_object(path: str, value: Any) -> NoReturn:
 MODEL_KEYS: dict[str, Key] = {
     "format": Key(_one_of(("tether-rl-model",))),
     "format_version": Key(lambda path, value: integer(path, value, 1, 3)),
-    "algorithm": Key(_one_of(("PPO",))),
+    # Absent in files made before the other algorithms: those are PPO.
+    "algorithm": Key(_one_of(ALGOS), required=False),
     "env_id": Key(_one_of(ENV_IDS), required=False),
     "interface": Key(check_interface),
     "base_policy": Key(_one_of(BASE_POLICIES)),
     "observation_mode": Key(_one_of(OBSERVATION_MODES), required=False),
     "estimator": Key(_optional(_one_of(ESTIMATORS)), required=False),
     "sensor": Key(_optional(_fields_of(SensorParams)), required=False),
-    "policy": Key(check_policy),
+    "policy": Key(lambda path, value: obj(path, value, POLICY_KEYS)),  # each algorithm's keys: check_model_meta
     # The env's observation space: check_compatible compares its shape, then its bounds, with the env's.
     "observation_space": Key(_box(sized=False)),
     "policy_observation_space": Key(_box(shape=(FEATURE_COUNT,)), required=False),
@@ -417,3 +440,4 @@ def check_model_meta(meta: Any) -> None:
     if depth > MAX_JSON_DEPTH:
         raise ValueError(f"nests {depth} levels deep; a model.json has at most {MAX_JSON_DEPTH}")
     obj("", meta, MODEL_KEYS)
+    check_policy("policy", meta["policy"], meta.get("algorithm", "PPO"))

@@ -18,6 +18,8 @@ SETTINGS = [
     {},
     {"target_shape": "quadratic"},
     {"kind": "reel_command"},
+    {"kind": "reel_command", "stop_margin": 0.0, "cap_share": 0.5},
+    {"kind": "reel_command", "stop_margin": 60.0, "accel_step_limit": 2e-3},
     {"accel_step_limit": 1e-4},
     {"accel_step_limit": 3e-3, "target_shape": "quadratic", "cap_share": 0.5},
 ]
@@ -55,13 +57,43 @@ def test_kernels_equal_the_numpy_interface_bit_for_bit(settings: dict[str, objec
     reference = interface.limit_step(interface.command(output, obs), previous, obs)
     assert same_bits(commands, reference)
     assert np.all(np.isfinite(commands)) and np.all(np.abs(commands) <= 1.0)
+    if interface.kind == "reel_command":  # the batch reaches both stops: the guard overrides both ways
+        capped = np.minimum(np.clip(output, -1.0, 1.0), interface.deployment_cap(obs).reshape(-1, 1))
+        guarded = interface.command(output, obs)
+        assert np.sum((guarded == -1.0) & (capped > -1.0)) > 100  # the brake ahead of the upper stop
+        assert np.sum((guarded > capped)) > 100  # the deployment at the cap ahead of the lower stop
 
 
-def test_the_vector_wrapper_steps_as_the_numpy_interface_does() -> None:
+def test_the_kernels_stop_guard_is_the_numpy_guard_at_its_thresholds() -> None:
+    """Reel commands from states that, held one step, end just inside and just outside the guard's
+    thresholds (the margins where a rounding difference would show) give the numpy guard's commands."""
+    interface = AgentInterface(PARAMS, kind="reel_command", stop_margin=5.0)
+    rng = np.random.default_rng(11)
+    n = 20_000
+    obs = np.zeros((n, 6))
+    obs[:, :4] = rng.normal(scale=0.2, size=(n, 4))
+    rate = rng.uniform(-12.0, 12.0, size=n)
+    upper = rate > 0  # toward the upper stop: where the braking distance just fits, +- a few cm
+    room = np.where(upper, rate**2 / (2.0 * PARAMS.brake_accel_limit), 0.0)
+    length = np.where(upper, PARAMS.max_length - 5.0 - room, PARAMS.min_length + 5.0 + rng.uniform(0, 200, n))
+    length += rng.normal(scale=0.05, size=n) - rate * PARAMS.control_interval
+    obs[:, 4] = (length - PARAMS.nominal_length) / 100.0
+    obs[:, 5] = rate
+    obs32 = obs.astype(np.float32)
+    output = rng.uniform(-1.0, 1.0, size=(n, 1))
+    commands = np.empty((n, 1))
+    commands_batch(output, obs32, np.zeros((n, 1)), interface_kernel_params(interface), commands)
+    reference = interface.command(output, obs32)
+    assert same_bits(commands, reference)
+    assert 0.05 < np.mean(reference[upper] == -1.0) < 0.95  # both sides of the brake threshold are visited
+
+
+@pytest.mark.parametrize("kind", ["target_length", "reel_command"])
+def test_the_vector_wrapper_steps_as_the_numpy_interface_does(kind: str) -> None:
     """The wrapper's features and env commands, step by step through episode ends, are those of the numpy
     interface applied to the inner env's observations."""
     short = TetherParams(horizon_orbits=0.05)  # 33 steps: several episode ends (SAME_STEP final_obs)
-    interface = AgentInterface(short, accel_step_limit=2e-3)
+    interface = AgentInterface(short, accel_step_limit=2e-3, kind=kind)
     inner = TetherLibrationVectorEnv(6, params=short, autoreset_mode=AutoresetMode.SAME_STEP)
     seen: dict[str, Any] = {}
     inner_step = inner.step

@@ -50,6 +50,12 @@ class InterfaceKernelParams(NamedTuple):
     """Capture bound on the length error (m)."""
     length_log_scale: float
     """log1p(100 m / length_bound): the log length error's divisor."""
+    control_interval: float
+    """The env's control step (s): the stop guard's one step of travel."""
+    upper_room: float
+    """The reel-command stop guard: the upper stop less ``stop_margin`` (m), as numpy subtracts it first."""
+    lower_reach_sq: float
+    """The reel-command stop guard: (the lower stop plus ``stop_margin``)^2 (m^2), computed as the numpy form does."""
 
 
 def interface_kernel_params(interface: AgentInterface) -> InterfaceKernelParams:
@@ -73,6 +79,9 @@ def interface_kernel_params(interface: AgentInterface) -> InterfaceKernelParams:
         pitch_log_scale=float(np.log(OBS_ANGLE_SCALE / pitch)),
         length_bound=length,
         length_log_scale=float(np.log1p(100.0 / length)),
+        control_interval=p.control_interval,
+        upper_room=p.max_length - interface.stop_margin,
+        lower_reach_sq=(p.min_length + interface.stop_margin) ** 2,
     )
 
 
@@ -148,6 +157,24 @@ def _reel_accel(command: float, length: float, kp: InterfaceKernelParams) -> flo
     return gain * length + offset
 
 
+@jitable
+def _stop_guard(command: float, cap: float, length: float, rate: float, kp: InterfaceKernelParams) -> float:
+    """``AgentInterface._guarded`` after the cap: the full brake, or the deployment at the cap, where ``command``
+    held for one control step would leave no room to stop before a length stop less the margin."""
+    accel = _reel_accel(command, length, kp)
+    dt = kp.control_interval
+    length_1 = length + rate * dt + 0.5 * accel * dt * dt
+    rate_1 = rate + accel * dt
+    room_up = _maximum(kp.upper_room - length_1, 0.0)
+    if rate_1 > 0.0 and rate_1 * rate_1 > 2.0 * kp.brake * room_up:
+        return -1.0
+    k = kp.deploy_gain * cap  # Lddot = k L while deploying at the cap
+    reach_sq = length_1 * length_1 - rate_1 * rate_1 / _maximum(k, 1e-300)
+    if rate_1 < 0.0 and reach_sq < kp.lower_reach_sq:
+        return cap
+    return command
+
+
 @njit
 def commands_batch(
     output: npt.NDArray[np.float64],
@@ -172,7 +199,7 @@ def commands_batch(
         static = tension_jit(theta, theta_dot, phi, phi_dot, length, 0.0, omega)
         cap = _clip(kp.cap_share * static / (kp.deploy_gain * length), 0.0, 1.0)
         if kp.reel_command:
-            command = _minimum(u, cap)
+            command = _stop_guard(_minimum(u, cap), cap, length, length_dot, kp)
         else:
             offset = u * abs(u) * kp.target_range if kp.quadratic else u * kp.target_range
             target = kp.nominal_length + offset

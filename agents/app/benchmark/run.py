@@ -10,6 +10,10 @@ librations (episode ``i`` starts where a single env reset with
 * ``summary.md``: the table, the ratios against the yo-yo law and a plain
   sentence on which policy wins on what;
 * ``capture_times.png``, ``success_vs_amplitude.png``, ``example_trajectory.png``.
+
+After the evaluations, each policy's cost per decision (:mod:`agents.app.benchmark.decision`): the wall-clock
+time of one decision in one env, timed over the first ``decision_cost_episodes`` episodes; it changes no
+other number, as it runs after every evaluation.
 """
 
 from __future__ import annotations
@@ -20,14 +24,17 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
+from agents.app.benchmark.decision import mpc_cost, policy_costs
 from agents.app.benchmark.summary import comparison, summary_markdown
+from agents.decision_cost import DecisionCost, machine
 from agents.evaluation import EvaluationResult, PartialEvaluation, evaluate_policy
 from agents.files import atomic_write_text, check_output_dir, dumps
 from agents.learning.policies import SHIPPED_NAME, load_policy, policy_label
 from agents.progress import progress_bar
 from agents.runinfo import command_line, git_commit, library_versions, now_iso, package_version
 from agents.sensing import STATE, Sensing
-from tether_env import TetherParams, get_scenario
+from tether_env import Scenario, TetherParams, get_scenario
+from tether_env.task.models import tether_model_of
 
 DEFAULT_POLICIES = ("yoyo", "pump", SHIPPED_NAME, "ppo_e2e", "zero")
 """The yo-yo law, the shipped PPO model and zero control."""
@@ -63,6 +70,10 @@ class BenchmarkResult:
     """What every policy was shown."""
     vs_optimal: dict[str, Any] | None = None
     """Each policy against a ``tether-rl optimal`` run (:func:`agents.app.optimal.reference.compare_with_optimal`)."""
+    decision_costs: dict[str, DecisionCost] = field(default_factory=dict)
+    """Each policy's cost per decision (none when not measured or interrupted before)."""
+    mpc_decision_cost: dict[str, Any] | None = None
+    """The MPC's cost per decision (:func:`agents.app.benchmark.decision.mpc_cost`), when asked for."""
 
 
 def unique_labels(specs: Sequence[str]) -> list[str]:
@@ -91,6 +102,8 @@ def run_benchmark(
     plots: bool = True,
     sensing: Sensing = STATE,
     optimal: dict[str, Any] | None = None,
+    decision_cost_episodes: int = 1,
+    mpc_decisions: int = 0,
 ) -> BenchmarkResult:
     """Evaluate ``policies`` on the same initial conditions and write the outputs (see the module doc).
 
@@ -98,6 +111,10 @@ def run_benchmark(
     policy runs through the estimator, on the same readings of the same episodes).
     ``optimal``: the results of a ``tether-rl optimal`` run (:func:`agents.app.optimal.reference.read_reference`)
     with the same seed, scenario and env; each policy's median ratio to its optimum is added.
+
+    ``decision_cost_episodes``: each policy's cost per decision is timed on every decision of the first
+    that many episodes (0: not measured); ``mpc_decisions``: the MPC's, on that many decisions of episode 0
+    (0: not measured; it needs CasADi and the rigid tether).
 
     Every policy is loaded (and checked against the env) before any runs.
     Ctrl-C writes what is finished and raises :class:`BenchmarkInterrupted`.
@@ -109,6 +126,7 @@ def run_benchmark(
     scen = get_scenario(scenario)
     params = params or TetherParams()
     scen.check_fits(params)
+    check_decision_cost(decision_cost_episodes, mpc_decisions, episodes, params)
     out = check_output_dir(Path(out_dir))
     if optimal is not None:
         from agents.app.optimal.reference import check_reference
@@ -119,27 +137,9 @@ def run_benchmark(
     loaded = {label: load_policy(spec, params, sensing) for label, spec in zip(labels, specs, strict=True)}
     cmd = command if isinstance(command, str) else command_line(command)
     start = time.perf_counter()
-    results: dict[str, EvaluationResult] = {}
-    timings: dict[str, float] = {}
-    partial = False
-    for label, policy in loaded.items():
-        t0 = time.perf_counter()
-        bar, update = progress_bar(progress, total=episodes * params.max_episode_steps, desc=label)
-        try:
-            results[label] = evaluate_policy(
-                policy, n_episodes=episodes, seed=seed, scenario=scen, params=params, policy_name=label,
-                progress=update, sensing=sensing,
-            )  # fmt: skip
-        except PartialEvaluation as exc:
-            partial = True
-            if exc.result.episodes:
-                results[label] = exc.result
-        finally:
-            if bar is not None:
-                bar.close()
-        timings[label] = time.perf_counter() - t0
-        if partial:
-            break
+    results, timings, partial = evaluate_all(
+        loaded, episodes=episodes, seed=seed, scenario=scen, params=params, sensing=sensing, progress=progress
+    )
     result = BenchmarkResult(
         out_dir=out,
         results=results,
@@ -154,13 +154,115 @@ def run_benchmark(
         from agents.app.optimal.reference import compare_with_optimal
 
         result.vs_optimal = compare_with_optimal({k: r.episodes for k, r in results.items()}, optimal)
+    if not partial:
+        result.partial = partial = not time_decisions(
+            result, loaded, decision_cost_episodes, mpc_decisions, seed=seed, scenario=scen, params=params
+        )
     result.files = write_outputs(result, loaded, scen.name, seed, episodes, params, cmd, plots=plots)
     if partial:
         raise BenchmarkInterrupted(out, list(results))
     return result
 
 
+def evaluate_all(
+    loaded: dict[str, Any],
+    *,
+    episodes: int,
+    seed: int,
+    scenario: Scenario,
+    params: TetherParams,
+    sensing: Sensing,
+    progress: bool,
+) -> tuple[dict[str, EvaluationResult], dict[str, float], bool]:
+    """Each policy's evaluation, its wall time (s), and whether Ctrl-C stopped them (the finished part kept)."""
+    results: dict[str, EvaluationResult] = {}
+    timings: dict[str, float] = {}
+    partial = False
+    for label, policy in loaded.items():
+        t0 = time.perf_counter()
+        bar, update = progress_bar(progress, total=episodes * params.max_episode_steps, desc=label)
+        try:
+            results[label] = evaluate_policy(
+                policy, n_episodes=episodes, seed=seed, scenario=scenario, params=params, policy_name=label,
+                progress=update, sensing=sensing,
+            )  # fmt: skip
+        except PartialEvaluation as exc:
+            partial = True
+            if exc.result.episodes:
+                results[label] = exc.result
+        finally:
+            if bar is not None:
+                bar.close()
+        timings[label] = time.perf_counter() - t0
+        if partial:
+            break
+    return results, timings, partial
+
+
+def check_decision_cost(decision_cost_episodes: int, mpc_decisions: int, episodes: int, params: TetherParams) -> None:
+    """ValueError, in one line, for decision-cost sizes the benchmark cannot time."""
+    if not 0 <= decision_cost_episodes <= episodes:
+        raise ValueError(
+            f"decision_cost_episodes must be between 0 and the benchmark's {episodes} episodes, "
+            f"got {decision_cost_episodes}"
+        )
+    if mpc_decisions < 0:
+        raise ValueError(f"mpc_decisions must be >= 0, got {mpc_decisions}")
+    if mpc_decisions and tether_model_of(params).has_reel:
+        raise ValueError("the MPC's model is the rigid tether: its cost per decision needs the rigid tether")
+
+
+def time_decisions(
+    result: BenchmarkResult,
+    loaded: dict[str, Any],
+    episodes: int,
+    mpc_decisions: int,
+    *,
+    seed: int,
+    scenario: Scenario,
+    params: TetherParams,
+) -> bool:
+    """Each policy's cost per decision (and the MPC's) into ``result``, after every evaluation so that no other
+    number changes; False if Ctrl-C stopped it (the costs finished are kept)."""
+    sensing = result.sensing
+    try:
+        if episodes:
+            policy_costs(
+                loaded, episodes=episodes, seed=seed, scenario=scenario, params=params, sensing=sensing,
+                done=result.decision_costs.__setitem__,
+            )  # fmt: skip
+        if mpc_decisions:
+            result.mpc_decision_cost = mpc_cost(
+                mpc_decisions, seed=seed, scenario=scenario, params=params, sensing=sensing
+            )
+    except KeyboardInterrupt:
+        return False
+    return True
+
+
 # -- outputs -----------------------------------------------------------------------------------
+
+
+def policy_entry(result: BenchmarkResult, label: str, policy: Any) -> dict[str, Any]:
+    """A policy's record in results.json: its metrics and episodes, spec, model, notes and cost per decision."""
+    entry = result.results[label].to_dict()
+    entry["policy_spec"] = result.specs[label]
+    meta = getattr(policy, "meta", None)
+    if meta:
+        training = meta.get("training", {})
+        entry["model"] = {
+            "action_map": meta.get("action_map"),
+            "timesteps": training.get("timesteps"),
+            "seed": training.get("seed"),
+            "git_commit": training.get("git_commit"),
+            "package_version": meta.get("package_version"),
+        }
+    notes = getattr(policy, "notes", None)
+    if notes:
+        entry["notes"] = notes
+    if label in result.decision_costs:
+        entry["decision_cost"] = result.decision_costs[label].to_dict()
+    return entry
 
 
 def write_outputs(
@@ -198,27 +300,14 @@ def write_outputs(
         "wall_time_s": round(result.wall_time_s, 3),
         "policy_wall_time_s": {k: round(v, 3) for k, v in result.policy_wall_time_s.items()},
     }
-    policies: dict[str, Any] = {}
-    for label, r in results.items():
-        entry = r.to_dict()
-        entry["policy_spec"] = result.specs[label]
-        meta = getattr(loaded.get(label), "meta", None)
-        if meta:
-            training = meta.get("training", {})
-            entry["model"] = {
-                "action_map": meta.get("action_map"),
-                "timesteps": training.get("timesteps"),
-                "seed": training.get("seed"),
-                "git_commit": training.get("git_commit"),
-                "package_version": meta.get("package_version"),
-            }
-        notes = getattr(loaded.get(label), "notes", None)
-        if notes:
-            entry["notes"] = notes
-        policies[label] = entry
+    if result.decision_costs or result.mpc_decision_cost is not None:
+        header["decision_cost_machine"] = machine()
+    policies = {label: policy_entry(result, label, loaded.get(label)) for label in results}
     data = {"benchmark": header, "policies": policies, "comparison_vs_yoyo": comparison(results)}
     if result.vs_optimal is not None:
         data["comparison_vs_optimal"] = result.vs_optimal
+    if result.mpc_decision_cost is not None:
+        data["mpc_decision_cost"] = result.mpc_decision_cost
     written = []
     path = out / "results.json"
     atomic_write_text(path, dumps(data))
@@ -236,6 +325,8 @@ def write_outputs(
             params,
             result.sensing.label(),
             result.vs_optimal,
+            result.decision_costs,
+            result.mpc_decision_cost,
         ),
     )
     written.append(path)

@@ -1,4 +1,5 @@
-"""The training env stack and the PPO model of a :class:`~agents.learning.config.TrainConfig`.
+"""The training env stack and the model (PPO, SAC, TQC, CrossQ, RecurrentPPO) of a
+:class:`~agents.learning.config.TrainConfig`.
 
 The stack, from the physics out: :class:`~tether_env.TetherLibrationVectorEnv` (``SAME_STEP``
 autoreset) -> the hybrid's :class:`~agents.learning.hybrid.HandoverObjective` (``base_policy:
@@ -17,11 +18,13 @@ orbit of its exact-sensing one at 1e-3 rad).  A ``kickstart`` teacher labels the
 from __future__ import annotations
 
 from dataclasses import replace
+from typing import Any
 
 from gymnasium.vector import AutoresetMode, VectorEnv
-from stable_baselines3 import PPO
+from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.vec_env import VecEnv
 
+from agents.learning import algorithms
 from agents.learning.config import TrainConfig
 from agents.learning.hybrid import HandoverObjective
 from agents.learning.sb3_adapter import SB3VecEnvAdapter
@@ -37,9 +40,10 @@ def make_interface(config: TrainConfig) -> AgentInterface:
     """The agent interface of a run (the target-length action and the phase features): the capture env's, or the
     default (linear) one on v0."""
     if config.env_id == ENV_ID_CAPTURE:  # no step limit there: TrainConfig refuses one
-        return replace(capture_interface(config.params()), kind=config.interface_kind, cap_share=config.cap_share)
+        return replace(capture_interface(config.params()), kind=config.interface_kind, cap_share=config.cap_share,
+                       target_range=config.target_range)  # fmt: skip
     return AgentInterface(config.params(), accel_step_limit=config.accel_step_limit, kind=config.interface_kind,
-                          cap_share=config.cap_share)  # fmt: skip
+                          cap_share=config.cap_share, target_range=config.target_range)  # fmt: skip
 
 
 def make_training_env(config: TrainConfig) -> VecEnv:
@@ -70,29 +74,52 @@ def wrap_normalization(venv: VecEnv, config: TrainConfig) -> VecEnv:
     )
 
 
-def make_model(config: TrainConfig, env: VecEnv, tensorboard_log: str | None) -> PPO:
-    """A fresh PPO model with the config's hyperparameters, on the CPU: SB3's MlpPolicy, as
-    :class:`~agents.learning.training.rollout_policy.RolloutPolicy` (the same network and numbers, a leaner
-    rollout forward pass)."""
-    arch = list(config.net_arch)
-    return PPO(
-        RolloutPolicy,
+def policy_record(config: TrainConfig) -> dict[str, Any]:
+    """The config's network, as ``model.json`` records it (:func:`agents.learning.algorithms.policy_record`)."""
+    return algorithms.policy_record(config.algo, config.net_arch, config.log_std_init, config.lstm_hidden_size,
+                                    config.n_lstm_layers)  # fmt: skip
+
+
+def make_model(config: TrainConfig, env: VecEnv, tensorboard_log: str | None) -> BaseAlgorithm:
+    """A fresh model of the config's algorithm with its hyperparameters, on the CPU.  PPO's policy is SB3's
+    MlpPolicy as :class:`~agents.learning.training.rollout_policy.RolloutPolicy` (the same network and numbers,
+    a leaner rollout forward pass) with Adam's multi-tensor update (the same numbers in fewer calls); the other
+    algorithms get their library's own policy."""
+    policy: Any = algorithms.policy_name(config.algo)
+    policy_kwargs = algorithms.network_kwargs(config.algo, policy_record(config))
+    if config.algo == "PPO":
+        policy = RolloutPolicy
+        policy_kwargs["optimizer_kwargs"] = {"eps": 1e-5, "foreach": True}  # SB3's Adam settings (eps 1e-5)
+    model: BaseAlgorithm = algorithms.algorithm_class(config.algo)(
+        policy,
         env,
-        learning_rate=config.learning_rate,
-        n_steps=config.n_steps,
-        batch_size=config.batch_size,
-        n_epochs=config.n_epochs,
-        gamma=config.gamma,
-        gae_lambda=config.gae_lambda,
-        clip_range=config.clip_range,
-        ent_coef=config.ent_coef,
-        vf_coef=config.vf_coef,
-        max_grad_norm=config.max_grad_norm,
-        # SB3's Adam settings (eps 1e-5), with the multi-tensor update: the same numbers in fewer calls.
-        policy_kwargs={"net_arch": {"pi": arch, "vf": arch}, "log_std_init": config.log_std_init,
-                       "optimizer_kwargs": {"eps": 1e-5, "foreach": True}},  # fmt: skip
+        **algorithm_kwargs(config),
+        policy_kwargs=policy_kwargs,
         tensorboard_log=tensorboard_log,
         seed=config.seed,
         device="cpu",
         verbose=0,
     )
+    return model
+
+
+def algorithm_kwargs(config: TrainConfig) -> dict[str, Any]:
+    """The algorithm's own keyword arguments (besides the policy, env, seed and logging), from the config."""
+    shared = {"learning_rate": config.learning_rate, "batch_size": config.batch_size, "gamma": config.gamma,
+              "ent_coef": config.ent_coef}  # fmt: skip
+    if config.algo in algorithms.ON_POLICY:
+        return {**shared, "n_steps": config.n_steps, "n_epochs": config.n_epochs, "gae_lambda": config.gae_lambda,
+                "clip_range": config.clip_range, "vf_coef": config.vf_coef,
+                "max_grad_norm": config.max_grad_norm}  # fmt: skip
+    off_policy = {**shared, "buffer_size": config.buffer_size, "learning_starts": config.learning_starts,
+                  "train_freq": config.train_freq, "gradient_steps": config.gradient_steps,
+                  "target_entropy": config.target_entropy}  # fmt: skip
+    if "tau" in _keys_of(config.algo):
+        off_policy["tau"] = config.tau
+    if "top_quantiles_to_drop_per_net" in _keys_of(config.algo):
+        off_policy["top_quantiles_to_drop_per_net"] = config.top_quantiles_to_drop_per_net
+    return off_policy
+
+
+def _keys_of(algo: str) -> set[str]:
+    return {key for key, users in algorithms.ALGO_KEYS.items() if algo in users}

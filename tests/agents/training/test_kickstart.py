@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import torch
@@ -116,3 +117,33 @@ def test_kickstart_from_an_optimal_run_fits_its_actions(tmp_path: Path) -> None:
     assert record["teacher"] == "optimal" and record["samples"] == 2 * params.max_episode_steps
     policy = load_policy(result.model_dir, params)
     assert policy.interface.kind == "reel_command" and policy.interface.cap_share == 0.9  # type: ignore[attr-defined]
+
+
+def test_kickstarted_recurrent_policy_acts_like_its_teacher(tmp_path: Path) -> None:
+    """RecurrentPPO: the policy mean behind the LSTM, fitted on sequences, follows the teacher along the teacher's
+    own episodes, its LSTM state carried from step to step."""
+    from agents.learning.training.envs import make_interface, make_training_env
+
+    config = CONFIG.replace(algo="RecurrentPPO", total_timesteps=1024, eval_every=0, kickstart_steps=256,
+                            kickstart_epochs=150, lstm_hidden_size=32, net_arch=(32,))  # fmt: skip
+    result = train(config, tmp_path / "run", progress=False)
+    record = json.loads((tmp_path / "run" / "run.json").read_text())["kickstart"]
+    assert record["teacher"] == "pump" and record["samples"] == 2 * 256 * 8
+    env = make_training_env(config)
+    teacher = PumpPolicy(config.params(), interface=make_interface(config))
+    network: Any = result.model.policy
+    layers, _, units = network.lstm_hidden_state_shape
+    state = (torch.zeros(layers, 8, units), torch.zeros(layers, 8, units))
+    obs, starts = env.reset(), torch.ones(8)
+    errors, labels = [], []
+    for _ in range(200):
+        label = teacher.output(obs[:, :6])
+        with torch.no_grad():
+            distribution, state = network.get_distribution(torch.as_tensor(obs), state, starts)
+        errors.append((distribution.distribution.mean.numpy() - label) ** 2)
+        labels.append(label)
+        obs, _, done, _ = env.step(label.astype(np.float32))
+        starts = torch.as_tensor(done, dtype=torch.float32)
+    # The fit explains most of the teacher's action (one RecurrentPPO rollout has run since).
+    assert np.mean(errors) < 0.2 * np.var(labels)
+    assert load_policy(result.model_dir, config.params()).recurrent  # type: ignore[arg-type, attr-defined]
