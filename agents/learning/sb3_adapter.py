@@ -27,7 +27,6 @@ import numpy.typing as npt
 from gymnasium.vector import AutoresetMode, VectorEnv
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvObs, VecEnvStepReturn
 
-
 INFOS = ("all", "sb3")
 """What each sub-env's info dict holds besides SB3's entries: the vector env's entries, or nothing."""
 
@@ -75,7 +74,7 @@ class SB3VecEnvAdapter(VecEnv):
         for i in finished:  # the finished step's entries win
             infos[i].update({k: _item(v[i]) for k, v in final_info.items() if not k.startswith("_")})
         cut = np.asarray(truncated, dtype=np.bool_) & ~np.asarray(terminated, dtype=np.bool_)
-        for info_i, cut_i in zip(infos, cut.tolist()):
+        for info_i, cut_i in zip(infos, cut.tolist(), strict=True):
             info_i["TimeLimit.truncated"] = cut_i
         for i in finished:
             infos[i]["terminal_observation"] = info["final_obs"][i]
@@ -122,14 +121,16 @@ def _rows(info: dict[str, Any], n: int) -> list[dict[str, Any]]:
     """Each sub-env's entries of a vector info dict (the scalars as Python numbers), built column by column."""
     keys = [k for k in info if not k.startswith("_") and k not in ("final_obs", "final_info")]
     columns = [_column(info[k], n) for k in keys]
-    return [dict(zip(keys, values)) for values in zip(*columns)] if keys else [{} for _ in range(n)]
+    if not keys:
+        return [{} for _ in range(n)]
+    return [dict(zip(keys, values, strict=True)) for values in zip(*columns, strict=True)]
 
 
 def _column(values: Any, n: int) -> list[Any]:
     """``[_item(values[i]) for i in range(n)]``, in one call for a numeric vector (``tolist`` gives the same
     Python numbers as ``item``)."""
     if isinstance(values, np.ndarray) and values.ndim == 1 and values.dtype != object:
-        return values[:n].tolist()  # type: ignore[no-any-return]
+        return values[:n].tolist()
     return [_item(values[i]) for i in range(n)]
 
 

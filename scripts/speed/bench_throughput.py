@@ -18,8 +18,9 @@ and compares the policy's weights and the reward-normalization statistics bit fo
 
 from __future__ import annotations
 
-import timing  # noqa: F401  (first: keeps numpy and numba single-threaded)
+import timing  # first: keeps numpy and numba single-threaded
 
+# isort: split
 import argparse
 import json
 import os

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import timing  # noqa: F401  (first: keeps numpy and numba single-threaded)
 
+# isort: split
 import argparse
 import statistics
 import time
@@ -96,7 +97,8 @@ def main() -> None:
           "steps; microseconds of CPU time per env step (median), each layer's own time")  # fmt: skip
     for name, values in trials.items():
         print(f"  {name:<40} {statistics.median(values):7.2f} us")
-    print(f"  = {1e6 / statistics.median(trials['total']):,.0f} env steps per CPU second (env stack alone, random actions)")
+    rate = 1e6 / statistics.median(trials["total"])
+    print(f"  = {rate:,.0f} env steps per CPU second (env stack alone, random actions)")
 
 
 if __name__ == "__main__":

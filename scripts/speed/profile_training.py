@@ -27,7 +27,6 @@ from agents.learning.training import make_model, make_training_env
 from agents.learning.training.envs import make_interface
 from agents.learning.training.kickstart import kickstart
 
-
 CLOCK = time.perf_counter
 
 
@@ -78,7 +77,7 @@ def main() -> None:
     policy_time = times["policy inference in the rollout"]
     print(f"config: {args.config or 'shipped'}; {config.n_envs} envs x {config.n_steps} steps per rollout, "
           f"{args.iterations} iterations, {args.iterations * steps:,} env steps in {wall:.1f} s "
-          f"({args.iterations * steps / wall:,.0f} env steps/s, {'CPU' if args.cpu_time else 'wall'} time)")  # fmt: skip
+          f"({args.iterations * steps / wall:,.0f} env steps/s, {'CPU' if args.cpu_time else 'wall'} time)")
     rows = [
         ("env step (all wrappers, the interface, the objective)", env_time),
         ("policy inference in the rollout", policy_time),

@@ -61,7 +61,7 @@ def test_kernels_equal_the_numpy_interface_bit_for_bit(settings: dict[str, objec
         capped = np.minimum(np.clip(output, -1.0, 1.0), interface.deployment_cap(obs).reshape(-1, 1))
         guarded = interface.command(output, obs)
         assert np.sum((guarded == -1.0) & (capped > -1.0)) > 100  # the brake ahead of the upper stop
-        assert np.sum((guarded > capped)) > 100  # the deployment at the cap ahead of the lower stop
+        assert np.sum(guarded > capped) > 100  # the deployment at the cap ahead of the lower stop
 
 
 def test_the_kernels_stop_guard_is_the_numpy_guard_at_its_thresholds() -> None:

@@ -10,6 +10,7 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
+from tether_env.envs.vector_kernels import INFO_COLUMNS, info_block, step_bookkeeping
 from tether_env.jit import specialize
 from tether_env.params import RewardConfig, Scenario, TetherParams
 from tether_env.physics.elastic import ElasticTetherState
@@ -23,7 +24,6 @@ from tether_env.sensing.sensors import (
     measured_observation_space,
     sensor_entropy,
 )
-from tether_env.envs.vector_kernels import INFO_COLUMNS, info_block, step_bookkeeping
 from tether_env.task.kernel import (
     EVENT_DIVERGED,
     TERMINATION_NAMES,
@@ -348,7 +348,7 @@ class TetherLibrationVectorEnv(VectorEnv[npt.NDArray[np.float32], npt.NDArray[np
         b = self._buf
         block = np.empty((len(INFO_COLUMNS), self.num_envs))
         self._info_kernel(b, self._time, self._safety_margin, block)  # the float entries, copied in one call
-        info: dict[str, Any] = dict(zip(INFO_COLUMNS[:8], block[:8]))
+        info: dict[str, Any] = dict(zip(INFO_COLUMNS[:8], block[:8], strict=True))
         info["captured"] = b.captured.copy()
         info["termination_reason"] = _REASONS[b.integration.event]
         info["cost"] = block[8]

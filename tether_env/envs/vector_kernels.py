@@ -58,12 +58,11 @@ def step_bookkeeping(
             time[i] += buf.integration.elapsed[i] if ended else control_interval
         steps_left = max_steps - steps[i]
         reward[i] = -(scale * (1.0 + np.float64(steps_left)) + penalty) if ended else -buf.cost[i]
-        if hold_steps:
-            if stepping[i]:
-                held[i] = held[i] + 1 if (buf.captured[i] and not ended) else 0
-                if not ended and held[i] >= hold_steps:
-                    event[i] = EVENT_CAPTURED
-                    ended = True
+        if hold_steps and stepping[i]:
+            held[i] = held[i] + 1 if (buf.captured[i] and not ended) else 0
+            if not ended and held[i] >= hold_steps:
+                event[i] = EVENT_CAPTURED
+                ended = True
         terminated[i] = ended
         truncated[i] = stepping[i] and not ended and steps[i] >= max_steps
 
@@ -87,4 +86,4 @@ def info_block(
         block[6, i] = buf.pitch_amplitude[i]
         block[7, i] = buf.length_error[i]
         shortfall = safety_margin - tension[i]
-        block[8, i] = (0.0 if 0.0 > shortfall else shortfall) / safety_margin
+        block[8, i] = (0.0 if shortfall < 0.0 else shortfall) / safety_margin

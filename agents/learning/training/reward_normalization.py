@@ -5,8 +5,9 @@ whose ``step_wait``, when only rewards are normalized, does what SB3's does with
 running statistics of the discounted return are updated with numpy's own reductions as ``np.mean`` and
 ``np.var`` apply them (pairwise sums, the same divisions) without their generic wrappers, and only finished
 sub-envs are visited for their terminal observations.  Observation normalization, or observations that are
-not one array (a ``Box`` space), take SB3's own ``step_wait``.  ``tests/agents/training/test_rollout_policy.py`` checks rewards and
-statistics against SB3's ``VecNormalize`` bit for bit.
+not one array (a ``Box`` space), take SB3's own ``step_wait``.
+``tests/agents/training/test_training_equivalence.py`` checks rewards and statistics against SB3's
+``VecNormalize`` bit for bit.
 """
 
 from __future__ import annotations
@@ -37,6 +38,7 @@ class RewardNormalize(VecNormalize):
         if self.norm_obs or not isinstance(self.observation_space, spaces.Box):
             return super().step_wait()
         obs, rewards, dones, infos = self.venv.step_wait()
+        assert isinstance(obs, np.ndarray)  # a Box space's
         self.old_obs = obs
         self.old_reward = rewards
         obs = self.normalize_obs(obs)  # a copy (observations are not normalized)

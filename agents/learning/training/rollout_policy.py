@@ -8,7 +8,7 @@ same torch operations in the same order without them: the linear layers and tanh
 ``nn.Linear`` and ``nn.Tanh`` compute them, the Gaussian sample and its log-probability as
 ``torch.distributions.Normal`` does (one ``normal_`` draw of the action's shape, so the random stream is
 consumed exactly as SB3's), so that actions, values and log-probabilities are bit for bit SB3's
-(``tests/agents/training/test_rollout_policy.py``).  Any other set-up (other activations, a state-dependent
+(``tests/agents/training/test_training_equivalence.py``).  Any other set-up (other activations, a state-dependent
 exploration, another distribution or feature extractor) falls back to SB3's own ``forward``.  The PPO
 update (``evaluate_actions``) and ``predict`` are SB3's.
 """
@@ -16,16 +16,16 @@ update (``evaluate_actions``) and ``predict`` are SB3's.
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, cast
 
 import torch as th
-import torch.nn.functional as F
 from gymnasium import spaces
 from stable_baselines3.common.distributions import DiagGaussianDistribution
 from stable_baselines3.common.policies import ActorCriticPolicy
 from stable_baselines3.common.preprocessing import is_image_space
 from stable_baselines3.common.torch_layers import FlattenExtractor
 from torch import nn
+from torch.nn import functional
 
 _LOG_SQRT_2PI = math.log(math.sqrt(2 * math.pi))
 """The constant of ``torch.distributions.Normal.log_prob``, computed as it computes it."""
@@ -41,7 +41,7 @@ def _plain_mlp(net: nn.Module) -> bool:
 def _mlp(net: nn.Sequential, x: th.Tensor) -> th.Tensor:
     """``net(x)`` for a :func:`_plain_mlp`, layer by layer as the layers' own ``forward`` computes it."""
     for layer in net:
-        x = F.linear(x, layer.weight, layer.bias) if type(layer) is nn.Linear else th.tanh(x)
+        x = functional.linear(x, layer.weight, layer.bias) if type(layer) is nn.Linear else th.tanh(x)
     return x
 
 
@@ -77,8 +77,9 @@ class RolloutPolicy(ActorCriticPolicy):
         features = obs.float().flatten(1)  # preprocess_obs of a non-image Box, then FlattenExtractor
         latent_pi = _mlp(self.mlp_extractor.policy_net, features)
         latent_vf = _mlp(self.mlp_extractor.value_net, features)
-        values = F.linear(latent_vf, self.value_net.weight, self.value_net.bias)
-        mean = F.linear(latent_pi, self.action_net.weight, self.action_net.bias)
+        action_head = cast(nn.Linear, self.action_net)  # as _lean checked
+        values = functional.linear(latent_vf, self.value_net.weight, self.value_net.bias)
+        mean = functional.linear(latent_pi, action_head.weight, action_head.bias)
         std = th.ones_like(mean) * self.log_std.exp()  # DiagGaussianDistribution.proba_distribution
         if deterministic:
             actions = mean

@@ -51,7 +51,7 @@ def test_rollout_policy_forward_is_sb3s(activation: type[th.nn.Module]) -> None:
     ours, sb3 = policies(activation_fn=activation)
     assert ours._lean == (activation is th.nn.Tanh)  # ReLU: SB3's own forward runs
     obs = th.as_tensor(np.random.default_rng(0).normal(size=(32, 13)).astype(np.float32))
-    for a, b in zip(outputs(ours, obs, 7), outputs(sb3, obs, 7)):
+    for a, b in zip(outputs(ours, obs, 7), outputs(sb3, obs, 7), strict=True):
         assert a.dtype == b.dtype and a.shape == b.shape and th.equal(a, b)
 
 
@@ -77,10 +77,10 @@ def test_reward_normalization_is_sb3s() -> None:
     actions = np.zeros((16, 1), dtype=np.float32)
     for _ in range(400):
         a, b = ours.step(actions), sb3.step(actions)
-        for x, y in zip(a[:3], b[:3]):
+        for x, y in zip(a[:3], b[:3], strict=True):
             assert x.dtype == y.dtype and np.array_equal(x, y)
         assert [sorted(i) for i in a[3]] == [sorted(i) for i in b[3]]
-        for i, j in zip(a[3], b[3]):
+        for i, j in zip(a[3], b[3], strict=True):
             if "terminal_observation" in i:
                 assert np.array_equal(i["terminal_observation"], j["terminal_observation"])
     assert np.array_equal(ours.returns, sb3.returns)
@@ -136,6 +136,6 @@ def test_a_short_training_run_has_sb3s_weights(env_id: str) -> None:
                              "log_std_init": config.log_std_init})  # fmt: skip
     sb3.learn(steps)
     assert type(ours.policy) is RolloutPolicy and ours.policy._lean
-    for (key, a), (_, b) in zip(ours.policy.state_dict().items(), sb3.policy.state_dict().items()):
+    for (key, a), (_, b) in zip(ours.policy.state_dict().items(), sb3.policy.state_dict().items(), strict=True):
         assert th.equal(a, b), key
     assert ours.get_env().ret_rms.var == sb3_norm.ret_rms.var  # type: ignore[union-attr]
