@@ -8,12 +8,14 @@ at a time, alternating their trials, so that machine noise falls on both alike. 
 env steps per second of each (SB3 ``learn()`` of whole rollouts, env and PPO update together, the config's
 ``n_envs``, one torch thread) and the ratio NEW / OLD of the medians.  ``--env-only`` times the env stack
 alone too (random actions, no policy).  The model is kickstarted first, as ``tether-rl train`` does (the
-config's ``kickstart``; ``--no-kickstart``: PPO from a fresh policy).  Each figure is given per second of wall
+config's ``kickstart``; ``--no-kickstart``: PPO from a fresh policy; ``--kickstart-steps`` and
+``--kickstart-epochs`` shorten it, on a busy machine).  Each figure is given per second of wall
 time and per second of the worker's CPU time (the steadier one on a machine busy with other work).
 ``--check`` trains each config (the kickstart, then ``--check-rollouts`` rollouts) from its seed in both trees
 and compares the policy's weights and the reward-normalization statistics bit for bit.
 
     python scripts/speed/bench_throughput.py [--ref main] [--trials 5] [--iterations 1] [--env-only] [--check] [--pin]
+                                             [--no-kickstart | --kickstart-steps N --kickstart-epochs E]
 """
 
 from __future__ import annotations
@@ -43,12 +45,14 @@ REPLY = "@@bench "
 class Worker:
     """One config's model and env stack, in the code base this process imports."""
 
-    def __init__(self, config_path: str, kickstart: bool) -> None:
+    def __init__(self, config_path: str, kickstart: bool, kickstart_steps: int, kickstart_epochs: int) -> None:
         import torch
 
         from agents.learning.config import default_config, load_config
 
-        self.config = load_config(Path(config_path), base=default_config())
+        config = load_config(Path(config_path), base=default_config())
+        shorter = {"kickstart_steps": kickstart_steps, "kickstart_epochs": kickstart_epochs}
+        self.config = config.replace(**{k: v for k, v in shorter.items() if v})  # 0: the config's
         torch.set_num_threads(self.config.torch_threads)
         self.rollout = self.config.n_steps * self.config.n_envs
         self.kickstart = kickstart
@@ -124,7 +128,10 @@ def worker_main(pin: bool) -> None:
     for line in sys.stdin:
         request = json.loads(line)
         op, config = request["op"], request["config"]
-        worker = workers.setdefault(config, Worker(config, request["kickstart"]))
+        if config not in workers:
+            workers[config] = Worker(config, request["kickstart"], request["kickstart_steps"],
+                                     request["kickstart_epochs"])  # fmt: skip
+        worker = workers[config]
         if op == "learn":
             reply: Any = worker.learn_rate(request["iterations"])
         elif op == "env":
@@ -211,7 +218,7 @@ def check(remotes: dict[str, Remote], common: dict[str, Any], rollouts: int) -> 
                 same &= bool(np.array_equal(old[key], new[key]))
                 worst = max(worst, float(np.max(np.abs(old[key] - new[key]))))
     verdict = "bit-identical" if same else f"DIFFERENT (largest difference {worst:.3g})"
-    start = "the kickstart and " if common["kickstart"] else ""
+    start = f"the kickstart ({common['kickstart_steps'] or 'config'} steps) and " if common["kickstart"] else ""
     print(f"  weights and reward normalization after {start}{rollouts} PPO rollouts "
           f"({files['new']['timesteps']:,} steps): {verdict}")  # fmt: skip
     return same
@@ -233,6 +240,8 @@ def main() -> None:
     parser.add_argument("--pin", action="store_true", help="pin both workers to one CPU (on a quiet machine)")
     parser.add_argument("--no-kickstart", action="store_true",
                         help="time PPO from a fresh policy (default: after the config's kickstart, as training does)")
+    parser.add_argument("--kickstart-steps", type=int, default=0, help="kickstart rollout steps (0: the config's)")
+    parser.add_argument("--kickstart-epochs", type=int, default=0, help="kickstart fit epochs (0: the config's)")
     args = parser.parse_args()
     if args.worker:
         worker_main(args.pin)
@@ -246,7 +255,8 @@ def main() -> None:
         for name in args.configs:
             config = str(ROOT / CONFIGS[name])
             print(f"{name}:")
-            common = {"config": config, "kickstart": not args.no_kickstart}
+            common = {"config": config, "kickstart": not args.no_kickstart, "kickstart_steps": args.kickstart_steps,
+                      "kickstart_epochs": args.kickstart_epochs}  # fmt: skip
             if args.check:
                 ok &= check(remotes, common, args.check_rollouts)
                 continue

@@ -191,7 +191,8 @@ class AgentInterface:
     def _guarded(self, u: npt.NDArray[np.float64], observation: npt.ArrayLike) -> npt.NDArray[np.float64]:
         """The reel command ``u`` under the deployment cap and the stop guard (see the module docs): the
         command is overridden when, held for one control step, it would leave a state that cannot stop
-        before a stop less ``stop_margin``."""
+        before a stop less ``stop_margin``.  The vector wrapper steps through its compiled twin
+        (:mod:`tether_env.envs.interface_kernels`, tested equal bit for bit): a change here goes there too."""
         p = self.params
         state = observation_to_state(np.asarray(observation, dtype=np.float64).reshape(-1, 6), p)
         length = state.length.reshape(u.shape)

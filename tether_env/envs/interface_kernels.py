@@ -6,7 +6,8 @@ dozen rows the calls and temporaries of those operations cost many times the ari
 compute the same numbers row by row in one compiled loop, with the same operations in the same order
 (numpy's ``minimum``, ``maximum`` and ``clip`` written out with numpy's handling of ties and NaN), so that
 their results are those of the numpy methods bit for bit (``tests/tether_env/test_interface_kernels.py``
-checks it on random batches).  :class:`~tether_env.envs.wrappers.VectorAgentInterface` steps through them.
+checks it on random batches, for both kinds: the reel-command kind's stop guard included, at its thresholds
+too).  :class:`~tether_env.envs.wrappers.VectorAgentInterface` steps through them.
 """
 
 from __future__ import annotations

@@ -1,7 +1,8 @@
 """The training stack's faster pieces give the numbers of the plain forms they replace, bit for bit.
 
 The rollout policy's forward pass and the reward normalization against SB3's own classes, the hybrid's
-compiled rewards and hand-over test against their numpy forms, and a short PPO run of both set-ups.
+compiled rewards and hand-over test against their numpy forms, the SB3 adapter's lean infos against its full
+ones, and short runs of PPO (both interface kinds) and of the other algorithms on both set-ups.
 """
 
 from __future__ import annotations
@@ -17,9 +18,11 @@ from gymnasium.vector import AutoresetMode
 from stable_baselines3 import PPO
 from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
-from agents.learning.config import TrainConfig
+from agents.learning import algorithms
+from agents.learning.config import TrainConfig, default_config
 from agents.learning.hybrid import HandoverObjective, handover_due, handover_threshold
-from agents.learning.training import make_model, make_training_env
+from agents.learning.sb3_adapter import SB3VecEnvAdapter
+from agents.learning.training import envs, make_model, make_training_env
 from agents.learning.training.reward_normalization import RewardNormalize
 from agents.learning.training.rollout_policy import RolloutPolicy
 from tether_env import RewardConfig, TetherLibrationVectorEnv, TetherParams, observation_to_state
@@ -27,6 +30,15 @@ from tether_env.envs.interface import AgentInterface
 from tether_env.task.kernel import kernel_params, log_excess_batch
 
 SMALL = {"n_envs": 4, "n_steps": 32, "batch_size": 64, "n_epochs": 2, "kickstart": "none"}
+
+
+@pytest.fixture(autouse=True)
+def one_torch_thread() -> Any:
+    """One torch thread, as training runs (tiny networks: more threads only wait on each other)."""
+    threads = th.get_num_threads()
+    th.set_num_threads(1)
+    yield
+    th.set_num_threads(threads)
 
 
 def policies(**policy_kwargs: Any) -> tuple[Any, Any]:
@@ -116,18 +128,44 @@ def test_hybrid_rewards_and_handover_test_are_their_numpy_forms() -> None:
         assert np.array_equal(handover_due(obs, params), e_roll <= 4.0 * w2 * handover_threshold() ** 2)
 
 
-@pytest.mark.parametrize("env_id", ["TetherLibration-v0", "TetherLibrationCapture-v0"])
-def test_a_short_training_run_has_sb3s_weights(env_id: str) -> None:
+def test_sb3_only_infos_leave_the_steps_as_they_were() -> None:
+    """``infos="sb3"`` gives the observations, rewards and episode ends of ``infos="all"``, with SB3's own info
+    entries (terminal observation, truncation flag, episode record) equal and nothing else."""
+    config = TrainConfig.from_dict({**SMALL, "env": {"horizon_orbits": 0.05}})  # episode ends within the test
+    lean = make_training_env(config).venv
+    full = SB3VecEnvAdapter(make_training_env(config).venv.env, infos="all")
+    for env in (lean, full):
+        env.seed(5)
+    assert np.array_equal(lean.reset(), full.reset())
+    rng = np.random.default_rng(6)
+    ends = 0
+    for _ in range(120):
+        actions = rng.uniform(-1.0, 1.0, size=(config.n_envs, 1)).astype(np.float32)
+        (a_obs, a_rew, a_done, a_infos), (b_obs, b_rew, b_done, b_infos) = lean.step(actions), full.step(actions)
+        assert np.array_equal(a_obs, b_obs) and np.array_equal(a_rew, b_rew) and np.array_equal(a_done, b_done)
+        for a, b in zip(a_infos, b_infos, strict=True):
+            assert set(a) <= {"TimeLimit.truncated", "terminal_observation", "episode"} and set(a) < set(b)
+            assert a["TimeLimit.truncated"] == b["TimeLimit.truncated"] and a.get("episode") == b.get("episode")
+            if "terminal_observation" in a:
+                assert np.array_equal(a["terminal_observation"], b["terminal_observation"])
+                ends += 1
+    assert ends > 0
+
+
+@pytest.mark.parametrize(("env_id", "kind"), [("TetherLibration-v0", "target_length"),
+                                              ("TetherLibration-v0", "reel_command"),
+                                              ("TetherLibrationCapture-v0", "target_length")])  # fmt: skip
+def test_a_short_training_run_has_sb3s_weights(env_id: str, kind: str) -> None:
     """The training stack with RolloutPolicy and RewardNormalize trains to the weights SB3's own classes give
     (each model built and trained in turn: they share torch's global random stream)."""
     hybrid = env_id == "TetherLibration-v0"
     config = TrainConfig.from_dict({**SMALL, "env_id": env_id, "base_policy": "yoyo_finish" if hybrid else "none",
-                                    **({} if hybrid else {"reward": None})})  # fmt: skip
+                                    "interface_kind": kind, **({} if hybrid else {"reward": None})})  # fmt: skip
     steps = 2 * config.n_steps * config.n_envs
     ours = make_model(config, make_training_env(config), tensorboard_log=None)
     ours.learn(steps)
-    sb3_norm = VecNormalize(make_training_env(config).venv, norm_obs=False, norm_reward=True, gamma=config.gamma,
-                            clip_obs=10.0, clip_reward=config.clip_reward)  # fmt: skip
+    sb3_norm = VecNormalize(_full_infos(make_training_env(config)), norm_obs=False, norm_reward=True,
+                            gamma=config.gamma, clip_obs=10.0, clip_reward=config.clip_reward)  # fmt: skip
     sb3 = PPO("MlpPolicy", sb3_norm, n_steps=config.n_steps, batch_size=config.batch_size, n_epochs=config.n_epochs,
               gamma=config.gamma, gae_lambda=config.gae_lambda, learning_rate=config.learning_rate,
               clip_range=config.clip_range, ent_coef=config.ent_coef, vf_coef=config.vf_coef,
@@ -139,3 +177,37 @@ def test_a_short_training_run_has_sb3s_weights(env_id: str) -> None:
     for (key, a), (_, b) in zip(ours.policy.state_dict().items(), sb3.policy.state_dict().items(), strict=True):
         assert th.equal(a, b), key
     assert ours.get_env().ret_rms.var == sb3_norm.ret_rms.var  # type: ignore[union-attr]
+
+
+def _full_infos(env: Any) -> SB3VecEnvAdapter:
+    """The SB3 adapter of a training env (inside its normalization) with every info entry."""
+    return SB3VecEnvAdapter(env.venv.env, infos="all")
+
+
+#: A few dozen updates of each other algorithm (the end-to-end env, whose episodes end within the run).
+OTHERS = {
+    "SAC": {"batch_size": 32, "learning_starts": 64, "buffer_size": 2048, "train_freq": 2, "gradient_steps": 2},
+    "RecurrentPPO": {"n_steps": 32, "batch_size": 64, "n_epochs": 2, "lstm_hidden_size": 8},
+}
+
+
+@pytest.mark.parametrize("algo", sorted(OTHERS))
+def test_other_algorithms_train_as_on_sb3s_own_classes(algo: str) -> None:
+    """SAC (off-policy, one for TQC and CrossQ) and RecurrentPPO train on the training stack (its reward
+    normalization and lean infos; their library's own policy) to the weights of the same algorithm on SB3's
+    VecNormalize over the adapter with every info entry."""
+    config = TrainConfig.from_dict({"n_envs": 4, "net_arch": [16, 16], "env": {"horizon_orbits": 0.05},
+                                    **OTHERS[algo]}, base=default_config(algo))  # fmt: skip
+    steps = 192
+    ours = make_model(config, make_training_env(config), tensorboard_log=None)
+    assert type(ours.policy) is algorithms.policy_class(algo)
+    ours.learn(steps)
+    env = VecNormalize(_full_infos(make_training_env(config)), norm_obs=False, norm_reward=True, gamma=config.gamma,
+                       clip_obs=10.0, clip_reward=config.clip_reward)  # fmt: skip
+    network = algorithms.network_kwargs(algo, envs.policy_record(config))
+    plain = algorithms.algorithm_class(algo)(algorithms.policy_name(algo), env, seed=config.seed, device="cpu",
+                                             policy_kwargs=network, **envs.algorithm_kwargs(config))  # fmt: skip
+    plain.learn(steps)
+    assert ours.num_timesteps == plain.num_timesteps >= steps
+    for (key, a), (_, b) in zip(ours.policy.state_dict().items(), plain.policy.state_dict().items(), strict=True):
+        assert th.equal(a, b), key
