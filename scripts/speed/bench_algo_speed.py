@@ -7,12 +7,16 @@ For each algorithm (PPO, SAC, TQC, CrossQ, RecurrentPPO), in this one process, o
 * Pendulum-v1: the same Stable-Baselines3 / sb3-contrib class with its own defaults on ``gym.make("Pendulum-v1")``
   (SB3 wraps it in a ``DummyVecEnv``), the standard way to train it.
 
-Each ``learn()`` runs ``--steps`` env steps (PPO's whole rollouts may add some) on one torch thread, after a
+Each ``learn()`` runs ``--steps`` env steps (Pendulum's: ``--pendulum-steps``, default the same; PPO's whole
+rollouts may add some) on one torch thread, after a
 warm-up of the env (the compiled kernels).  Printed per row: env steps/s over the whole run, and over the part
 after ``learning_starts`` (the off-policy algorithms step uniformly random actions before it, with no
 updates: 10,000 steps in our configs, SB3's default 100 on Pendulum), and the ratio ours / Pendulum of each.
 
-    python scripts/speed/bench_algo_speed.py [--steps 20000] [--algos SAC,TQC]
+    python scripts/speed/bench_algo_speed.py [--steps 20000] [--pendulum-steps N] [--algos SAC,TQC]
+
+A short run of an off-policy algorithm: ``--steps`` a little over our configs' ``learning_starts`` and
+``--pendulum-steps`` a few thousand (Pendulum's updates start at step 100).
 """
 
 from __future__ import annotations
@@ -62,27 +66,30 @@ def timed(model: Any, steps: int) -> tuple[float, float]:
     return whole, after
 
 
-def measure(algo: str, steps: int) -> dict[str, tuple[float, float]]:
+def measure(algo: str, steps: int, pendulum_steps: int) -> dict[str, tuple[float, float]]:
     config = default_config(algo)
     env = make_training_env(config)
     env.reset()
     env.step(env.action_space.sample()[None].repeat(config.n_envs, 0))  # the compiled kernels, before timing
     ours = make_model(config, env, tensorboard_log=None)
     pendulum = algorithm_class(algo)(policy_name(algo), gym.make("Pendulum-v1"), seed=0, device="cpu")
-    return {"ours": timed(ours, steps), "Pendulum-v1": timed(pendulum, steps)}
+    return {"ours": timed(ours, steps), "Pendulum-v1": timed(pendulum, pendulum_steps)}
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--steps", type=int, default=20_000, help="env steps of each run")
+    parser.add_argument("--pendulum-steps", type=int, default=None, help="Pendulum's env steps (default: --steps)")
     parser.add_argument("--algos", default=",".join(ALGOS), help="comma-separated algorithms")
     args = parser.parse_args()
     torch.set_num_threads(1)
-    print(f"{pin_to_one_core()}; torch threads 1; {args.steps:,} steps per run; env steps/s (after learning_starts)")
+    pendulum_steps = args.pendulum_steps or args.steps
+    print(f"{pin_to_one_core()}; torch threads 1; {args.steps:,} steps per run (Pendulum {pendulum_steps:,}); "
+          "env steps/s (after learning_starts)")
     print("| algorithm | ours | Pendulum-v1 | ratio | ours after | Pendulum after | ratio after |")
     print("|---|---:|---:|---:|---:|---:|---:|")
     for algo in args.algos.split(","):
-        rates = measure(algo, args.steps)
+        rates = measure(algo, args.steps, pendulum_steps)
         (ours, ours_after), (pend, pend_after) = rates["ours"], rates["Pendulum-v1"]
         print(f"| {algo} | {ours:,.0f} | {pend:,.0f} | {ours / pend:.2f} | {ours_after:,.0f} | {pend_after:,.0f} | "
               f"{ours_after / pend_after:.2f} |", flush=True)  # fmt: skip
