@@ -4,7 +4,8 @@
 The stack, from the physics out: :class:`~tether_env.TetherLibrationVectorEnv` (``SAME_STEP``
 autoreset) -> the hybrid's :class:`~agents.learning.hybrid.HandoverObjective` (``base_policy:
 yoyo_finish``) -> :class:`~tether_env.envs.wrappers.VectorAgentInterface` (features in, target-length
-output out) -> :class:`~agents.learning.sb3_adapter.SB3VecEnvAdapter` -> SB3's ``VecNormalize`` (rewards).
+output out) -> :class:`~agents.learning.sb3_adapter.SB3VecEnvAdapter` (with SB3's info entries only) -> SB3's
+``VecNormalize`` (rewards).
 ``env_id: TetherLibrationCapture-v0`` replaces the first three by its own vector env, which has the interface
 and its own learning signal.  With ``observation_mode: measured`` the env gives measured angles and
 :func:`tether_env.EstimatedState` (the config's ``estimator``) sits right on it, so the objective,
@@ -21,12 +22,14 @@ from typing import Any
 
 from gymnasium.vector import AutoresetMode, VectorEnv
 from stable_baselines3.common.base_class import BaseAlgorithm
-from stable_baselines3.common.vec_env import VecEnv, VecNormalize
+from stable_baselines3.common.vec_env import VecEnv
 
 from agents.learning import algorithms
 from agents.learning.config import TrainConfig
 from agents.learning.hybrid import HandoverObjective
 from agents.learning.sb3_adapter import SB3VecEnvAdapter
+from agents.learning.training.reward_normalization import RewardNormalize
+from agents.learning.training.rollout_policy import RolloutPolicy
 from tether_env import ENV_ID_CAPTURE
 from tether_env.envs.capture import TetherLibrationCaptureVectorEnv, capture_interface
 from tether_env.envs.interface import AgentInterface
@@ -50,7 +53,7 @@ def make_training_env(config: TrainConfig) -> VecEnv:
             config.n_envs, params=config.params(), scenario=config.scenario, reward=config.reward_config(),
             autoreset_mode=AutoresetMode.SAME_STEP,
         )  # fmt: skip
-        return wrap_normalization(SB3VecEnvAdapter(capture), config)
+        return wrap_normalization(SB3VecEnvAdapter(capture, infos="sb3"), config)
     interface = make_interface(config)
     venv: VectorEnv
     venv, _ = config.sensing().vector_env(
@@ -58,14 +61,15 @@ def make_training_env(config: TrainConfig) -> VecEnv:
     )
     if config.base_policy == "yoyo_finish":
         venv = HandoverObjective(venv, interface, config.gamma, config.handover_objective())
-    return wrap_normalization(SB3VecEnvAdapter(VectorAgentInterface(venv, interface)), config)
+    return wrap_normalization(SB3VecEnvAdapter(VectorAgentInterface(venv, interface), infos="sb3"), config)
 
 
 def wrap_normalization(venv: VecEnv, config: TrainConfig) -> VecEnv:
-    """SB3's VecNormalize on the rewards as the config asks (or ``venv`` itself)."""
+    """SB3's VecNormalize on the rewards as the config asks (or ``venv`` itself), as
+    :class:`~agents.learning.training.reward_normalization.RewardNormalize` (the same numbers, a leaner step)."""
     if not config.normalize_reward:
         return venv
-    return VecNormalize(
+    return RewardNormalize(
         venv, norm_obs=False, norm_reward=True, gamma=config.gamma, clip_obs=10.0, clip_reward=config.clip_reward
     )
 
@@ -77,12 +81,20 @@ def policy_record(config: TrainConfig) -> dict[str, Any]:
 
 
 def make_model(config: TrainConfig, env: VecEnv, tensorboard_log: str | None) -> BaseAlgorithm:
-    """A fresh model of the config's algorithm with its hyperparameters, on the CPU."""
+    """A fresh model of the config's algorithm with its hyperparameters, on the CPU.  PPO's policy is SB3's
+    MlpPolicy as :class:`~agents.learning.training.rollout_policy.RolloutPolicy` (the same network and numbers,
+    a leaner rollout forward pass) with Adam's multi-tensor update (the same numbers in fewer calls); the other
+    algorithms get their library's own policy."""
+    policy: Any = algorithms.policy_name(config.algo)
+    policy_kwargs = algorithms.network_kwargs(config.algo, policy_record(config))
+    if config.algo == "PPO":
+        policy = RolloutPolicy
+        policy_kwargs["optimizer_kwargs"] = {"eps": 1e-5, "foreach": True}  # SB3's Adam settings (eps 1e-5)
     model: BaseAlgorithm = algorithms.algorithm_class(config.algo)(
-        algorithms.policy_name(config.algo),
+        policy,
         env,
         **algorithm_kwargs(config),
-        policy_kwargs=algorithms.network_kwargs(config.algo, policy_record(config)),
+        policy_kwargs=policy_kwargs,
         tensorboard_log=tensorboard_log,
         seed=config.seed,
         device="cpu",
