@@ -143,3 +143,31 @@ def test_capture_env_observes_the_state_only_and_says_so_in_one_line(kwargs: dic
             make()
         assert "\n" not in str(err.value)
     assert TetherLibrationCaptureEnv(observation_mode="state").observation_space.shape == (13,)
+
+
+def test_an_interface_of_its_own_commands_the_env_and_must_share_its_params() -> None:
+    """interface= replaces the action interface (the same action then asks for another length), in the single
+    and the vector env alike; one made with other params is refused in one line."""
+    from dataclasses import replace
+
+    from tether_env.envs.capture import capture_interface, capture_params
+
+    params = capture_params(PARAMS)
+    wide = replace(capture_interface(params), target_range=500.0, cap_share=0.9)
+    lengths = {}
+    for name, interface in (("default", None), ("wide", wide)):
+        single = TetherLibrationCaptureEnv(interface=interface)
+        vector = TetherLibrationCaptureVectorEnv(2, interface=interface)
+        single.reset(seed=3, options={"initial_state": AT_REST})
+        vector.reset(seed=3, options={"initial_state": AT_REST})
+        for _ in range(30):
+            obs, *_ = single.step(np.array([0.5], dtype=np.float32))
+            vec_obs, *_ = vector.step(np.full((2, 1), 0.5, dtype=np.float32))
+        np.testing.assert_array_equal(obs, vec_obs[0])
+        lengths[name] = float(obs[4])
+    assert lengths["wide"] > lengths["default"] > 0.0  # 125 m asked against 50 m, from rest at 1 km
+    for env_class in (TetherLibrationCaptureEnv, lambda **kw: TetherLibrationCaptureVectorEnv(2, **kw)):
+        with pytest.raises(ValueError, match="other params than the env's"):
+            env_class(interface=capture_interface(PARAMS))  # PARAMS has no capture hold
+        with pytest.raises(ValueError, match="must be an AgentInterface"):
+            env_class(interface="wide")

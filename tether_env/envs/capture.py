@@ -25,6 +25,18 @@ def capture_interface(params: TetherParams) -> AgentInterface:
     return AgentInterface(params, target_shape="quadratic")
 
 
+def checked_interface(interface: AgentInterface | None, params: TetherParams) -> AgentInterface:
+    """``interface`` (by default :func:`capture_interface`), made with the env's own ``params``: ValueError,
+    in one line, for anything else (an interface with other limits would command another tether)."""
+    if interface is None:
+        return capture_interface(params)
+    if not isinstance(interface, AgentInterface):
+        raise ValueError(f"interface must be an AgentInterface, got {type(interface).__name__}")
+    if interface.params != params:
+        raise ValueError("interface was made with other params than the env's (pass capture_params(params))")
+    return interface
+
+
 def check_state_observation(observation_mode: object, sensor: object) -> None:
     """The capture env observes the exact state: ValueError, in one line, for anything else."""
     if observation_mode != "state" or sensor is not None:
@@ -98,7 +110,9 @@ class TetherLibrationCaptureEnv(AgentInterfaceWrapper):
     reward above.  ``gym.make_vec("TetherLibrationCapture-v0", num_envs=N, vectorization_mode="vector_entry_point")``
     gives the native vector env with the same interface.  It observes the exact state: ``observation_mode``
     other than ``"state"``, or a ``sensor``, raises ValueError (measured angles are an option of
-    ``TetherLibration-v0``).
+    ``TetherLibration-v0``).  ``interface=AgentInterface(...)`` replaces the action interface above (another
+    target range or shape, the reel-command kind, another deployment cap); it must be made with the env's own
+    params (``capture_params(params)``), or ValueError.  The env's limits are the same whatever the interface.
 
     ## Version History
 
@@ -108,6 +122,7 @@ class TetherLibrationCaptureEnv(AgentInterfaceWrapper):
       ``TetherLibration-v0`` stays the physics env every benchmark runs.)
       Initial states outside the documented rate bounds are refused, and a step that goes non-finite
       ends as "diverged" (as in ``TetherLibration-v0``; every finite trajectory is unchanged).
+      The ``interface`` argument (the default interface is unchanged).
     """
 
     def __init__(
@@ -118,12 +133,13 @@ class TetherLibrationCaptureEnv(AgentInterfaceWrapper):
         render_mode: str | None = None,
         observation_mode: str = "state",
         sensor: SensorParams | None = None,
+        interface: AgentInterface | None = None,
     ) -> None:
         check_state_observation(observation_mode, sensor)
         inner = TetherLibrationEnv(
             params=capture_params(params), scenario=scenario, reward=reward or CAPTURE_REWARD, render_mode=render_mode
         )
-        super().__init__(inner, capture_interface(inner.params))
+        super().__init__(inner, checked_interface(interface, inner.params))
 
 
 class TetherLibrationCaptureVectorEnv(VectorAgentInterface):
@@ -140,10 +156,11 @@ class TetherLibrationCaptureVectorEnv(VectorAgentInterface):
         autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
         observation_mode: str = "state",
         sensor: SensorParams | None = None,
+        interface: AgentInterface | None = None,
     ) -> None:
         check_state_observation(observation_mode, sensor)
         inner = TetherLibrationVectorEnv(
             num_envs, params=capture_params(params), scenario=scenario, reward=reward or CAPTURE_REWARD,
             render_mode=render_mode, max_episode_steps=max_episode_steps, autoreset_mode=autoreset_mode,
         )  # fmt: skip
-        super().__init__(inner, capture_interface(inner.params))
+        super().__init__(inner, checked_interface(interface, inner.params))

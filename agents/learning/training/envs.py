@@ -51,7 +51,7 @@ def make_training_env(config: TrainConfig) -> VecEnv:
     if config.env_id == ENV_ID_CAPTURE:
         capture = TetherLibrationCaptureVectorEnv(
             config.n_envs, params=config.params(), scenario=config.scenario, reward=config.reward_config(),
-            autoreset_mode=AutoresetMode.SAME_STEP,
+            autoreset_mode=AutoresetMode.SAME_STEP, interface=make_interface(config),
         )  # fmt: skip
         return wrap_normalization(SB3VecEnvAdapter(capture, infos="sb3"), config)
     interface = make_interface(config)

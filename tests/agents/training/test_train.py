@@ -190,3 +190,17 @@ def test_the_step_limit_reaches_the_training_env_and_the_model_interface() -> No
     # The capture env builds its own interface, with no step limit: refused, not silently dropped.
     with pytest.raises(ValueError, match="TetherLibrationCapture-v0 has none"):
         TrainConfig.from_dict({"env_id": "TetherLibrationCapture-v0", "base_policy": "none", "accel_step_limit": 2e-4})
+
+
+def test_the_capture_training_env_flies_the_configs_interface() -> None:
+    """The training env commands the tether through the config's interface (the one the kickstart, validation
+    and model.json use), not the capture env's default."""
+    from agents.learning.training.envs import make_interface, make_training_env
+
+    config = TrainConfig(env_id="TetherLibrationCapture-v0", base_policy="none", reward=None, kickstart="none",
+                         n_envs=2, batch_size=256, target_range=500.0, cap_share=0.9)  # fmt: skip
+    env = make_training_env(config)
+    inner: Any = env
+    while not hasattr(inner, "interface"):
+        inner = getattr(inner, "venv", None) or inner.env
+    assert inner.interface == make_interface(config) and inner.interface.target_range == 500.0
