@@ -26,6 +26,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import warnings
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -37,6 +38,7 @@ from agents.learning.config import TrainConfig
 from agents.learning.model_dir import read_model_meta
 from agents.learning.policies import LearnedPolicy, load_model_dir
 from tether_env import TetherLibrationVectorEnv
+from tether_env.task.kernel import kernel_params
 
 TB_TAGS = ("train/approx_kl", "train/clip_fraction", "train/explained_variance", "train/std")
 
@@ -50,10 +52,11 @@ def rollout(policy: LearnedPolicy, config: TrainConfig, n: int, seed: int, deter
     obs, info = env.reset(seed=seed)
     steps = env.max_episode_steps
     shape = (steps + 1, n)
-    out = {key: np.full(shape, np.nan) for key in ("roll", "length_error", "u", "reward", "value")}
+    out = {key: np.full(shape, np.nan) for key in ("roll", "pitch", "length_error", "u", "reward", "value")}
     out["captured"] = np.zeros(shape, dtype=bool)
     out["alive"] = np.zeros(shape, dtype=bool)
-    out["roll"][0], out["length_error"][0] = info["roll_amplitude"], info["length_error"]
+    out["roll"][0], out["pitch"][0], out["length_error"][0] = (info["roll_amplitude"], info["pitch_amplitude"],
+                                                               info["length_error"])  # fmt: skip
     out["captured"][0] = info["captured"]
     out["alive"][0] = True
     alive = np.ones(n, dtype=bool)
@@ -74,6 +77,7 @@ def rollout(policy: LearnedPolicy, config: TrainConfig, n: int, seed: int, deter
         out["u"][k, alive] = u[alive, 0]
         out["reward"][k, alive] = reward[alive]
         out["roll"][k, alive] = info["roll_amplitude"][alive]
+        out["pitch"][k, alive] = info["pitch_amplitude"][alive]
         out["length_error"][k, alive] = info["length_error"][alive]
         out["captured"][k] = alive & info["captured"] & ~terminated
         out["alive"][k] = alive
@@ -107,7 +111,8 @@ def episode_table(r: dict[str, Any], hold: int) -> dict[str, np.ndarray]:
     success = captured[last, cols] & (last == captured.shape[0] - 1)
     post = (np.arange(captured.shape[0])[:, None] > held[None, :]) & (held[None, :] >= 0) & r["alive"]
     left = np.where(held >= 0, (post & ~captured).any(axis=0), False)
-    with np.errstate(invalid="ignore"):
+    with warnings.catch_warnings():  # episodes with no held capture have no steps after it
+        warnings.simplefilter("ignore", RuntimeWarning)
         u_post = np.nanmean(np.where(post, np.abs(r["u"]), np.nan), axis=0)
         dl_post = np.nanmean(np.where(post, np.abs(r["length_error"]), np.nan), axis=0)
     pick = lambda k: np.where(k >= 0, roll[np.maximum(k, 0), cols], np.nan)  # noqa: E731
@@ -116,6 +121,26 @@ def episode_table(r: dict[str, Any], hold: int) -> dict[str, np.ndarray]:
         "roll_final": roll[last, cols], "left_after_hold": left, "u_post": u_post, "dl_post": dl_post,
         "roll_hold_start": pick(np.where(held >= 0, held - hold + 1, -1)),
     }  # fmt: skip
+
+
+def return_parts(r: dict[str, Any], held: np.ndarray, config: TrainConfig) -> dict[str, float]:
+    """The training episode's return (to the held capture) in its parts, mean over the held episodes (orbits):
+    the time outside the capture bounds and each log charge."""
+    k = kernel_params(config.params(), config.reward_config())
+    reward = config.reward_config()
+    parts = {"time_outside": [], "roll_charge": [], "pitch_charge": [], "length_charge": [], "return": []}
+    for i in np.flatnonzero(held >= 0):
+        window = slice(1, held[i] + 1)
+        parts["time_outside"].append(k.step_orbits * float((~r["captured"][window, i]).sum()))
+        for name, key, cost, floor, cap in (
+            ("roll_charge", "roll", reward.roll_cost, k.roll_floor, k.roll_log_cap),
+            ("pitch_charge", "pitch", reward.pitch_cost, k.pitch_floor, k.pitch_log_cap),
+            ("length_charge", "length_error", reward.length_cost, k.length_floor, k.length_log_cap),
+        ):
+            excess = np.minimum(cap, np.log(np.maximum(np.abs(r[key][window, i]), floor) / floor))
+            parts[name].append(k.step_orbits * cost * float(excess.sum()))
+        parts["return"].append(float(r["reward"][window, i].sum()))
+    return {name: float(np.mean(v)) if v else math.nan for name, v in parts.items()}
 
 
 def value_error(r: dict[str, Any], held: np.ndarray, gamma: float, scale: float, clip: float) -> tuple[float, float]:
@@ -166,12 +191,15 @@ def measure_checkpoint(model_dir: Path, episodes: int, seed: int) -> dict[str, f
     config = TrainConfig.from_dict(meta["training"]["config"])
     policy = load_model_dir(model_dir, config.params(), sensing=config.sensing())
     hold = config.params().capture_hold_steps
-    det = episode_table(rollout(policy, config, episodes, seed, deterministic=True), hold)
+    det_run = rollout(policy, config, episodes, seed, deterministic=True)
+    det = episode_table(det_run, hold)
+    parts = return_parts(det_run, det["held"], config)
     sto_run = rollout(policy, config, episodes, seed, deterministic=False, hold=hold)
     sto = episode_table(sto_run, hold)
     norm = json.loads((model_dir / "normalization.json").read_text())
     scale = math.sqrt(norm["ret_rms"]["var"] + norm["epsilon"])
     rel_error, bias = value_error(sto_run, sto["held"], config.gamma, scale, norm["clip_reward"])
+    sto_parts = return_parts(sto_run, sto["held"], config)
     held = det["held"] >= 0
     hold_orbits = hold * config.params().control_interval / config.params().orbit_period
     med = lambda x: float(np.nanmedian(x)) if np.isfinite(x).any() else math.nan  # noqa: E731
@@ -194,6 +222,8 @@ def measure_checkpoint(model_dir: Path, episodes: int, seed: int) -> dict[str, f
         "stochastic_roll_held_median": med(sto["roll_held"]),
         "value_rel_rms_error": rel_error,
         "value_bias": bias,
+        **{f"train_{name}": value for name, value in parts.items()},
+        **{f"stochastic_{name}": value for name, value in sto_parts.items()},
     }
 
 
@@ -207,6 +237,10 @@ COLUMNS = (
     ("dl_after_hold_m", "abs dL after (m)", "{:.2f}"), ("stochastic_held_rate", "stoch. held", "{:.2f}"),
     ("stochastic_roll_held_median", "stoch. roll at held", "{:.4f}"),
     ("value_rel_rms_error", "value rel. err", "{:.2f}"), ("value_bias", "value bias", "{:+.3f}"),
+    ("train_return", "return to held", "{:.3f}"), ("train_time_outside", "time outside", "{:.3f}"),
+    ("train_roll_charge", "roll charge", "{:.3f}"), ("train_pitch_charge", "pitch charge", "{:.3f}"),
+    ("train_length_charge", "length charge", "{:.3f}"), ("stochastic_return", "stoch. return to held", "{:.3f}"),
+    ("stochastic_time_outside", "stoch. time outside", "{:.3f}"),
     ("approx_kl", "approx_kl", "{:.2e}"), ("clip_fraction", "clip frac", "{:.3f}"),
     ("explained_variance", "expl. var", "{:.2f}"),
 )  # fmt: skip
