@@ -1,6 +1,6 @@
 """tether-rl: damping tethered-satellite librations by reeling the tether.
 
-``import tether_env`` registers ``TetherLibration-v0`` and ``TetherLibrationCapture-v0``/``-v1`` with gymnasium.
+``import tether_env`` registers ``TetherLibration-v0`` with gymnasium.
 """
 
 from __future__ import annotations
@@ -9,7 +9,6 @@ from importlib.metadata import PackageNotFoundError, version
 
 from gymnasium.envs.registration import register, registry
 
-from tether_env.envs.capture import CAPTURE_ENV_IDS, capture_version
 from tether_env.envs.libration import TetherLibrationEnv
 from tether_env.envs.vector import TetherLibrationVectorEnv
 from tether_env.params import (
@@ -37,25 +36,22 @@ except PackageNotFoundError:  # a source tree that was never installed
     __version__ = "0+unknown"
 
 ENV_ID = "TetherLibration-v0"
-ENV_ID_CAPTURE_V0, ENV_ID_CAPTURE = CAPTURE_ENV_IDS
-"""The capture env's first version (kept: the shipped ``ppo_e2e`` model was trained on it) and its current one."""
+ENV_ID_CAPTURE = "TetherLibrationCapture-v0"
 
 
 def _register_envs() -> None:
     """Register each env id with its single and vector entry points (once per process)."""
-    capture = ("capture:TetherLibrationCaptureEnv", "capture:TetherLibrationCaptureVectorEnv")
     entry_points = {
-        ENV_ID: (("libration:TetherLibrationEnv", "vector:TetherLibrationVectorEnv"), {}),
-        **{env_id: (capture, {"version": capture_version(env_id)}) for env_id in CAPTURE_ENV_IDS},
+        ENV_ID: ("libration:TetherLibrationEnv", "vector:TetherLibrationVectorEnv"),
+        ENV_ID_CAPTURE: ("capture:TetherLibrationCaptureEnv", "capture:TetherLibrationCaptureVectorEnv"),
     }
-    for env_id, ((single, vector), kwargs) in entry_points.items():
+    for env_id, (single, vector) in entry_points.items():
         if env_id not in registry:
             register(
                 id=env_id,
                 entry_point=f"tether_env.envs.{single}",
                 vector_entry_point=f"tether_env.envs.{vector}",
                 max_episode_steps=DEFAULT_MAX_EPISODE_STEPS,
-                kwargs=kwargs,
             )
 
 
@@ -65,7 +61,6 @@ __all__ = [
     "DEFAULT_MAX_EPISODE_STEPS",
     "ENV_ID",
     "ENV_ID_CAPTURE",
-    "ENV_ID_CAPTURE_V0",
     "ESTIMATORS",
     "OBSERVATION_MODES",
     "SCENARIOS",

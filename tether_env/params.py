@@ -322,8 +322,8 @@ class RewardConfig:
     ``objective="capture_time"`` replaces that cost (the weights above then do not apply): each step
     costs its duration in orbits, ``dt``, while the capture bounds do not hold, plus
     ``dt * (roll_cost * l(A_roll) + pitch_cost * l(A_pitch) + length_cost * l(|L - L_nom|))`` with
-    ``l(x) = ln(max(x, f b) / (f b))`` the log excess over the share ``f = charge_floor`` of that quantity's
-    capture bound b (f = 1: over the bound itself), capped at its value at the angle limit (the length stops).  The return is then minus the time to capture in orbits, plus
+    ``l(x) = ln(max(x, b) / b)`` the log excess over that quantity's capture bound b, capped at its value
+    at the angle limit (the length stops).  The return is then minus the time to capture in orbits, plus
     log-amplitude charges that keep pointing toward capture when the time alone says little.  A
     termination costs the largest per-step cost for this and every remaining step, plus
     ``termination_penalty`` orbits.
@@ -357,10 +357,6 @@ class RewardConfig:
     """"capture_time": weight of the log excess of the length error (-)."""
     termination_penalty: float = 0.0
     """"capture_time": extra cost of a termination (slack tether, length stop, angle limit) (orbits)."""
-    charge_floor: float = 1.0
-    """"capture_time": the share of each capture bound down to which its log charge continues (-): 1 stops the
-    charges at the bounds (``TetherLibrationCapture-v0``), 0.5 keeps charging down to half of them
-    (``TetherLibrationCapture-v1``), so that something holds the residual amplitudes away from the bounds."""
     safety_tension_share: float = 0.25
     """The safety margin of ``info["cost"]``, as a share of the static tension at rest at the nominal length,
     3 omega^2 L_nom (-): the cost is the step's lowest tension's shortfall below the margin, over the margin
@@ -372,7 +368,6 @@ class RewardConfig:
                      "roll_cost", "pitch_cost", "length_cost", "termination_penalty"):  # fmt: skip
             _require(getattr(self, name) >= 0, f"RewardConfig.{name} must be >= 0")
         _require(0 < self.safety_tension_share <= 1, "RewardConfig.safety_tension_share must be in (0, 1]")
-        _require(0 < self.charge_floor <= 1, f"RewardConfig.charge_floor must be in (0, 1], got {self.charge_floor}")
         _require(
             self.objective in ("amplitude", "capture_time"),
             f"RewardConfig.objective must be 'amplitude' or 'capture_time', got {self.objective!r}",

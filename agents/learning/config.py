@@ -25,6 +25,7 @@ from agents.learning.model_schema import check_log_std_init, check_net_arch
 from agents.sensing import Sensing
 from tether_env import (
     ENV_ID,
+    ENV_ID_CAPTURE,
     ESTIMATORS,
     OBSERVATION_MODES,
     SCENARIOS,
@@ -34,11 +35,11 @@ from tether_env import (
     TetherParams,
     get_scenario,
 )
-from tether_env.envs.capture import CAPTURE_ENV_IDS, capture_params, capture_reward, capture_version
+from tether_env.envs.capture import CAPTURE_REWARD, capture_params
 from tether_env.envs.interface import KINDS as INTERFACE_KINDS
 from tether_env.task.models import tether_model_of
 
-ENV_IDS = (ENV_ID, *CAPTURE_ENV_IDS)
+ENV_IDS = (ENV_ID, ENV_ID_CAPTURE)
 KICKSTART_TEACHERS = ("none", "pump", "optimal")
 """``TrainConfig.kickstart`` values."""
 """``TrainConfig.env_id`` values."""
@@ -82,9 +83,8 @@ class TrainConfig:
     """Named scenario of initial librations to train on (``tether_env.SCENARIOS``)."""
     env_id: str = "TetherLibration-v0"
     """The registered env to train on: ``TetherLibration-v0`` (the hybrid: its objective is the
-    ``yoyo_finish`` wrapper) or ``TetherLibrationCapture-v1`` (the end-to-end problem: the env's own capture-time
-    reward and held-capture episode end; ``base_policy`` must be ``"none"``; ``-v0``, whose log charges stop at
-    the capture bounds, trained the shipped ``ppo_e2e``).  ``env`` and ``reward`` are
+    ``yoyo_finish`` wrapper) or ``TetherLibrationCapture-v0`` (the end-to-end problem: the env's own capture-time
+    reward and held-capture episode end; ``base_policy`` must be ``"none"``).  ``env`` and ``reward`` are
     overrides of that env's own defaults."""
     base_policy: str = "yoyo_finish"
     """``"yoyo_finish"``: the hybrid: the agent pumps roll down and the yo-yo law takes over at its
@@ -223,14 +223,14 @@ class TrainConfig:
         )
         check(self.env_id in ENV_IDS, f"unknown env_id {self.env_id!r}; choose one of {list(ENV_IDS)}")
         check(
-            not (self.env_id in CAPTURE_ENV_IDS and self.base_policy != "none"),
-            f"{self.env_id} carries its own learning signal: base_policy must be 'none', got {self.base_policy!r}",
+            not (self.env_id == ENV_ID_CAPTURE and self.base_policy != "none"),
+            f"{ENV_ID_CAPTURE} carries its own learning signal: base_policy must be 'none', got {self.base_policy!r}",
         )
         self.sensing()
         check(
-            not (self.observation_mode == "measured" and self.env_id in CAPTURE_ENV_IDS),
+            not (self.observation_mode == "measured" and self.env_id == ENV_ID_CAPTURE),
             f"observation_mode 'measured' trains on {ENV_ID} (the hybrid or base_policy none); "
-            f"{self.env_id} has no measured mode yet",
+            f"{ENV_ID_CAPTURE} has no measured mode yet",
         )
         check(self.roll_cost >= 0, f"roll_cost must be >= 0, got {self.roll_cost}")
         check(
@@ -238,8 +238,8 @@ class TrainConfig:
             f"accel_step_limit must be a finite number >= 0 (m/s^2), got {self.accel_step_limit}",
         )
         check(
-            not (self.env_id in CAPTURE_ENV_IDS and self.accel_step_limit > 0),
-            f"accel_step_limit is an option of {ENV_ID}'s agent interface; {self.env_id} has none (tried at "
+            not (self.env_id == ENV_ID_CAPTURE and self.accel_step_limit > 0),
+            f"accel_step_limit is an option of {ENV_ID}'s agent interface; {ENV_ID_CAPTURE} has none (tried at "
             "commit 1929380: see the experiment log)",
         )
         check(self.termination_penalty >= 0, f"termination_penalty must be >= 0, got {self.termination_penalty}")
@@ -325,11 +325,11 @@ class TrainConfig:
     def params(self) -> TetherParams:
         """The environment parameters: the env id's defaults with ``env`` overrides."""
         params = build_params(TetherParams, self.env, "env")
-        return capture_params(params) if self.env_id in CAPTURE_ENV_IDS else params
+        return capture_params(params) if self.env_id == ENV_ID_CAPTURE else params
 
     def reward_config(self) -> RewardConfig:
         """The reward: the env id's default with ``reward`` overrides."""
-        base = capture_reward(capture_version(self.env_id)) if self.env_id in CAPTURE_ENV_IDS else RewardConfig()
+        base = CAPTURE_REWARD if self.env_id == ENV_ID_CAPTURE else RewardConfig()
         return build_params(RewardConfig, self.reward, "reward", base=base)
 
     def handover_objective(self) -> RewardConfig:

@@ -263,7 +263,7 @@ class HandoverObjective(VectorWrapper):
     ``objective`` is a :class:`~tether_env.RewardConfig` with ``objective="capture_time"``: the env's
     capture-time objective (its ``roll_cost``, ``pitch_cost``, ``length_cost`` and ``termination_penalty``),
     charged in orbits from the env's step records with the env kernel's own log excess
-    (:func:`tether_env.task.kernel.log_excess_batch`: bound the charge floor, capped as the env caps it):
+    (:func:`tether_env.task.kernel.log_excess_batch`: bound the capture bound, capped as the env caps it):
     ``-dt`` per control step (dt = :attr:`KernelParams.step_orbits`, one control interval in orbits; while
     the agent acts the roll is above the barrier, outside the capture bounds) less ``dt * roll_cost *
     l(A_roll)`` and the pitch and length charges; at the hand-over, minus the law's simulated time from
@@ -296,9 +296,9 @@ class HandoverObjective(VectorWrapper):
         self._charges = [
             (weight, key, bound, cap)
             for weight, key, bound, cap in (
-                (objective.roll_cost, "roll_amplitude", kernel.roll_floor, kernel.roll_log_cap),
-                (objective.pitch_cost, "pitch_amplitude", kernel.pitch_floor, kernel.pitch_log_cap),
-                (objective.length_cost, "length_error", kernel.length_floor, kernel.length_log_cap),
+                (objective.roll_cost, "roll_amplitude", kernel.capture_roll, kernel.roll_log_cap),
+                (objective.pitch_cost, "pitch_amplitude", kernel.capture_pitch, kernel.pitch_log_cap),
+                (objective.length_cost, "length_error", kernel.capture_length, kernel.length_log_cap),
             )
             if weight > 0.0
         ]

@@ -42,7 +42,6 @@ from typing import Any, NoReturn
 from tether_env import (
     ENV_ID,
     ENV_ID_CAPTURE,
-    ENV_ID_CAPTURE_V0,
     ESTIMATORS,
     OBSERVATION_MODES,
     SCENARIOS,
@@ -76,7 +75,7 @@ INTERFACE_RANGES: dict[str, tuple[float, float, bool]] = {
     "accel_step_limit": (0.0, 1.0, False),
 }
 
-ENV_IDS = (ENV_ID, ENV_ID_CAPTURE_V0, ENV_ID_CAPTURE)
+ENV_IDS = (ENV_ID, ENV_ID_CAPTURE)
 BASE_POLICIES = ("none", "yoyo_finish")
 ACTIVATIONS = ("tanh",)
 MODEL_FILE = "model.zip"

@@ -1,5 +1,4 @@
-"""``TetherLibrationCapture-v1`` (and ``-v0``): the end-to-end learning problem, as an env of its own (single and
-vector)."""
+"""``TetherLibrationCapture-v0``: the end-to-end learning problem, as an env of its own (single and vector)."""
 
 from __future__ import annotations
 
@@ -18,29 +17,7 @@ CAPTURE_HOLD_ORBITS = 1.0
 """A capture episode ends once the capture bounds have held for this long (orbits)."""
 CAPTURE_REWARD = RewardConfig(objective="capture_time", roll_cost=3.0, pitch_cost=1.5, length_cost=1.0,
                          termination_penalty=12.0)  # fmt: skip
-"""``TetherLibrationCapture-v0``'s reward: the time to capture in orbits, with log-amplitude charges on roll, pitch and
-length error that stop at the capture bounds."""
-CAPTURE_REWARD_V1 = replace(CAPTURE_REWARD, charge_floor=0.5)
-"""``TetherLibrationCapture-v1``'s reward: v0's, with the log charges continuing below the capture bounds to half of
-them, so that the residual amplitudes are held away from the bounds."""
-CAPTURE_ENV_IDS = ("TetherLibrationCapture-v0", "TetherLibrationCapture-v1")
-"""The capture env's registered versions, oldest first."""
-CAPTURE_REWARDS = {0: CAPTURE_REWARD, 1: CAPTURE_REWARD_V1}
-"""Each version's reward (its default)."""
-
-
-def capture_version(env_id: str) -> int:
-    """The version number of a capture env id (ValueError for another id)."""
-    if env_id not in CAPTURE_ENV_IDS:
-        raise ValueError(f"{env_id!r} is not a capture env; choose one of {list(CAPTURE_ENV_IDS)}")
-    return CAPTURE_ENV_IDS.index(env_id)
-
-
-def capture_reward(version: int) -> RewardConfig:
-    """The reward of capture env version ``version`` (ValueError for one that does not exist)."""
-    if isinstance(version, bool) or version not in CAPTURE_REWARDS:
-        raise ValueError(f"the capture env has versions {list(CAPTURE_REWARDS)}, got {version!r}")
-    return CAPTURE_REWARDS[version]
+"""The capture env's reward: the time to capture in orbits, with log-amplitude charges on roll and pitch."""
 
 
 def capture_interface(params: TetherParams) -> AgentInterface:
@@ -52,7 +29,7 @@ def check_state_observation(observation_mode: object, sensor: object) -> None:
     """The capture env observes the exact state: ValueError, in one line, for anything else."""
     if observation_mode != "state" or sensor is not None:
         raise ValueError(
-            f"TetherLibrationCapture observes the exact state only (observation_mode='state', no sensor; got "
+            f"TetherLibrationCapture-v0 observes the exact state only (observation_mode='state', no sensor; got "
             f"{observation_mode!r}, sensor {sensor!r}): its phase features need the angle rates; for measured "
             "angles use TetherLibration-v0 with observation_mode='measured'"
         )
@@ -72,7 +49,7 @@ class TetherLibrationCaptureEnv(AgentInterfaceWrapper):
     posed for an agent that learns it end to end: the action asks for a tether length, the observation
     carries the libration phases, the reward is the time to capture, and an episode ends once the
     capture has held.  ``tether-rl train`` and RL Zoo
-    (``python -m rl_zoo3.train --algo ppo --env TetherLibrationCapture-v1 --gym-packages tether_env``) train on it.
+    (``python -m rl_zoo3.train --algo ppo --env TetherLibrationCapture-v0 --gym-packages tether_env``) train on it.
 
     ## Action Space
 
@@ -97,12 +74,10 @@ class TetherLibrationCaptureEnv(AgentInterfaceWrapper):
 
     ## Rewards
 
-    ``RewardConfig(objective="capture_time", charge_floor=0.5)``: each 10-s step costs ``dt`` = 10 s / 6,450 s
-    (in orbits) while the capture bounds (0.01 rad, 0.01 rad, 2 m) do not hold, plus
-    ``dt * (3 ln+(A_roll / 0.005 rad) + 1.5 ln+(A_pitch / 0.005 rad) + ln+(abs(L - 1000 m) / 1 m))`` with
-    ``ln+(x) = ln(max(x, 1))`` (capped at the 60-deg angle limit and at the farther length stop): the log
-    charges continue inside the capture bounds down to half of them, so that the amplitudes a policy leaves
-    are held away from the bounds.  The return is minus the time to capture in orbits, plus the
+    ``RewardConfig(objective="capture_time")``: each 10-s step costs ``dt`` = 10 s / 6,450 s (in orbits)
+    while the capture bounds (0.01 rad, 0.01 rad, 2 m) do not hold, plus
+    ``dt * (3 ln+(A_roll / 0.01 rad) + 1.5 ln+(A_pitch / 0.01 rad) + ln+(abs(L - 1000 m) / 2 m))`` with
+    ``ln+(x) = ln(max(x, 1))`` (capped at the 60-deg angle limit and at the farther length stop).  The return is minus the time to capture in orbits, plus the
     log-amplitude charges.  A termination costs the largest step cost for this and every step left in
     the horizon, plus 12 orbits.  ``info["cost"]`` (not part of the reward) is the step's tension shortfall
     below a safety margin (see :class:`~tether_env.RewardConfig`).
@@ -118,10 +93,9 @@ class TetherLibrationCaptureEnv(AgentInterfaceWrapper):
 
     ## Arguments
 
-    ``gym.make("TetherLibrationCapture-v1", params=..., scenario=..., reward=..., render_mode=...)`` as for
-    ``TetherLibration-v0``; ``params`` without a hold of their own get ``capture_hold_orbits=1.0``, ``reward``
-    defaults to the version's reward (``version``: 1, or 0 for ``TetherLibrationCapture-v0``, which its
-    registration passes).  ``gym.make_vec("TetherLibrationCapture-v1", num_envs=N, vectorization_mode="vector_entry_point")``
+    ``gym.make("TetherLibrationCapture-v0", params=..., scenario=..., reward=..., render_mode=...)`` as for v0;
+    ``params`` without a hold of their own get ``capture_hold_orbits=1.0``, ``reward`` defaults to the
+    reward above.  ``gym.make_vec("TetherLibrationCapture-v0", num_envs=N, vectorization_mode="vector_entry_point")``
     gives the native vector env with the same interface.  It observes the exact state: ``observation_mode``
     other than ``"state"``, or a ``sensor``, raises ValueError (measured angles are an option of
     ``TetherLibration-v0``).
@@ -134,12 +108,6 @@ class TetherLibrationCaptureEnv(AgentInterfaceWrapper):
       ``TetherLibration-v0`` stays the physics env every benchmark runs.)
       Initial states outside the documented rate bounds are refused, and a step that goes non-finite
       ends as "diverged" (as in ``TetherLibration-v0``; every finite trajectory is unchanged).
-    * v1: the reward's log charges continue below the capture bounds, to half of them
-      (``RewardConfig.charge_floor=0.5``; in v0 they stop at the bounds).  Under v0 nothing held the roll
-      amplitude a policy leaves away from the 0.01-rad bound: fine-tuning let it creep up to the bound, and
-      the validation success of every seed collapsed once it crossed (docs: "Training that holds its best").
-      Dynamics, limits, interface, observation and episode end are v0's; v0 stays registered (the shipped
-      ``ppo_e2e`` model was trained on it).
     """
 
     def __init__(
@@ -150,19 +118,16 @@ class TetherLibrationCaptureEnv(AgentInterfaceWrapper):
         render_mode: str | None = None,
         observation_mode: str = "state",
         sensor: SensorParams | None = None,
-        version: int = 1,
     ) -> None:
         check_state_observation(observation_mode, sensor)
         inner = TetherLibrationEnv(
-            params=capture_params(params), scenario=scenario, reward=reward or capture_reward(version),
-            render_mode=render_mode,
-        )  # fmt: skip
+            params=capture_params(params), scenario=scenario, reward=reward or CAPTURE_REWARD, render_mode=render_mode
+        )
         super().__init__(inner, capture_interface(inner.params))
 
 
 class TetherLibrationCaptureVectorEnv(VectorAgentInterface):
-    """``num_envs`` copies of ``TetherLibrationCapture-v1`` (``version=0``: v0) in one compiled call (see
-    :class:`TetherLibrationCaptureEnv`)."""
+    """``num_envs`` copies of ``TetherLibrationCapture-v0`` in one compiled call (see :class:`TetherLibrationCaptureEnv`)."""
 
     def __init__(
         self,
@@ -175,11 +140,10 @@ class TetherLibrationCaptureVectorEnv(VectorAgentInterface):
         autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
         observation_mode: str = "state",
         sensor: SensorParams | None = None,
-        version: int = 1,
     ) -> None:
         check_state_observation(observation_mode, sensor)
         inner = TetherLibrationVectorEnv(
-            num_envs, params=capture_params(params), scenario=scenario, reward=reward or capture_reward(version),
+            num_envs, params=capture_params(params), scenario=scenario, reward=reward or CAPTURE_REWARD,
             render_mode=render_mode, max_episode_steps=max_episode_steps, autoreset_mode=autoreset_mode,
         )  # fmt: skip
         super().__init__(inner, capture_interface(inner.params))

@@ -71,18 +71,12 @@ class KernelParams(NamedTuple):
     roll_cost: float
     pitch_cost: float
     length_cost: float
-    roll_floor: float
-    """The roll amplitude below which nothing is charged: ``charge_floor * capture_roll`` (rad)."""
-    pitch_floor: float
-    """``charge_floor * capture_pitch`` (rad)."""
-    length_floor: float
-    """``charge_floor * capture_length`` (m)."""
     roll_log_cap: float
-    """ln(angle_limit / roll_floor): the largest roll log excess that is charged."""
+    """ln(angle_limit / capture_roll): the largest roll log excess that is charged."""
     pitch_log_cap: float
-    """ln(angle_limit / pitch_floor)."""
+    """ln(angle_limit / capture_pitch)."""
     length_log_cap: float
-    """ln(largest distance to a stop / length_floor)."""
+    """ln(largest distance to a stop / capture_length)."""
     length_column: int
     """Column of the state holding the length the observation and capture use (its rate follows):
     4 (L) for the rigid tether, 6 (the reel length l, what the reel encoder measures) for the elastic one."""
@@ -92,10 +86,6 @@ def kernel_params(params: TetherParams, reward: RewardConfig, length_column: int
     """The :class:`KernelParams` of an env with ``params`` and ``reward``, observing the length in
     ``length_column`` (its tether model's :attr:`TetherModel.length_column`)."""
     n_substeps = params.substeps_per_step
-    floor = reward.charge_floor
-    roll_floor = floor * params.capture_roll_amplitude
-    pitch_floor = floor * params.capture_pitch_amplitude
-    length_floor = floor * params.capture_length_error
     integrator = IntegratorParams(
         orbit_rate=params.orbit_rate,
         n_substeps=n_substeps,
@@ -126,13 +116,11 @@ def kernel_params(params: TetherParams, reward: RewardConfig, length_column: int
         roll_cost=reward.roll_cost,
         pitch_cost=reward.pitch_cost,
         length_cost=reward.length_cost,
-        roll_floor=roll_floor,
-        pitch_floor=pitch_floor,
-        length_floor=length_floor,
-        roll_log_cap=math.log(params.angle_limit / roll_floor),
-        pitch_log_cap=math.log(params.angle_limit / pitch_floor),
+        roll_log_cap=math.log(params.angle_limit / params.capture_roll_amplitude),
+        pitch_log_cap=math.log(params.angle_limit / params.capture_pitch_amplitude),
         length_log_cap=math.log(
-            max(params.max_length - params.nominal_length, params.nominal_length - params.min_length) / length_floor
+            max(params.max_length - params.nominal_length, params.nominal_length - params.min_length)
+            / params.capture_length_error
         ),
         length_column=length_column,
     )
@@ -273,8 +261,7 @@ def cost_batch(action: FloatArray, active: npt.NDArray[np.bool_], p: KernelParam
 
 @njit
 def log_excess(value: float, bound: float, cap: float) -> float:
-    """ln(max(value, bound) / bound), at most ``cap``: the capture-time objective's log-amplitude charge
-    (``bound``: the charge floor, the capture bound times ``RewardConfig.charge_floor``)."""
+    """ln(max(value, bound) / bound), at most ``cap``: the capture-time objective's log-amplitude charge."""
     return min(cap, math.log(max(value, bound) / bound))
 
 
@@ -316,9 +303,9 @@ def step_cost(i: int, action: float, p: KernelParams, buf: StepBuffers) -> float
     """The cost of row i's step (the reward is its negative), from the observed amplitudes and length error."""
     if p.capture_time:
         c = 0.0 if buf.captured[i] else 1.0
-        c += p.roll_cost * log_excess(buf.roll_amplitude[i], p.roll_floor, p.roll_log_cap)
-        c += p.pitch_cost * log_excess(buf.pitch_amplitude[i], p.pitch_floor, p.pitch_log_cap)
-        c += p.length_cost * log_excess(abs(buf.length_error[i]), p.length_floor, p.length_log_cap)
+        c += p.roll_cost * log_excess(buf.roll_amplitude[i], p.capture_roll, p.roll_log_cap)
+        c += p.pitch_cost * log_excess(buf.pitch_amplitude[i], p.capture_pitch, p.pitch_log_cap)
+        c += p.length_cost * log_excess(abs(buf.length_error[i]), p.capture_length, p.length_log_cap)
         return p.step_orbits * c
     if p.log_shape:
         # log(1 + x / bound) / log(1 + scale / bound): 1 at the scale, steep near the capture bound.

@@ -4,7 +4,7 @@ The stack, from the physics out: :class:`~tether_env.TetherLibrationVectorEnv` (
 autoreset) -> the hybrid's :class:`~agents.learning.hybrid.HandoverObjective` (``base_policy:
 yoyo_finish``) -> :class:`~tether_env.envs.wrappers.VectorAgentInterface` (features in, target-length
 output out) -> :class:`~agents.learning.sb3_adapter.SB3VecEnvAdapter` -> SB3's ``VecNormalize`` (rewards).
-``env_id: TetherLibrationCapture-v1`` (or ``-v0``) replaces the first three by its own vector env, which has the interface
+``env_id: TetherLibrationCapture-v0`` replaces the first three by its own vector env, which has the interface
 and its own learning signal.  With ``observation_mode: measured`` the env gives measured angles and
 :func:`tether_env.EstimatedState` (the config's ``estimator``) sits right on it, so the objective,
 the hand-over test and the interface all work from the estimated state; the hybrid's simulated
@@ -24,7 +24,8 @@ from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 from agents.learning.config import TrainConfig
 from agents.learning.hybrid import HandoverObjective
 from agents.learning.sb3_adapter import SB3VecEnvAdapter
-from tether_env.envs.capture import CAPTURE_ENV_IDS, TetherLibrationCaptureVectorEnv, capture_interface, capture_version
+from tether_env import ENV_ID_CAPTURE
+from tether_env.envs.capture import TetherLibrationCaptureVectorEnv, capture_interface
 from tether_env.envs.interface import AgentInterface
 from tether_env.envs.wrappers import VectorAgentInterface
 
@@ -32,7 +33,7 @@ from tether_env.envs.wrappers import VectorAgentInterface
 def make_interface(config: TrainConfig) -> AgentInterface:
     """The agent interface of a run (the target-length action and the phase features): the capture env's, or the
     default (linear) one on v0."""
-    if config.env_id in CAPTURE_ENV_IDS:  # no step limit there: TrainConfig refuses one
+    if config.env_id == ENV_ID_CAPTURE:  # no step limit there: TrainConfig refuses one
         return replace(capture_interface(config.params()), kind=config.interface_kind, cap_share=config.cap_share)
     return AgentInterface(config.params(), accel_step_limit=config.accel_step_limit, kind=config.interface_kind,
                           cap_share=config.cap_share)  # fmt: skip
@@ -40,10 +41,10 @@ def make_interface(config: TrainConfig) -> AgentInterface:
 
 def make_training_env(config: TrainConfig) -> VecEnv:
     """The batched SB3 env of the config (see the module docs)."""
-    if config.env_id in CAPTURE_ENV_IDS:
+    if config.env_id == ENV_ID_CAPTURE:
         capture = TetherLibrationCaptureVectorEnv(
             config.n_envs, params=config.params(), scenario=config.scenario, reward=config.reward_config(),
-            autoreset_mode=AutoresetMode.SAME_STEP, version=capture_version(config.env_id),
+            autoreset_mode=AutoresetMode.SAME_STEP,
         )  # fmt: skip
         return wrap_normalization(SB3VecEnvAdapter(capture), config)
     interface = make_interface(config)
