@@ -126,16 +126,20 @@ def episode_table(r: dict[str, Any], hold: int) -> dict[str, np.ndarray]:
 def return_parts(r: dict[str, Any], held: np.ndarray, config: TrainConfig) -> dict[str, float]:
     """The training episode's return (to the held capture) in its parts, mean over the held episodes (orbits):
     the time outside the capture bounds and each log charge."""
-    k = kernel_params(config.params(), config.reward_config())
-    reward = config.reward_config()
+    params, reward = config.params(), config.reward_config()
+    k = kernel_params(params, reward)
+    # Each charge starts at its capture bound (times the reward's charge floor, where a version has one).
+    share = getattr(reward, "charge_floor", 1.0)
+    floors = (share * params.capture_roll_amplitude, share * params.capture_pitch_amplitude,
+              share * params.capture_length_error)  # fmt: skip
     parts = {"time_outside": [], "roll_charge": [], "pitch_charge": [], "length_charge": [], "return": []}
     for i in np.flatnonzero(held >= 0):
         window = slice(1, held[i] + 1)
         parts["time_outside"].append(k.step_orbits * float((~r["captured"][window, i]).sum()))
         for name, key, cost, floor, cap in (
-            ("roll_charge", "roll", reward.roll_cost, k.roll_floor, k.roll_log_cap),
-            ("pitch_charge", "pitch", reward.pitch_cost, k.pitch_floor, k.pitch_log_cap),
-            ("length_charge", "length_error", reward.length_cost, k.length_floor, k.length_log_cap),
+            ("roll_charge", "roll", reward.roll_cost, floors[0], k.roll_log_cap),
+            ("pitch_charge", "pitch", reward.pitch_cost, floors[1], k.pitch_log_cap),
+            ("length_charge", "length_error", reward.length_cost, floors[2], k.length_log_cap),
         ):
             excess = np.minimum(cap, np.log(np.maximum(np.abs(r[key][window, i]), floor) / floor))
             parts[name].append(k.step_orbits * cost * float(excess.sum()))
