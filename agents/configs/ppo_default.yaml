@@ -29,6 +29,7 @@ n_epochs: 5
 gamma: 0.999
 gae_lambda: 0.98
 learning_rate: 3.0e-4
+learning_rate_half_life: 0   # timesteps over which the learning rate halves (0: constant)
 clip_range: 0.2
 ent_coef: 0.0
 vf_coef: 0.5

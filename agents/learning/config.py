@@ -139,7 +139,10 @@ class TrainConfig:
     gae_lambda: float = 0.98
     """GAE lambda (bias/variance trade-off of the advantage)."""
     learning_rate: float = 3e-4
-    """Adam learning rate (constant)."""
+    """Adam learning rate (constant, or at the start with ``learning_rate_half_life``)."""
+    learning_rate_half_life: int = 0
+    """Timesteps over which the learning rate halves (exponential decay; 0: constant), counted from the run's
+    start, so a longer run only adds updates that shrink: see :func:`agents.learning.training.envs.learning_rate_at`."""
     clip_range: float = 0.2
     """PPO clipping range of the probability ratio."""
     ent_coef: float = 0.0
@@ -293,6 +296,8 @@ class TrainConfig:
         check(0 < self.gamma <= 1, f"gamma must be in (0, 1], got {self.gamma}")
         check(0 <= self.gae_lambda <= 1, f"gae_lambda must be in [0, 1], got {self.gae_lambda}")
         check(self.learning_rate > 0, f"learning_rate must be > 0, got {self.learning_rate}")
+        check(self.learning_rate_half_life >= 0,
+              f"learning_rate_half_life must be >= 0 timesteps (0: constant), got {self.learning_rate_half_life}")  # fmt: skip
         check(self.clip_range > 0, f"clip_range must be > 0, got {self.clip_range}")
         check(self.ent_coef >= 0, f"ent_coef must be >= 0, got {self.ent_coef}")
         check(self.vf_coef >= 0, f"vf_coef must be >= 0, got {self.vf_coef}")

@@ -43,6 +43,7 @@ INT_FIELDS = {
     "checkpoint_every",
     "kickstart_steps",
     "kickstart_epochs",
+    "learning_rate_half_life",
 }
 FLOAT_FIELDS = {
     "gamma",

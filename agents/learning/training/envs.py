@@ -15,6 +15,7 @@ orbit of its exact-sensing one at 1e-3 rad).  A ``kickstart`` teacher labels the
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import replace
 
 from gymnasium.vector import AutoresetMode, VectorEnv
@@ -72,7 +73,7 @@ def make_model(config: TrainConfig, env: VecEnv, tensorboard_log: str | None) ->
     return PPO(
         "MlpPolicy",
         env,
-        learning_rate=config.learning_rate,
+        learning_rate=learning_rate_schedule(config),
         n_steps=config.n_steps,
         batch_size=config.batch_size,
         n_epochs=config.n_epochs,
@@ -88,3 +89,23 @@ def make_model(config: TrainConfig, env: VecEnv, tensorboard_log: str | None) ->
         device="cpu",
         verbose=0,
     )
+
+
+def learning_rate_at(config: TrainConfig, timesteps: float) -> float:
+    """The learning rate after ``timesteps``: ``learning_rate * 0.5 ** (timesteps / learning_rate_half_life)``
+    (the constant ``learning_rate`` with no half-life).  The decay is in timesteps, not in the run's share, so the
+    updates of a run sum to at most ``learning_rate * half_life / ln 2`` whatever its length: fine-tuning from a
+    kickstart stops wearing the policy away once it has had its say."""
+    if config.learning_rate_half_life == 0:
+        return config.learning_rate
+    return config.learning_rate * 0.5 ** (timesteps / config.learning_rate_half_life)
+
+
+def learning_rate_schedule(config: TrainConfig) -> float | Callable[[float], float]:
+    """SB3's ``learning_rate`` for the config: the constant, or a schedule of SB3's remaining-progress share
+    (1 at the start, 0 at ``total_timesteps``; SB3 counts it from the model's own timestep count, resumed runs
+    included)."""
+    if config.learning_rate_half_life == 0:
+        return config.learning_rate
+    total = config.total_timesteps
+    return lambda remaining: learning_rate_at(config, (1.0 - remaining) * total)
