@@ -24,6 +24,7 @@ clip_fraction and explained_variance of the updates since the previous checkpoin
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import math
 import warnings
@@ -289,7 +290,7 @@ def main() -> None:
         print(f"{path.name}: success {rows[-1]['success']:.2f}", flush=True)
         json_path.write_text(json.dumps(rows, indent=1) + "\n")
     steps = [0] + [int(r["timesteps"]) for r in rows]
-    for row, tb in zip(rows, tensorboard_means(args.run, list(zip(steps[:-1], steps[1:]))), strict=True):
+    for row, tb in zip(rows, tensorboard_means(args.run, list(itertools.pairwise(steps))), strict=True):
         row.update(tb)
     table = markdown(rows)
     print(table)
