@@ -296,8 +296,8 @@ class TrainConfig:
         check(0 < self.gamma <= 1, f"gamma must be in (0, 1], got {self.gamma}")
         check(0 <= self.gae_lambda <= 1, f"gae_lambda must be in [0, 1], got {self.gae_lambda}")
         check(self.learning_rate > 0, f"learning_rate must be > 0, got {self.learning_rate}")
-        check(self.learning_rate_half_life >= 0,
-              f"learning_rate_half_life must be >= 0 timesteps (0: constant), got {self.learning_rate_half_life}")  # fmt: skip
+        half_life = self.learning_rate_half_life
+        check(half_life >= 0, f"learning_rate_half_life must be >= 0 timesteps (0: constant), got {half_life}")
         check(self.clip_range > 0, f"clip_range must be > 0, got {self.clip_range}")
         check(self.ent_coef >= 0, f"ent_coef must be >= 0, got {self.ent_coef}")
         check(self.vf_coef >= 0, f"vf_coef must be >= 0, got {self.vf_coef}")

@@ -32,6 +32,8 @@ def test_zoo_hyperparameters_are_the_e2e_config() -> None:
     for key in ("n_envs", "n_steps", "batch_size", "n_epochs", "gamma", "gae_lambda", "learning_rate",
                 "clip_range", "ent_coef", "vf_coef", "max_grad_norm"):  # fmt: skip
         assert zoo[key] == getattr(config, key), key
+    # The one PPO setting RL Zoo cannot express (its schedules are linear): the rate's half-life, in the file's comment.
+    assert config.learning_rate_half_life == 500_000 and "learning_rate_half_life" in ZOO_FILE.read_text()
     assert eval(zoo["normalize"]) == {"norm_obs": False, "norm_reward": config.normalize_reward,
                                       "clip_reward": config.clip_reward}  # fmt: skip
     kwargs = eval(zoo["policy_kwargs"])

@@ -6,13 +6,14 @@
 #
 # RL Zoo builds its envs with gym.make (one per n_envs, DummyVecEnv); tether-rl train steps the same env in
 # one compiled batch. The MDP (dynamics, limits, interface, reward, episode end) and the PPO settings are the
-# same; tether-rl train also kickstarts from the pump law (kickstart: pump), which RL Zoo does not do.
+# same; tether-rl train also kickstarts from the pump law (kickstart: pump), which RL Zoo does not do, and halves
+# its learning rate every 0.5M steps (learning_rate_half_life), where RL Zoo's stays 1e-4 (its schedules are linear).
 TetherLibrationCapture-v0:
   n_envs: 32
   n_timesteps: !!float 2e6
   policy: 'MlpPolicy'
-  n_steps: 512
-  batch_size: 2048
+  n_steps: 2048
+  batch_size: 8192
   n_epochs: 5
   gamma: 0.999
   gae_lambda: 0.98
