@@ -153,7 +153,10 @@ class TrainConfig:
     gae_lambda: float = 0.98
     """PPO, RecurrentPPO: GAE lambda (bias/variance trade-off of the advantage)."""
     learning_rate: float = 3e-4
-    """Adam learning rate (constant), of every network."""
+    """Adam learning rate of every network (constant, or at the start with ``learning_rate_half_life``)."""
+    learning_rate_half_life: int = 0
+    """Timesteps over which the learning rate halves (exponential decay; 0: constant), counted from the run's
+    start, so a longer run only adds updates that shrink: see :func:`agents.learning.training.envs.learning_rate_at`."""
     clip_range: float = 0.2
     """PPO, RecurrentPPO: clipping range of the probability ratio."""
     ent_coef: float | str = 0.0

@@ -99,6 +99,8 @@ def check_algorithm(config: TrainConfig) -> None:
     )
     check(0 < config.gamma <= 1, f"gamma must be in (0, 1], got {config.gamma}")
     check(config.learning_rate > 0, f"learning_rate must be > 0, got {config.learning_rate}")
+    half_life = config.learning_rate_half_life
+    check(half_life >= 0, f"learning_rate_half_life must be >= 0 timesteps (0: constant), got {half_life}")
     if algo in ON_POLICY:
         _check_on_policy(config)
     else:

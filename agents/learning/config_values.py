@@ -50,6 +50,7 @@ INT_FIELDS = {
     "train_freq",
     "gradient_steps",
     "top_quantiles_to_drop_per_net",
+    "learning_rate_half_life",
 }
 FLOAT_FIELDS = {
     "gamma",

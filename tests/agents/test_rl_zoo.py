@@ -53,6 +53,8 @@ def test_zoo_hyperparameters_are_the_e2e_config() -> None:
     for key in ("n_envs", "n_steps", "batch_size", "n_epochs", "gamma", "gae_lambda", "learning_rate",
                 "clip_range", "ent_coef", "vf_coef", "max_grad_norm"):  # fmt: skip
         assert zoo[key] == getattr(config, key), key
+    # The one PPO setting RL Zoo cannot express (its schedules are linear): the rate's half-life, in the file's comment.
+    assert config.learning_rate_half_life == 500_000 and "learning_rate_half_life" in ZOO_FILE.read_text()
     assert eval(zoo["normalize"]) == {"norm_obs": False, "norm_reward": config.normalize_reward,
                                       "clip_reward": config.clip_reward}  # fmt: skip
     kwargs = eval(zoo["policy_kwargs"])
@@ -70,7 +72,9 @@ def test_each_zoo_entry_is_its_shipped_config(algo: str) -> None:
     assert config.algo == algo and config.env_id == tether_env.ENV_ID_CAPTURE and config.base_policy == "none"
     assert zoo["n_timesteps"] == config.total_timesteps and zoo["n_envs"] == config.n_envs
     assert zoo["policy"] == policy_name(algo)
-    assert {k: v for k, v in zoo.items() if k not in ZOO_OWN} == algorithm_kwargs(config)
+    # RL Zoo's learning rate is the constant (its schedules are linear): the start of a halving rate.
+    built = algorithm_kwargs(config) | {"learning_rate": config.learning_rate}
+    assert {k: v for k, v in zoo.items() if k not in ZOO_OWN} == built
     assert eval(zoo["policy_kwargs"]) == network_kwargs(algo, policy_record(config))
     assert eval(zoo["normalize"]) == {"norm_obs": False, "norm_reward": config.normalize_reward,
                                       "clip_reward": config.clip_reward}  # fmt: skip

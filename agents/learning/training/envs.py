@@ -17,6 +17,7 @@ orbit of its exact-sensing one at 1e-3 rad).  A ``kickstart`` teacher labels the
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import replace
 from typing import Any
 
@@ -105,7 +106,7 @@ def make_model(config: TrainConfig, env: VecEnv, tensorboard_log: str | None) ->
 
 def algorithm_kwargs(config: TrainConfig) -> dict[str, Any]:
     """The algorithm's own keyword arguments (besides the policy, env, seed and logging), from the config."""
-    shared = {"learning_rate": config.learning_rate, "batch_size": config.batch_size, "gamma": config.gamma,
+    shared = {"learning_rate": learning_rate_schedule(config), "batch_size": config.batch_size, "gamma": config.gamma,
               "ent_coef": config.ent_coef}  # fmt: skip
     if config.algo in algorithms.ON_POLICY:
         return {**shared, "n_steps": config.n_steps, "n_epochs": config.n_epochs, "gae_lambda": config.gae_lambda,
@@ -123,3 +124,22 @@ def algorithm_kwargs(config: TrainConfig) -> dict[str, Any]:
 
 def _keys_of(algo: str) -> set[str]:
     return {key for key, users in algorithms.ALGO_KEYS.items() if algo in users}
+
+def learning_rate_at(config: TrainConfig, timesteps: float) -> float:
+    """The learning rate after ``timesteps``: ``learning_rate * 0.5 ** (timesteps / learning_rate_half_life)``
+    (the constant ``learning_rate`` with no half-life).  The decay is in timesteps, not in the run's share, so the
+    updates of a run sum to at most ``learning_rate * half_life / ln 2`` whatever its length: fine-tuning from a
+    kickstart stops wearing the policy away once it has had its say."""
+    if config.learning_rate_half_life == 0:
+        return config.learning_rate
+    return config.learning_rate * 0.5 ** (timesteps / config.learning_rate_half_life)
+
+
+def learning_rate_schedule(config: TrainConfig) -> float | Callable[[float], float]:
+    """SB3's ``learning_rate`` for the config: the constant, or a schedule of SB3's remaining-progress share
+    (1 at the start, 0 at ``total_timesteps``; SB3 counts it from the model's own timestep count, resumed runs
+    included)."""
+    if config.learning_rate_half_life == 0:
+        return config.learning_rate
+    total = config.total_timesteps
+    return lambda remaining: learning_rate_at(config, (1.0 - remaining) * total)
