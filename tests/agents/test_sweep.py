@@ -70,6 +70,7 @@ def test_sweep_trains_each_seed_resumes_and_reports(tmp_path: Path) -> None:
     assert (out / "learning_curves.png").stat().st_size > 10_000
 
 
+@pytest.mark.slow  # about a minute; the in-process path trains SAC in the algorithms smoke run
 def test_sweep_of_an_off_policy_algorithm_trains_resumes_and_reports(tmp_path: Path) -> None:
     """SAC through the seeds path: each seed's run (its checkpoints keep the replay buffer), an interrupted seed
     continued by the sweep's own per-seed step, and the report of the validation-best models."""

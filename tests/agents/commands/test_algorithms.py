@@ -102,6 +102,7 @@ def test_the_statistics_come_from_the_runs(bench: tuple[Path, list[str], Any], c
         path.write_text(original)
 
 
+@pytest.mark.slow  # retrains a run of the smoke benchmark; the resume of each algorithm is tested in training
 def test_a_rerun_trains_only_the_runs_not_finished(bench: tuple[Path, list[str], Any], cli: Any,
                                                    tmp_path: Path) -> None:  # fmt: skip
     out = tmp_path / "copy"
