@@ -162,7 +162,7 @@ def test_sigint_through_the_command_line(tmp_path: Path, smoke_config_file: Path
                 break
             time.sleep(0.2)
         proc.send_signal(signal.SIGINT)
-        stdout, stderr = proc.communicate(timeout=60)
+        stdout, stderr = proc.communicate(timeout=600)  # a hang guard only: a loaded machine may take minutes
     finally:
         if proc.poll() is None:
             proc.kill()
