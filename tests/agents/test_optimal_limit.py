@@ -103,4 +103,4 @@ def test_the_package_file_if_present_covers_the_default_benchmark() -> None:
     assert indices == sorted(set(indices)) and set(indices) <= set(range(1000))
     assert record["partial"] or indices == list(range(1000))
     assert all(e["optimal_capture_time_orbits"] > 0 for e in record["episodes"] if e["success"])
-    assert limit.shipped_limit_for(10_000, "paper", asdict(TetherParams())) is record
+    assert limit.shipped_limit_for(10_000, "paper", asdict(TetherParams())) == record
