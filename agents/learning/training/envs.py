@@ -125,6 +125,7 @@ def algorithm_kwargs(config: TrainConfig) -> dict[str, Any]:
 def _keys_of(algo: str) -> set[str]:
     return {key for key, users in algorithms.ALGO_KEYS.items() if algo in users}
 
+
 def learning_rate_at(config: TrainConfig, timesteps: float) -> float:
     """The learning rate after ``timesteps``: ``learning_rate * 0.5 ** (timesteps / learning_rate_half_life)``
     (the constant ``learning_rate`` with no half-life).  The decay is in timesteps, not in the run's share, so the
