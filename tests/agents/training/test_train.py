@@ -175,19 +175,24 @@ def test_sigint_through_the_command_line(tmp_path: Path, smoke_config_file: Path
     assert (ckpt / "model.json").is_file() and (ckpt / "model.zip").is_file()
 
 
+def _agent_interface(env: Any) -> Any:
+    """The interface the training env steps with: its VectorAgentInterface, found through the wrappers."""
+    from tether_env.envs.wrappers import VectorAgentInterface
+
+    while not isinstance(env, VectorAgentInterface):
+        env = getattr(env, "venv", None) or env.env
+    return env.interface
+
+
 def test_the_step_limit_reaches_the_training_env_and_the_model_interface() -> None:
     from agents.learning.training.envs import make_interface, make_training_env
-    from tether_env.envs.wrappers import VectorAgentInterface
 
     config = TrainConfig.from_dict(
         {"base_policy": "none", "n_envs": 4, "accel_step_limit": 2e-4, "env": {"tether_model": "elastic"}}
     )
-    env: Any = make_training_env(config).venv  # VecNormalize -> SB3 adapter -> ...
-    while not isinstance(env, VectorAgentInterface):
-        env = getattr(env, "venv", None) or env.env
-    assert env.interface.accel_step_limit == 2e-4  # what training steps with
+    assert _agent_interface(make_training_env(config)).accel_step_limit == 2e-4  # what training steps with
     assert make_interface(config).accel_step_limit == 2e-4  # what the model records and acts with
-    # The capture env builds its own interface, with no step limit: refused, not silently dropped.
+    # The capture env's interface has no step limit: refused, not silently dropped.
     with pytest.raises(ValueError, match="TetherLibrationCapture-v0 has none"):
         TrainConfig.from_dict({"env_id": "TetherLibrationCapture-v0", "base_policy": "none", "accel_step_limit": 2e-4})
 
@@ -199,8 +204,5 @@ def test_the_capture_training_env_flies_the_configs_interface() -> None:
 
     config = TrainConfig(env_id="TetherLibrationCapture-v0", base_policy="none", reward=None, kickstart="none",
                          n_envs=2, batch_size=256, target_range=500.0, cap_share=0.9)  # fmt: skip
-    env = make_training_env(config)
-    inner: Any = env
-    while not hasattr(inner, "interface"):
-        inner = getattr(inner, "venv", None) or inner.env
-    assert inner.interface == make_interface(config) and inner.interface.target_range == 500.0
+    interface = _agent_interface(make_training_env(config))
+    assert interface == make_interface(config) and interface.target_range == 500.0
