@@ -12,9 +12,10 @@ learns from the env's reward alone; the teacher is not consulted again.  Teacher
   (``reference``: its output directory).  Each solution's actions are replayed in the env from its initial
   state; the samples are the env's observations up to the capture and through one capture hold after it, the
   labels the actions themselves (a reel-command interface) or the target lengths whose PD law asks for them
-  (a target-length interface).  No second batch: a reference labels only the states of its own trajectories
-  (DAgger would need a solve per visited state), so the value is fitted to the student's own returns on the
-  training env.  PPO only.
+  (a target-length interface; after the capture, the nominal length: the reference's zero command there says
+  "hold this length" in target units, which taught the clone to hold wherever it had drifted).  No second
+  batch: a reference labels only the states of its own trajectories (DAgger would need a solve per visited
+  state), so the value is fitted to the student's own returns on the training env.  PPO only.
 
 RecurrentPPO's policy and value sit behind LSTMs: they are fitted on sequences, each sub-env's rollout cut
 into :data:`SEQUENCE_STEPS`-step pieces that start from a zero LSTM state (back-propagation through those
@@ -158,6 +159,7 @@ def reference_samples(reference: str | Path, interface: AgentInterface) -> tuple
     hold = params.capture_hold_steps
     env = TetherLibrationEnv(params=params)
     feats, labels = [], []
+    nominal = float(interface.output_for(0.0)) if interface.kind == "target_length" else None
     for episode in results.get("episodes", []):
         capture = episode.get("float32_capture_time_orbits")
         if not episode.get("success") or capture is None:
@@ -169,7 +171,8 @@ def reference_samples(reference: str | Path, interface: AgentInterface) -> tuple
         for k in range(min(env.max_episode_steps, capture_step + max(hold, 1))):
             action = actions[k] if k < actions.size else np.float32(0.0)
             feats.append(interface.features(obs))
-            labels.append(_label(interface, float(action), obs))
+            captured = k >= capture_step and nominal is not None
+            labels.append(nominal if captured else _label(interface, float(action), obs))
             obs, _, terminated, _, _ = env.step(np.array([action], dtype=np.float32))
             if terminated:
                 break

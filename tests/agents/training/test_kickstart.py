@@ -147,3 +147,20 @@ def test_kickstarted_recurrent_policy_acts_like_its_teacher(tmp_path: Path) -> N
     # The fit explains most of the teacher's action (one RecurrentPPO rollout has run since).
     assert np.mean(errors) < 0.2 * np.var(labels)
     assert load_policy(result.model_dir, config.params()).recurrent  # type: ignore[arg-type, attr-defined]
+
+
+def test_target_length_labels_ask_for_the_nominal_length_once_captured(tmp_path: Path) -> None:
+    from agents.learning.training.kickstart import reference_samples
+
+    _reference_run(tmp_path / "ref", TetherParams())
+    params = TetherParams(capture_hold_orbits=0.25)
+    interface = capture_interface(params)
+    assert interface.kind == "target_length"
+    x, y = reference_samples(tmp_path / "ref", interface)
+    first = json.loads((tmp_path / "ref" / "results.json").read_text())["episodes"][0]
+    capture = round(first["float32_capture_time_orbits"] * params.orbit_period / params.control_interval)
+    hold = params.capture_hold_steps
+    nominal = np.float32(interface.output_for(0.0))
+    # Before the capture the labels follow the reference's strokes; after it, through the hold, the nominal.
+    assert np.all(y[capture : capture + hold - 1, 0] == nominal)
+    assert np.any(y[:capture, 0] != nominal)
