@@ -156,7 +156,7 @@ def test_target_length_labels_ask_for_the_nominal_length_once_captured(tmp_path:
     params = TetherParams(capture_hold_orbits=0.25)
     interface = capture_interface(params)
     assert interface.kind == "target_length"
-    x, y = reference_samples(tmp_path / "ref", interface)
+    _, y = reference_samples(tmp_path / "ref", interface)
     first = json.loads((tmp_path / "ref" / "results.json").read_text())["episodes"][0]
     capture = round(first["float32_capture_time_orbits"] * params.orbit_period / params.control_interval)
     hold = params.capture_hold_steps
