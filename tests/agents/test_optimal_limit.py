@@ -52,6 +52,16 @@ def test_the_shipped_record_checks_states_by_digest(law_records: list[Any]) -> N
         compare_with_optimal({"yoyo": law_records}, moved)
 
 
+def test_a_start_already_captured_has_no_ratio_and_the_note_says_so(law_records: list[Any]) -> None:
+    run = fake_run(law_records, 4.0)
+    run["episodes"][1]["optimal_capture_time_orbits"] = 0.0  # a start inside the capture bounds
+    out = compare_with_optimal({"yoyo": law_records}, limit.capture_times(run))
+    yoyo = out["policies"]["yoyo"]
+    assert yoyo["ratio_median"] == pytest.approx(4.0) and yoyo["episodes"] == 2 and yoyo["starts_captured"] == 1
+    note = optimal_note(out)
+    assert "1 episodes that start captured" in note and "without an optimum" not in note
+
+
 def test_a_partial_run_is_shipped_only_when_asked_and_then_says_so(law_records: list[Any]) -> None:
     run = fake_run(law_records, 2.0)
     assert limit.capture_times(run)["partial"] is False
@@ -102,5 +112,6 @@ def test_the_package_file_if_present_covers_the_default_benchmark() -> None:
     indices = [e["index"] for e in record["episodes"]]
     assert indices == sorted(set(indices)) and set(indices) <= set(range(1000))
     assert record["partial"] or indices == list(range(1000))
-    assert all(e["optimal_capture_time_orbits"] > 0 for e in record["episodes"] if e["success"])
+    # 0 only for a start inside the capture bounds that zero control keeps there (the solver's own check).
+    assert all(e["optimal_capture_time_orbits"] >= 0 for e in record["episodes"] if e["success"])
     assert limit.shipped_limit_for(10_000, "paper", asdict(TetherParams())) == record

@@ -52,7 +52,13 @@ def test_benchmark_comparison_uses_only_episodes_both_have() -> None:
     records = [record(0, 3.0), record(1, 8.0), record(2, 1.0), record(3, 1.0), record(4, 1.0)]
     out = compare_with_optimal({"ppo": records}, reference)
     assert out["reference_episodes"] == 3 and out["reference_unsolved"] == 1
-    assert out["policies"]["ppo"] == {"ratio_median": 3.0, "episodes": 2, "benchmark_episodes": 5, "failures": 0}
+    assert out["policies"]["ppo"] == {
+        "ratio_median": 3.0,
+        "episodes": 2,
+        "benchmark_episodes": 5,
+        "starts_captured": 0,
+        "failures": 0,
+    }
     note = optimal_note(out)
     assert "2 of 5 benchmark episodes" in note and "3 episodes without an optimum" in note
 

@@ -216,7 +216,8 @@ def compare_with_optimal(episodes_by_policy: dict[str, list[Any]], reference: di
     """Per policy, the median of capture / optimal over the episodes both have (a policy failure: infinite).
 
     ``episodes_by_policy``: each policy's :class:`~agents.evaluation.EpisodeRecord` list.  An episode counts
-    where the optimal run solved it and the benchmark ran it; the initial states must agree to the bit.
+    where the optimal run solved it and the benchmark ran it, unless it starts captured (an optimum of 0 orbits
+    has no ratio); the initial states must agree to the bit.
     """
     optimum = {e["index"]: e for e in reference["episodes"]}
     out: dict[str, Any] = {
@@ -228,18 +229,23 @@ def compare_with_optimal(episodes_by_policy: dict[str, list[Any]], reference: di
     }
     for name, records in episodes_by_policy.items():
         ratios = []
+        captured = 0
         for record in records:
             ref = optimum.get(record.index)
             if ref is None or not ref["success"]:
                 continue
             if not _same_start(ref, record.initial_state):
                 raise ValueError(f"episode {record.index}: the optimal run started from another state")
+            if ref["optimal_capture_time_orbits"] <= 0.0:
+                captured += 1
+                continue
             capture = record.capture_time_orbits if record.success else None
             ratios.append(math.inf if capture is None else capture / ref["optimal_capture_time_orbits"])
         out["policies"][name] = {
             "ratio_median": median(ratios),
             "episodes": len(ratios),
             "benchmark_episodes": len(records),
+            "starts_captured": captured,
             "failures": sum(math.isinf(r) for r in ratios),
         }
     return out
@@ -260,6 +266,7 @@ def optimal_note(comparison: dict[str, Any]) -> str:
     total = {p["benchmark_episodes"] for p in comparison["policies"].values()}
     n = max(counts, default=0)
     m = max(total, default=0)
+    captured = max((p.get("starts_captured", 0) for p in comparison["policies"].values()), default=0)
     text = (
         f"x optimal: the median over episodes of capture time / optimal capture time "
         f"({comparison.get('reference', 'tether-rl optimal')}), "
@@ -268,6 +275,8 @@ def optimal_note(comparison: dict[str, Any]) -> str:
         + ("; it is unfinished" if comparison.get("reference_partial") else "")
         + ")"
     )
-    if n < m:
-        text += f"; **not in this column: {m - n} episodes without an optimum**"
+    if captured:
+        text += f"; not in this column: {captured} episodes that start captured (an optimum of 0 orbits)"
+    if n + captured < m:
+        text += f"; **not in this column: {m - n - captured} episodes without an optimum**"
     return text + "; a policy failure counts as infinitely slow."
