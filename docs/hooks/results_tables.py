@@ -60,10 +60,12 @@ def benchmark_full(run: str) -> str:
 
 
 def benchmark_table(results: dict[str, Any]) -> str:
-    """The summary table of a benchmark's results.json; the "decision (us)" column only where the run timed
-    decisions (runs made before it existed have none), "-" for a policy it did not time."""
+    """The summary table of a benchmark's results.json, as its summary.md has it: the "x optimal" column where
+    the run compared with the limit, the "decision (us)" column only where the run timed decisions (runs made
+    before it existed have none), "-" for a policy it did not time."""
     names = results["benchmark"]["policies"]
     timed = any("decision_cost" in results["policies"][name] for name in names)
+    optimal = results.get("comparison_vs_optimal")
     rows = []
     for name in names:
         p = results["policies"][name]
@@ -71,28 +73,32 @@ def benchmark_table(results: dict[str, Any]) -> str:
         ratio = results["comparison_vs_yoyo"][name]["capture_time_median_ratio"]
         rows.append([
             name, _pct(p["success_rate"]), _num(ct["median"]), _num(ct["p90"]), _num(ct["mean"]), _ratio(ratio),
+            *([_ratio(optimal["policies"][name]["ratio_median"])] if optimal else []),
             str(p["tension_violations"]), f"{p['min_tension']:.2e}", f"{p['final_roll_amplitude']:.4f}",
             f"{p['final_pitch_amplitude']:.4f}", f"{p['final_length_error']:.2f}", f"{p['tether_travel_m']:.0f}",
         ])
         if timed:
             rows[-1].append(_us(p.get("decision_cost", {}).get("median_us")))
-    header = ["policy", "success", "capture median (orbits)", "p90", "mean", "median vs yo-yo", "tension violations",
-              "min tension (N/kg)", "final roll (rad)", "final pitch (rad)", "final length error (m)",
-              "tether travel (m)"] + (["decision (us)"] if timed else [])
+    header = ["policy", "success", "capture median (orbits)", "p90", "mean", "median vs yo-yo",
+              *(["x optimal"] if optimal else []), "tension violations", "min tension (N/kg)", "final roll (rad)",
+              "final pitch (rad)", "final length error (m)", "tether travel (m)"] + (["decision (us)"] if timed else [])
     return _table(header, ["---"] + ["---:"] * (len(header) - 1), rows)
 
 
 def benchmark_headline(run: str) -> str:
     """The README's short form of the benchmark table."""
     results = load(f"benchmark/{run}/results.json")
+    optimal = results.get("comparison_vs_optimal")
     rows = []
     for name in results["benchmark"]["policies"]:
         p = results["policies"][name]
         ratio = results["comparison_vs_yoyo"][name]["capture_time_median_ratio"]
         rows.append([f"`{name}`", _pct(p["success_rate"]), _num(p["capture_time_orbits"]["median"]), _ratio(ratio),
+                     *([_ratio(optimal["policies"][name]["ratio_median"])] if optimal else []),
                      str(p["tension_violations"]), f"{p['tether_travel_m']:.0f}"])
-    header = ["policy", "success", "capture median (orbits)", "vs yo-yo", "tension violations", "tether travel (m)"]
-    return _table(header, ["---", "---:", "---:", "---:", "---:", "---:"], rows)
+    header = ["policy", "success", "capture median (orbits)", "vs yo-yo", *(["x optimal"] if optimal else []),
+              "tension violations", "tether travel (m)"]
+    return _table(header, ["---"] + ["---:"] * (len(header) - 1), rows)
 
 
 def benchmark_run(run: str) -> str:
