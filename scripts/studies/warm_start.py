@@ -14,7 +14,9 @@ episode of ``--episodes`` is solved again in this process with RUN's options, on
   this state by the solver's own first guess.
 
 The three solves of one state run one after another in one process, so their CPU times compare on a noisy
-machine. ``--table`` prints the medians and the ratios to ``yoyo`` from the shards' JSON files.
+machine. Each is one search, as ``tether-rl optimal`` makes first (that command solves again with a larger
+tension margin where the float32 replay does not capture; this script does not). ``--table`` prints the medians
+and the ratios to ``yoyo`` from the shards' JSON files.
 """
 
 from __future__ import annotations
@@ -106,16 +108,20 @@ def solve_all(run: Path, indices: list[int], shard: tuple[int, int], out: Path) 
 def table(files: list[Path]) -> None:
     rows = [r for f in files for r in json.loads(f.read_text())]
     print(f"{len(rows)} states")
-    print("warm start | CPU s (median) | CPU vs yoyo (median ratio) | solves (median) | optimal | capture vs yoyo")
+    print(
+        "warm start | CPU s (median) | CPU vs yoyo (median ratio) | solves (median) | optimal | float32 replay "
+        "captures | capture vs yoyo (where both do)"
+    )
     for name in STARTS:
         cpu = [r[name]["cpu_s"] for r in rows]
         ratio = [r[name]["cpu_s"] / r["yoyo"]["cpu_s"] for r in rows]
         pairs = [(r[name]["capture_time_orbits"], r["yoyo"]["capture_time_orbits"]) for r in rows]
         capture = [a / b for a, b in pairs if a is not None and b]
         optimal = sum(r[name]["status"] == "optimal" for r in rows)
+        flown = sum(r[name]["capture_time_orbits"] is not None for r in rows)
         print(f"{name} | {np.median(cpu):.1f} (total {sum(cpu):.0f}) | {np.median(ratio):.2f} | "
-              f"{np.median([r[name]['solves'] for r in rows]):.0f} | {optimal} of {len(rows)} | "
-              f"median {np.median(capture):.3f}, max {max(capture):.3f}")  # fmt: skip
+              f"{np.median([r[name]['solves'] for r in rows]):.0f} | {optimal} of {len(rows)} | {flown} | "
+              f"median {np.median(capture):.3f}, {min(capture):.3f}-{max(capture):.3f}")  # fmt: skip
 
 
 def main() -> None:
