@@ -11,10 +11,12 @@ alone too (random actions, no policy).  The model is kickstarted first, as ``tet
 config's ``kickstart``; ``--no-kickstart``: PPO from a fresh policy; ``--kickstart-steps`` and
 ``--kickstart-epochs`` shorten it, on a busy machine).  Each figure is given per second of wall
 time and per second of the worker's CPU time (the steadier one on a machine busy with other work).
-``--check`` trains each config (the kickstart, then ``--check-rollouts`` rollouts) from its seed in both trees
+``--own-configs`` gives each tree its own copy of the config file (the OLD setting as it was shipped then, against
+this tree's).  ``--check`` trains each config (the kickstart, then ``--check-rollouts`` rollouts) from its seed in both trees
 and compares the policy's weights and the reward-normalization statistics bit for bit.
 
     python scripts/speed/bench_throughput.py [--ref main] [--trials 5] [--iterations 1] [--env-only] [--check] [--pin]
+                                             [--own-configs]
                                              [--no-kickstart | --kickstart-steps N --kickstart-epochs E]
 """
 
@@ -238,6 +240,8 @@ def main() -> None:
     parser.add_argument("--check", action="store_true", help="compare trained weights instead of timing")
     parser.add_argument("--check-rollouts", type=int, default=2, help="rollouts of the --check training")
     parser.add_argument("--pin", action="store_true", help="pin both workers to one CPU (on a quiet machine)")
+    parser.add_argument("--own-configs", action="store_true",
+                        help="each tree trains its own copy of the config (old code with its old settings)")
     parser.add_argument("--no-kickstart", action="store_true",
                         help="time PPO from a fresh policy (default: after the config's kickstart, as training does)")
     parser.add_argument("--kickstart-steps", type=int, default=0, help="kickstart rollout steps (0: the config's)")
@@ -253,7 +257,7 @@ def main() -> None:
     try:
         ok = True
         for name in args.configs:
-            config = str(ROOT / CONFIGS[name])
+            config = CONFIGS[name] if args.own_configs else str(ROOT / CONFIGS[name])  # relative: the worker's tree
             print(f"{name}:")
             common = {"config": config, "kickstart": not args.no_kickstart, "kickstart_steps": args.kickstart_steps,
                       "kickstart_epochs": args.kickstart_epochs}  # fmt: skip
