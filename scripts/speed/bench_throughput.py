@@ -11,9 +11,9 @@ alone too (random actions, no policy).  The model is kickstarted first, as ``tet
 config's ``kickstart``; ``--no-kickstart``: PPO from a fresh policy; ``--kickstart-steps`` and
 ``--kickstart-epochs`` shorten it, on a busy machine).  Each figure is given per second of wall
 time and per second of the worker's CPU time (the steadier one on a machine busy with other work).
-``--own-configs`` gives each tree its own copy of the config file (the OLD setting as it was shipped then, against
-this tree's).  ``--check`` trains each config (the kickstart, then ``--check-rollouts`` rollouts) from its seed in both trees
-and compares the policy's weights and the reward-normalization statistics bit for bit.
+``--own-configs`` gives each tree its own copy of the config file (the OLD setting as it was shipped then,
+against this tree's).  ``--check`` trains each config (the kickstart, then ``--check-rollouts`` rollouts) from
+its seed in both trees and compares the policy's weights and the reward-normalization statistics bit for bit.
 
     python scripts/speed/bench_throughput.py [--ref main] [--trials 5] [--iterations 1] [--env-only] [--check] [--pin]
                                              [--own-configs]
