@@ -1,4 +1,5 @@
-# The PPO run taught by the optimum (the `ppo_opt` policy, not shipped yet: see docs/experiment-log.md, round 5):
+# The PPO run taught by the optimum (the `ppo_opt` policy, not shipped yet: see docs/experiment-log.md, rounds 5, 6
+# and 8; the best student so far, 41 % validation success, came from these settings):
 #   tether-rl optimal --reference flyable --seed 500000 --episodes 300 --policies yoyo --out runs/optimal_teacher
 #   tether-rl train --config agents/configs/ppo_opt.yaml --out runs/ppo_opt
 # Laid over the shipped defaults (agents/configs/ppo_default.yaml): only what differs is listed here.
@@ -20,3 +21,9 @@ kickstart_epochs: 40
 net_arch: [256, 256]
 learning_rate: 1.0e-4
 log_std_init: -3.0
+# Training that holds its best (as ppo_e2e.yaml): 4x the samples an update and a rate halving every 0.5M steps.
+total_timesteps: 3_000_000
+eval_every: 250_000
+n_steps: 2048
+batch_size: 8192
+learning_rate_half_life: 500_000
