@@ -112,3 +112,30 @@ def test_benchmark_table_with_the_decision_column_renders_as_the_command_wrote_i
     for entry in data["policies"].values():
         entry.pop("decision_cost", None)
     assert "decision" not in tables.benchmark_table(data)
+
+
+def test_benchmark_table_with_the_optimal_column_renders_as_the_command_wrote_it(tmp_path: Path) -> None:
+    """A run compared with the limit: the renderer's table carries "x optimal" as summary.md does."""
+    from dataclasses import asdict
+
+    from agents.app.benchmark.run import run_benchmark
+    from agents.app.optimal.run import benchmark_states
+    from tether_env import TetherParams
+    from tether_env.physics.rigid import STATE_FIELDS
+
+    params = TetherParams(horizon_orbits=8.0)
+    states = benchmark_states(2, 10_000, params)
+    reference = {
+        "seed": 10_000, "scenario": "paper", "params": asdict(params),
+        "episodes": [{"index": i, "success": True, "optimal_capture_time_orbits": 0.5,
+                      "initial_state": dict(zip(STATE_FIELDS, map(float, s), strict=True))}
+                     for i, s in enumerate(states)],
+    }  # fmt: skip
+    out = tmp_path / "bench"
+    run_benchmark(["yoyo"], out_dir=out, episodes=2, params=params, progress=False, plots=False, optimal=reference)
+    data = json.loads((out / "results.json").read_text())
+    rendered = tables.benchmark_table(data)
+    assert "| x optimal |" in rendered.splitlines()[0]
+    assert _markdown_table(rendered) == _markdown_table((out / "summary.md").read_text())
+    ratio = data["comparison_vs_optimal"]["policies"]["yoyo"]["ratio_median"]
+    assert f"| {ratio:.2f}x |" in rendered
