@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 import re
-import unicodedata
 from pathlib import Path
 
 import pytest
+from markdown.extensions.toc import slugify
 
 DOCS = Path(__file__).resolve().parents[2] / "docs"
 LINK = re.compile(r"\]\(([\w./-]*\.md)?#([\w-]+)\)")
@@ -14,10 +14,8 @@ HEADING = re.compile(r"^#{1,6}\s+(.*?)\s*#*\s*$", re.MULTILINE)
 
 
 def slug(heading: str) -> str:
-    """Python-Markdown's toc slugify, the one mkdocs uses by default."""
-    text = unicodedata.normalize("NFKD", heading).encode("ascii", "ignore").decode("ascii")
-    text = re.sub(r"[^\w\s-]", "", text).strip().lower()
-    return re.sub(r"[-\s]+", "-", text)
+    """The anchor mkdocs gives a heading: Python-Markdown's toc slugify, its default."""
+    return str(slugify(heading, "-"))
 
 
 def anchors(page: Path) -> set[str]:
